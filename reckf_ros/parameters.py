@@ -1,0 +1,281 @@
+"""The one table of every parameter the estimators take (no ROS imports).
+
+The nodes declare exactly these (with description and range), ``evaluate
+--set`` overrides exactly these, ``simulate`` writes exactly these into a
+bag's ``params.yaml``, and the estimator objects read them. One table, so
+the three cannot drift apart.
+
+``validate(name, value)`` returns ``None`` for an acceptable value and a
+human-readable reason otherwise; it is what ``ros2 param set`` answers with.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping
+
+MASS = 'mass_node'
+CG = 'cg_node'
+BOTH = (MASS, CG)
+
+ALGORITHMS = ('reckf', 'ckf')
+
+DEFAULT_WHEEL_JOINTS = ['front_left_wheel_joint', 'front_right_wheel_joint',
+                        'rear_left_wheel_joint', 'rear_right_wheel_joint']
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: name, default, unit, meaning, admissible range, owners."""
+
+    name: str
+    default: Any
+    unit: str
+    description: str
+    low: float | None = None      # inclusive unless low_open
+    high: float | None = None     # inclusive
+    nodes: tuple = BOTH
+    low_open: bool = False        # True: value must be strictly above low
+
+    @property
+    def kind(self) -> type:
+        return type(self.default)
+
+
+def _p(*args, **kw) -> ParamSpec:
+    return ParamSpec(*args, **kw)
+
+
+_TABLE = [
+    # --- the fixed interface (spec) -------------------------------------
+    _p('wheel_joints', list(DEFAULT_WHEEL_JOINTS), '',
+       'joint names of the four wheels, order front-left, front-right, '
+       'rear-left, rear-right'),
+    _p('wheel_radius', 0.31, 'm', 'effective rolling radius R', 0.05, 3.0, low_open=True),
+    _p('wheel_inertia', 1.2, 'kg m^2', 'J: one wheel with its motor', 0.0, 100.0),
+    _p('drag_coefficient', 0.30, '', 'C_D', 0.0, 3.0),
+    _p('frontal_area', 2.2, 'm^2', 'A (Table 3)', 0.0, 50.0, low_open=True),
+    _p('air_density', 1.206, 'kg/m^3', 'rho_air', 0.0, 5.0),
+    _p('rolling_resistance', 0.012, '', 'f_roll', 0.0, 0.5),
+    _p('gravity', 9.81, 'm/s^2', 'g', 1.0, 30.0, low_open=True),
+    _p('wheelbase', 2.91, 'm', 'L = a + b (Table 3)', 0.0, 20.0, low_open=True),
+    _p('cg_height', 0.55, 'm', 'h: CG height above ground', 0.0, 5.0, low_open=True),
+    _p('slip_stiffness_front', 28.0, '1/slip',
+       'C_xf in F_x = C_x s F_z (Table 3)', 0.0, 500.0, low_open=True),
+    _p('slip_stiffness_rear', 28.0, '1/slip', 'C_xr', 0.0, 500.0, low_open=True),
+    _p('algorithm', 'reckf', '', "'reckf' (robust embedded CKF) or 'ckf' (baseline)"),
+    _p('initial_mass', 1270.0, 'kg', 'mass the estimate starts from',
+       0.0, 1.0e6, nodes=(MASS,), low_open=True),
+    _p('initial_front_axle_distance', 1.455, 'm',
+       'a the estimate starts from (must lie inside the wheelbase)',
+       0.0, 20.0, nodes=(CG,), low_open=True),
+    # --- filter tuning (the project's own) --------------------------------
+    _p('cubature_rho', 1.5, '',
+       'embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian '
+       'fourth moment)', 0.5, 100.0),
+    _p('robust_bound', 150.0, 'state unit',
+       'r of Eq. (27); .inf disables the robust term', 0.0, math.inf,
+       nodes=(MASS,), low_open=True),
+    _p('initial_mass_stddev', 250.0, 'kg', 'sqrt(P0) of the mass filter',
+       0.0, 1.0e5, nodes=(MASS,), low_open=True),
+    _p('mass_process_noise', 0.5, 'kg/sqrt(s)',
+       'random-walk intensity of the mass (Q = q^2 dt)', 0.0, 1.0e4, nodes=(MASS,)),
+    _p('accel_noise_stddev', 0.10, 'm/s^2',
+       'accelerometer noise the mass filter assumes (R); the true level may differ',
+       0.0, 100.0, nodes=(MASS,), low_open=True),
+    _p('min_tyre_force', 400.0, 'N',
+       'gating: no mass update while |sum of tyre forces| is below this',
+       0.0, 1.0e6, nodes=(MASS,)),
+    _p('cg_robust_bound', 1.0, 'm', 'r of Eq. (27) for the CG filter; .inf disables',
+       0.0, math.inf, nodes=(CG,), low_open=True),
+    _p('initial_front_axle_distance_stddev', 0.5, 'm', 'sqrt(P0) of the CG filter',
+       0.0, 20.0, nodes=(CG,), low_open=True),
+    _p('cg_process_noise', 0.002, 'm/sqrt(s)',
+       'random-walk intensity of a (Q = q^2 dt)', 0.0, 10.0, nodes=(CG,)),
+    _p('load_noise_stddev', 400.0, 'N',
+       'noise of the slip-derived axle loads the CG filter assumes (R)',
+       0.0, 1.0e6, nodes=(CG,), low_open=True),
+    _p('min_slip', 0.003, '', 'gating: |slip| of both axles at least this',
+       0.0, 1.0, nodes=(CG,)),
+    _p('max_slip', 0.08, '', 'gating: |slip| beyond this leaves the linear tyre range',
+       0.0, 1.0, nodes=(CG,), low_open=True),
+    _p('min_speed', 1.0, 'm/s', 'gating: no CG update below this ground speed',
+       0.0, 100.0, nodes=(CG,)),
+    _p('min_axle_force', 300.0, 'N', 'gating: |F_x| of both axles at least this',
+       0.0, 1.0e6, nodes=(CG,)),
+    _p('speed_noise_stddev', 0.03, 'm/s',
+       'ground-speed sensor noise assumed by the speed observer',
+       0.0, 100.0, nodes=(CG,), low_open=True),
+    _p('max_input_age', 0.1, 's',
+       'an input older than this (against the IMU stamp) is stale: no update',
+       0.0, 60.0, low_open=True),
+    _p('max_time_jump', 1.0, 's',
+       'a stamp gap larger than this (or any backwards step) restarts the '
+       'time handling', 0.0, 3600.0, low_open=True),
+    _p('wheel_accel_window', 5, 'samples',
+       'causal least-squares slope window for dw/dt (>= 2)', 2, 200),
+    _p('converged_mass_stddev', 15.0, 'kg',
+       'diagnostics: converged once stddev is below this', 0.0, 1.0e5,
+       nodes=(MASS,), low_open=True),
+    _p('converged_cg_stddev', 0.03, 'm',
+       'diagnostics: converged once stddev is below this', 0.0, 20.0,
+       nodes=(CG,), low_open=True),
+]
+
+PARAMS: dict[str, ParamSpec] = {p.name: p for p in _TABLE}
+
+
+def names_for(node: str) -> list[str]:
+    """Parameter names a node declares, in table order."""
+    return [p.name for p in _TABLE if node in p.nodes]
+
+
+def defaults(node: str | None = None) -> dict[str, Any]:
+    """Default values (copies) of one node's parameters, or of all."""
+    return {p.name: (list(p.default) if isinstance(p.default, list) else p.default)
+            for p in _TABLE if node is None or node in p.nodes}
+
+
+def coerce(name: str, value: Any) -> Any:
+    """Convert a value (e.g. a ``--set`` string or a YAML int) to the parameter's type.
+
+    Raises ``KeyError`` for an unknown name, ``ValueError`` for a value that
+    cannot be converted or fails :func:`validate`.
+    """
+    if name not in PARAMS:
+        raise KeyError(f'unknown parameter {name!r}; known: {", ".join(PARAMS)}')
+    spec = PARAMS[name]
+    try:
+        if spec.kind is list:
+            if isinstance(value, str):
+                value = [v.strip() for v in value.strip('[]').split(',') if v.strip()]
+            value = [str(v) for v in value]
+        elif spec.kind is float:
+            value = float(value)
+        elif spec.kind is int:
+            if isinstance(value, float) and not value.is_integer():
+                raise ValueError(f'{name} must be an integer, got {value}')
+            value = int(value)
+        elif spec.kind is str:
+            value = str(value)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f'{name}: cannot use {value!r}: {err}') from None
+    reason = validate(name, value)
+    if reason:
+        raise ValueError(reason)
+    return value
+
+
+def validate(name: str, value: Any) -> str | None:
+    """``None`` if ``value`` is admissible for ``name``, else the reason."""
+    spec = PARAMS.get(name)
+    if spec is None:
+        return f'unknown parameter {name!r}'
+    if spec.kind is list:
+        if (not isinstance(value, (list, tuple)) or len(value) != 4
+                or not all(isinstance(v, str) and v for v in value)):
+            return f'{name} must be 4 non-empty joint names (FL, FR, RL, RR)'
+        if len(set(value)) != 4:
+            return f'{name} must name 4 different joints'
+        return None
+    if spec.kind is str:
+        if name == 'algorithm' and value not in ALGORITHMS:
+            return f"algorithm must be one of {ALGORITHMS}, got {value!r}"
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f'{name} must be a number, got {value!r}'
+    v = float(value)
+    if math.isnan(v) or (math.isinf(v) and not (spec.high == math.inf and v > 0)):
+        return f'{name} must be finite, got {value}'
+    if spec.low is not None:
+        if spec.low_open and not v > spec.low:
+            return f'{name} must be > {spec.low} {spec.unit}'.rstrip() + f', got {value}'
+        if not spec.low_open and v < spec.low:
+            return f'{name} must be >= {spec.low} {spec.unit}'.rstrip() + f', got {value}'
+    if spec.high is not None and v > spec.high:
+        return f'{name} must be <= {spec.high} {spec.unit}'.rstrip() + f', got {value}'
+    return None
+
+
+def validate_together(values: Mapping[str, Any]) -> str | None:
+    """Checks that involve more than one parameter (e.g. a inside the wheelbase)."""
+    L = values.get('wheelbase')
+    a0 = values.get('initial_front_axle_distance')
+    if L is not None and a0 is not None and not 0.0 < a0 < L:
+        return (f'initial_front_axle_distance ({a0} m) must lie strictly inside '
+                f'the wheelbase (0, {L}) m')
+    lo, hi = values.get('min_slip'), values.get('max_slip')
+    if lo is not None and hi is not None and not lo < hi:
+        return f'min_slip ({lo}) must be below max_slip ({hi})'
+    return None
+
+
+def resolve(node: str, overrides: Mapping[str, Any] | None = None,
+            ignore_unknown: bool = False) -> dict[str, Any]:
+    """Defaults for ``node`` updated with validated ``overrides``.
+
+    Keys of other nodes are ignored (a shared params file); unknown keys raise
+    ``KeyError`` unless ``ignore_unknown``.
+    """
+    values = defaults(node)
+    for name, value in (overrides or {}).items():
+        if name not in PARAMS:
+            if ignore_unknown:
+                continue
+            raise KeyError(f'unknown parameter {name!r}')
+        if node not in PARAMS[name].nodes:
+            continue
+        values[name] = coerce(name, value)
+    reason = validate_together(values)
+    if reason:
+        raise ValueError(reason)
+    return values
+
+
+def load_params_file(path, node: str) -> dict[str, Any]:
+    """The ``ros__parameters`` of ``node`` in a standard ROS 2 params file.
+
+    Accepts the node name with or without a leading slash and the ``/**``
+    wildcard section; later sections override earlier ones.
+    """
+    import yaml
+    with open(path, encoding='utf-8') as fh:
+        doc = yaml.safe_load(fh) or {}
+    out: dict[str, Any] = {}
+    for key in ('/**', node, '/' + node):
+        section = doc.get(key) or {}
+        out.update(section.get('ros__parameters') or {})
+    return out
+
+
+def params_yaml(values_by_node: Mapping[str, Mapping[str, Any]],
+                header: str = '') -> str:
+    """A commented ROS 2 params file: one section per node, every key explained."""
+    lines = [f'# {line}' if line else '#' for line in header.splitlines()]
+    for node, values in values_by_node.items():
+        lines.append(f'{node}:')
+        lines.append('  ros__parameters:')
+        for name in names_for(node):
+            if name not in values:
+                continue
+            spec = PARAMS[name]
+            unit = f' [{spec.unit}]' if spec.unit else ''
+            lines.append(f'    # {spec.description}{unit}; default {_yaml_value(spec.default)}')
+            lines.append(f'    {name}: {_yaml_value(values[name])}')
+    return '\n'.join(lines) + '\n'
+
+
+def _yaml_value(v: Any) -> str:
+    if isinstance(v, str):
+        return f"'{v}'"
+    if isinstance(v, (list, tuple)):
+        return '[' + ', '.join(_yaml_value(x) for x in v) + ']'
+    if isinstance(v, float):
+        if math.isinf(v):
+            return '.inf' if v > 0 else '-.inf'
+        return repr(v)
+    return str(v)
+
+
+def all_names() -> Iterable[str]:
+    return PARAMS.keys()
