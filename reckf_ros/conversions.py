@@ -1,0 +1,110 @@
+"""Messages to plain values, and into the estimators: the one adapter.
+
+Duck-typed: it reads only field names (``header.stamp.sec``, ``name``,
+``effort``, ``velocity``, ``linear_acceleration.x``, ``twist.linear.x``,
+``data``), so the same code takes rclpy messages in the nodes and rosbags
+messages in ``evaluate``. No ROS import here.
+
+Joints are matched by name, never by position. A message that lacks a
+configured joint, whose array is shorter than ``name``, or that carries a
+non-finite value is refused with a reason (counted by the estimator).
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional, Sequence
+
+from .estimators import CGEstimator, Estimate, MassEstimator
+
+
+class InputError(ValueError):
+    """An input message that cannot be used; ``reason`` is a short counter key."""
+
+    def __init__(self, reason: str, detail: str):
+        super().__init__(detail)
+        self.reason = reason
+
+
+def stamp_seconds(stamp) -> float:
+    """``builtin_interfaces/Time`` as float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def joint_values(msg, joints: Sequence[str], field: str) -> list[float]:
+    """``msg.<field>[i]`` for each configured joint, found by name in ``msg.name``."""
+    names = list(msg.name)
+    values = getattr(msg, field)
+    if len(values) < len(names):
+        raise InputError(f'{field}_array_short',
+                         f'JointState.{field} has {len(values)} entries for {len(names)} names')
+    out = []
+    for joint in joints:
+        try:
+            i = names.index(joint)
+        except ValueError:
+            raise InputError('joint_missing', f'joint {joint!r} not in JointState.name '
+                             f'{names}') from None
+        value = float(values[i])
+        if not math.isfinite(value):
+            raise InputError(f'{field}_non_finite', f'{field} of {joint!r} is {value}')
+        out.append(value)
+    return out
+
+
+class MessageFeeder:
+    """Feeds one estimator from messages; the nodes and ``evaluate`` both use it.
+
+    Each method returns what the estimator returned (``add_imu``: the
+    ``Estimate``, or ``None`` for the CG before its first mass), or raises
+    :class:`InputError` after counting the refusal in the estimator.
+    """
+
+    def __init__(self, estimator):
+        self.estimator = estimator
+
+    @property
+    def joints(self) -> Sequence[str]:
+        return self.estimator.params['wheel_joints']
+
+    def _refuse(self, err: InputError):
+        self.estimator.reject(err.reason)
+        raise err
+
+    def wheel_torque(self, msg) -> bool:
+        if not msg.effort:
+            return False     # a joint_states message without efforts: not for us
+        try:
+            values = joint_values(msg, self.joints, 'effort')
+        except InputError as err:
+            self._refuse(err)
+        return self.estimator.add_wheel_torque(stamp_seconds(msg.header.stamp), values)
+
+    def wheel_speed(self, msg) -> bool:
+        if not msg.velocity:
+            return False
+        try:
+            values = joint_values(msg, self.joints, 'velocity')
+        except InputError as err:
+            self._refuse(err)
+        return self.estimator.add_wheel_speed(stamp_seconds(msg.header.stamp), values)
+
+    def imu(self, msg) -> Optional[Estimate]:
+        return self.estimator.add_imu(stamp_seconds(msg.header.stamp),
+                                      float(msg.linear_acceleration.x))
+
+    def velocity(self, msg) -> bool:
+        ok = self.estimator.add_velocity(stamp_seconds(msg.header.stamp),
+                                         float(msg.twist.linear.x))
+        if not ok:
+            raise InputError('velocity_non_finite', 'velocity is not finite')
+        return ok
+
+    def mass(self, msg, t: float = math.nan) -> bool:
+        ok = self.estimator.add_mass(t, float(msg.data))
+        if not ok:
+            raise InputError('mass_invalid', f'mass {msg.data} is not a positive finite number')
+        return ok
+
+
+__all__ = ['InputError', 'MessageFeeder', 'joint_values', 'stamp_seconds',
+           'MassEstimator', 'CGEstimator']

@@ -1,0 +1,92 @@
+r"""Vehicle physics of the paper as plain functions (no ROS, numpy only).
+
+Equation numbers are the paper's; where its print is wrong the corrected form
+is used (see the spec's 'Known slips'). Symbols: torque T, wheel speed
+:math:`\omega`, rolling radius R, wheel inertia J, mass m, CG-to-front-axle
+distance a, wheelbase L = a + b, CG height h, longitudinal specific force
+:math:`a_x` (what a road-aligned accelerometer reads), ground speed v.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def tyre_force(torque, wheel_accel, wheel_radius: float, wheel_inertia: float):
+    r"""Longitudinal tyre force from wheel torque, Eq. (1)-(2) corrected.
+
+    .. math:: F_x = \frac{T - J\,\dot\omega}{R}
+
+    (the paper prints :math:`J\omega`; the wheel's angular momentum balance
+    :math:`J\dot\omega = T - R F_x` needs the angular acceleration).
+    Works elementwise on arrays (one entry per wheel).
+    """
+    return (np.asarray(torque, dtype=float) - wheel_inertia * np.asarray(wheel_accel, dtype=float)
+            ) / wheel_radius
+
+
+def drag_force(v: float, drag_coefficient: float, frontal_area: float,
+               air_density: float) -> float:
+    r"""Aerodynamic drag :math:`\tfrac12 \rho C_D A v |v|` (the v² term of Eq. 3, signed)."""
+    return 0.5 * air_density * drag_coefficient * frontal_area * v * abs(v)
+
+
+def longitudinal_acceleration(m: float, total_tyre_force: float, v: float,
+                              drag_coefficient: float, frontal_area: float,
+                              air_density: float, rolling_resistance: float,
+                              gravity: float) -> float:
+    r"""Longitudinal dynamics, Eq. (3), solved for :math:`a_x`; the mass filter's h.
+
+    .. math:: a_x = \frac{F_{xf} + F_{xr} - \tfrac12 C_D \rho A v_x^2}{m} - g f_{roll}
+
+    With :math:`a_x` the accelerometer's specific force this also holds on a
+    grade: the :math:`g\sin\theta` the accelerometer reads is the grade force
+    per unit mass, so the grade cancels.
+    """
+    drag = drag_force(v, drag_coefficient, frontal_area, air_density)
+    return (total_tyre_force - drag) / m - gravity * rolling_resistance
+
+
+def axle_loads(m: float, a: float, a_x: float, wheelbase: float, cg_height: float,
+               gravity: float):
+    r"""Axle loads with load transfer, Eq. (4)-(5) with the corrected sign of (5).
+
+    .. math::
+        F_{zf} = \frac{m g b - m h a_x}{a + b}, \qquad
+        F_{zr} = \frac{m g a + m h a_x}{a + b}, \qquad b = L - a
+
+    Under acceleration (:math:`a_x > 0`) load moves from the front to the rear
+    axle; the two always add up to :math:`m g`. Returns ``(F_zf, F_zr)``.
+    """
+    b = wheelbase - a
+    transfer = m * cg_height * a_x
+    return ((m * gravity * b - transfer) / wheelbase,
+            (m * gravity * a + transfer) / wheelbase)
+
+
+def slip_ratio(omega: float, v: float, wheel_radius: float, min_speed: float = 0.5) -> float:
+    r"""Longitudinal slip, Eq. (7), with a guard at standstill.
+
+    .. math:: s = \frac{\omega R - v_x}{\max(\omega R, v_x)}
+
+    Positive when driving, negative when braking. At standstill both
+    :math:`\omega R` and :math:`v_x` are zero and the slip is undefined; below
+    ``min_speed`` (m/s) of :math:`\max(\omega R, v_x)` the function returns
+    ``nan`` so that callers skip the sample instead of dividing by ~0.
+    """
+    wheel_speed = omega * wheel_radius
+    denominator = max(wheel_speed, v)
+    if not denominator >= min_speed:
+        return math.nan
+    return (wheel_speed - v) / denominator
+
+
+def linear_tyre_force(slip_stiffness: float, slip: float, normal_load: float) -> float:
+    r"""Linear tyre, Eq. (6): :math:`F_x = C_x\, s\, F_z` (per axle or per wheel)."""
+    return slip_stiffness * slip * normal_load
+
+
+def normal_load_from_slip(force: float, slip: float, slip_stiffness: float) -> float:
+    r"""Eq. (6) inverted, the 'measured' load: :math:`F_z = F_x / (C_x s)`."""
+    return force / (slip_stiffness * slip)

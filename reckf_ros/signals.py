@@ -1,0 +1,129 @@
+r"""Signal conditioning for the estimators (no ROS): differentiator, speed observer.
+
+Both are causal (they use only samples up to now) and take plain floats with
+their own timestamps, so they behave identically online and offline.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+
+
+class CausalSlope:
+    r"""Derivative of a sampled signal: least-squares slope over the last N samples.
+
+    .. math::
+        \dot y(t_k) \approx \frac{\sum_j (t_j - \bar t)(y_j - \bar y)}{\sum_j (t_j - \bar t)^2},
+        \quad j = k-N+1 \dots k
+
+    A causal first-order Savitzky-Golay filter that also handles uneven
+    sampling. Its delay is half the window ((N-1)/2 samples); its noise gain
+    is :math:`\sigma_y \sqrt{12 / (N (N^2-1))} / \Delta t` against
+    :math:`\sqrt 2\,\sigma_y/\Delta t` for the raw difference (N = 5: 3.2x less).
+    ``value`` is ``None`` until two samples are in.
+    """
+
+    def __init__(self, window: int = 5):
+        if int(window) < 2:
+            raise ValueError(f'window must be >= 2 samples, got {window}')
+        self.window = int(window)
+        self._t: deque = deque(maxlen=self.window)
+        self._y: deque = deque(maxlen=self.window)
+        self.value: float | None = None
+
+    def reset(self) -> None:
+        self._t.clear()
+        self._y.clear()
+        self.value = None
+
+    def add(self, t: float, y: float) -> float | None:
+        if self._t and not t > self._t[-1]:
+            return self.value          # duplicate or older stamp: ignore
+        self._t.append(t)
+        self._y.append(y)
+        n = len(self._t)
+        if n < 2:
+            return None
+        t0 = self._t[-1]
+        ts = [ti - t0 for ti in self._t]
+        tm = sum(ts) / n
+        ym = sum(self._y) / n
+        den = sum((ti - tm) ** 2 for ti in ts)
+        num = sum((ti - tm) * (yi - ym) for ti, yi in zip(ts, self._y))
+        self.value = num / den
+        return self.value
+
+
+class SpeedObserver:
+    r"""Ground speed from the velocity topic fused with the accelerometer.
+
+    A linear Kalman filter on :math:`x = [v, b]` (speed, accelerometer offset
+    including :math:`g\sin\theta` of a grade), driven by the specific force
+    :math:`a_x`:
+
+    .. math::
+        v_{k+1} = v_k + (a_x - b_k)\,\Delta t, \qquad b_{k+1} = b_k + w_b, \qquad
+        z = v + n_v
+
+    Process noise from the accelerometer noise :math:`\sigma_a` and the offset
+    drift :math:`\sigma_b`; measurement noise :math:`\sigma_v`. The slips of
+    Eq. (7) need the speed to a centimetre per second: fused, the speed's
+    error is several times smaller than the raw topic's.
+    """
+
+    def __init__(self, speed_noise: float, accel_noise: float = 0.15,
+                 bias_drift: float = 0.01):
+        self.speed_noise = speed_noise
+        self.accel_noise = accel_noise
+        self.bias_drift = bias_drift
+        self.reset()
+
+    def reset(self) -> None:
+        self.v: float | None = None
+        self.b = 0.0
+        self.P = [[0.0, 0.0], [0.0, 0.0]]
+        self._t: float | None = None
+        self._a_x = 0.0
+
+    @property
+    def speed_stddev(self) -> float:
+        return math.sqrt(max(self.P[0][0], 0.0)) if self.v is not None else math.inf
+
+    def propagate(self, t: float, a_x: float) -> None:
+        """Advance to ``t`` with the specific force ``a_x`` held since the last step."""
+        self._a_x = a_x
+        if self.v is None:
+            self._t = t
+            return
+        dt = t - self._t if self._t is not None else 0.0
+        self._t = t
+        if not dt > 0.0:
+            return
+        self.v += (a_x - self.b) * dt
+        (p00, p01), (p10, p11) = self.P
+        # F = [[1, -dt], [0, 1]]; Q = diag((sigma_a dt)^2, sigma_b^2 dt)
+        n00 = p00 - dt * (p10 + p01) + dt * dt * p11 + (self.accel_noise * dt) ** 2
+        n01 = p01 - dt * p11
+        n11 = p11 + self.bias_drift ** 2 * dt
+        self.P = [[n00, n01], [n01, n11]]
+
+    def correct(self, t: float, v: float) -> None:
+        """Fuse a ground-speed measurement stamped ``t``.
+
+        The observer sits at the last IMU stamp; the measurement is compared
+        with the speed extrapolated to its own stamp, so a few milliseconds
+        between the two topics do not show up as a speed error.
+        """
+        if self.v is None:
+            self.v, self.b, self._t = v, 0.0, t
+            self.P = [[self.speed_noise ** 2, 0.0], [0.0, 0.05 ** 2]]
+            return
+        (p00, p01), (_, p11) = self.P
+        s = p00 + self.speed_noise ** 2
+        k0, k1 = p00 / s, p01 / s
+        lead = t - self._t if self._t is not None else 0.0
+        y = v - (self.v + (self._a_x - self.b) * lead)
+        self.v += k0 * y
+        self.b += k1 * y
+        self.P = [[(1 - k0) * p00, (1 - k0) * p01],
+                  [(1 - k0) * p01, p11 - k1 * p01]]
