@@ -42,7 +42,8 @@ class TextbookKF:
 
 def _spd(rng, n, lo=0.05, hi=5.0):
     q, _ = np.linalg.qr(rng.standard_normal((n, n)))
-    return (q * rng.uniform(lo, hi, n)) @ q.T
+    M = (q * rng.uniform(lo, hi, n)) @ q.T
+    return 0.5 * (M + M.T)                            # exactly symmetric
 
 
 def make_model(n, m, seed, nu=2):

@@ -64,7 +64,8 @@ RULE_IDS = [r[0] for r in RULES]
 def _spd(rng, n, cond=50.0):
     q, _ = np.linalg.qr(rng.standard_normal((n, n)))
     ev = np.geomspace(1.0, cond, n) * rng.uniform(0.3, 3.0)
-    return (q * ev) @ q.T
+    M = (q * ev) @ q.T
+    return 0.5 * (M + M.T)
 
 
 # --------------------------------------------------------------------------

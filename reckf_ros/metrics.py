@@ -1,0 +1,97 @@
+"""The evaluation metrics of the spec (no ROS): RMSE, final error, settle time.
+
+Definitions (``/work/shared/spec/interface.md``, 'evaluate --json'):
+
+- RMSE over every estimate, from the first to the end of the bag, against the
+  ground truth in force at that time (transient included);
+- final error: last estimate minus truth, signed;
+- settle time: seconds from the bag's first message until the error stays
+  within 2 % of the truth (mass) or 0.05 m (a) to the end; ``None`` if it
+  never does. The settle instant is the stamp of the first estimate of the
+  final run of estimates inside the tolerance (inclusive bound); an
+  estimator inside from its first estimate on settles at that estimate's
+  time, 0 when it is the bag's first message.
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+
+MASS_REL_TOLERANCE = 0.02       # settle band for the mass: 2 % of the truth
+A_ABS_TOLERANCE = 0.05          # settle band for a: 0.05 m
+
+#: the JSON keys per algorithm, in the spec's order
+KEYS = ('mass_rmse_kg', 'mass_final_error_kg', 'mass_settle_time_s',
+        'front_axle_distance_rmse_m', 'front_axle_distance_final_error_m',
+        'front_axle_distance_settle_time_s')
+
+
+def _pair(estimate, truth):
+    e = np.asarray(estimate, dtype=float).reshape(-1)
+    g = np.asarray(truth, dtype=float).reshape(-1)
+    if e.shape != g.shape:
+        raise ValueError(f'estimate {e.shape} and truth {g.shape} differ in length')
+    return e, g
+
+
+def rmse(estimate, truth) -> Optional[float]:
+    r""":math:`\sqrt{\frac1N \sum_k (\hat x_k - x_k)^2}`; ``None`` without estimates."""
+    e, g = _pair(estimate, truth)
+    if e.size == 0:
+        return None
+    return float(math.sqrt(np.mean((e - g) ** 2)))
+
+
+def final_error(estimate, truth) -> Optional[float]:
+    """Last estimate minus truth (signed); ``None`` without estimates."""
+    e, g = _pair(estimate, truth)
+    if e.size == 0:
+        return None
+    return float(e[-1] - g[-1])
+
+
+def settle_time(t, estimate, truth, t0: float, *, abs_tol: Optional[float] = None,
+                rel_tol: Optional[float] = None) -> Optional[float]:
+    """Seconds from ``t0`` (the bag's first message) until the error stays in band.
+
+    The band is ``abs_tol`` (absolute) or ``rel_tol * |truth|`` (relative),
+    inclusive. Returns the time of the first estimate after the last one
+    outside the band, minus ``t0`` (never negative); ``None`` when the last
+    estimate is outside (or there is none).
+    """
+    if (abs_tol is None) == (rel_tol is None):
+        raise ValueError('give exactly one of abs_tol, rel_tol')
+    e, g = _pair(estimate, truth)
+    t = np.asarray(t, dtype=float).reshape(-1)
+    if t.shape != e.shape:
+        raise ValueError(f'{t.size} times for {e.size} estimates')
+    if e.size == 0:
+        return None
+    band = abs_tol if abs_tol is not None else rel_tol * np.abs(g)
+    outside = ~(np.abs(e - g) <= band)      # NaN counts as outside
+    if outside[-1]:
+        return None
+    idx = np.flatnonzero(outside)
+    first_in = 0 if idx.size == 0 else int(idx[-1]) + 1
+    return max(0.0, float(t[first_in] - t0))
+
+
+def summarize(result) -> dict:
+    """The spec's six metrics of one :class:`~reckf_ros.replay.ReplayResult`."""
+    from .replay import TRUTH_A, TRUTH_MASS
+    m, c = result.mass, result.cg
+    m_true = result.truth_at(TRUTH_MASS, m.t)
+    a_true = result.truth_at(TRUTH_A, c.t)
+    t0 = result.t0 if result.t0 is not None else 0.0
+    return {
+        'mass_rmse_kg': rmse(m.value, m_true),
+        'mass_final_error_kg': final_error(m.value, m_true),
+        'mass_settle_time_s': settle_time(m.t, m.value, m_true, t0,
+                                          rel_tol=MASS_REL_TOLERANCE),
+        'front_axle_distance_rmse_m': rmse(c.value, a_true),
+        'front_axle_distance_final_error_m': final_error(c.value, a_true),
+        'front_axle_distance_settle_time_s': settle_time(c.t, c.value, a_true, t0,
+                                                         abs_tol=A_ABS_TOLERANCE),
+    }

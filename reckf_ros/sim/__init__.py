@@ -1,0 +1,28 @@
+"""Pure-Python (numpy) straight-line simulator of a four-wheel in-wheel-motor EV.
+
+No ROS imports. ``vehicle`` (dynamics, integrator), ``tyre`` (slip, Pacejka),
+``sensors`` (noisy sampling onto the bag topics), ``scenarios`` (the named
+runs). :func:`run` simulates a scenario and samples its sensors.
+"""
+from __future__ import annotations
+
+from reckf_ros.sim.scenarios import DEFAULT_SEED, SCENARIOS, Scenario, get
+from reckf_ros.sim.sensors import SensorConfig, sample
+from reckf_ros.sim.vehicle import (Manoeuvre, Powertrain, Truth, VehicleParams,
+                                   simulate)
+
+__all__ = ['DEFAULT_SEED', 'SCENARIOS', 'Scenario', 'get', 'SensorConfig', 'sample',
+           'Manoeuvre', 'Powertrain', 'Truth', 'VehicleParams', 'simulate', 'run']
+
+
+def run(scenario: Scenario | str, seed: int = DEFAULT_SEED, duration: float | None = None,
+        substeps: int = 2):
+    """(truth, samples) of one scenario: integrate, then sample the sensors."""
+    if isinstance(scenario, str):
+        scenario = get(scenario)
+    truth = simulate(scenario.vehicle, scenario.powertrain, scenario.manoeuvre,
+                     v0=scenario.v0,
+                     duration=scenario.duration if duration is None else duration,
+                     grade=scenario.grade, stop_speed=scenario.stop_speed,
+                     substeps=substeps)
+    return truth, sample(truth, scenario.sensors, seed)
