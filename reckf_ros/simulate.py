@@ -55,7 +55,7 @@ def params_header(scenario: Scenario, seed: int) -> str:
 
 def generate(scenario: Scenario | str, out, seed: int = DEFAULT_SEED,
              storage: str = 'sqlite3', duration: float | None = None,
-             substeps: int = 2):
+             substeps: int = 1):
     """Simulate ``scenario`` and write the bag directory ``out`` (must not exist).
 
     Returns (truth, samples).

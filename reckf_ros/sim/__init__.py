@@ -16,7 +16,7 @@ __all__ = ['DEFAULT_SEED', 'SCENARIOS', 'Scenario', 'get', 'SensorConfig', 'samp
 
 
 def run(scenario: Scenario | str, seed: int = DEFAULT_SEED, duration: float | None = None,
-        substeps: int = 2):
+        substeps: int = 1):
     """(truth, samples) of one scenario: integrate, then sample the sensors."""
     if isinstance(scenario, str):
         scenario = get(scenario)
