@@ -71,7 +71,8 @@ class MessageFeeder:
         raise err
 
     def wheel_torque(self, msg) -> bool:
-        if not msg.effort:
+        # len(), not truth: rosbags gives numpy arrays, whose truth is ambiguous
+        if len(msg.effort) == 0:
             return False     # a joint_states message without efforts: not for us
         try:
             values = joint_values(msg, self.joints, 'effort')
@@ -80,7 +81,7 @@ class MessageFeeder:
         return self.estimator.add_wheel_torque(stamp_seconds(msg.header.stamp), values)
 
     def wheel_speed(self, msg) -> bool:
-        if not msg.velocity:
+        if len(msg.velocity) == 0:
             return False
         try:
             values = joint_values(msg, self.joints, 'velocity')

@@ -456,6 +456,15 @@ class CGEstimator(_Estimator):
     def _needed_inputs(self):
         return ('wheel_torque', 'wheel_speed', 'velocity')
 
+    def _omega_at(self, t: float) -> np.ndarray:
+        """Wheel speeds carried from their stamp to the IMU stamp ``t`` with dw/dt.
+
+        A slip compares wheel speed with ground speed; both must be taken at
+        the same instant. 7 ms between the two at 4 m/s^2 is 2.8 cm/s, a
+        slip error of 0.002 at 15 m/s, a sixth of a braking slip.
+        """
+        return self._omega + self._wheel_accel() * (t - self._stamps['wheel_speed'])
+
     def add_mass(self, t: float, m: float) -> bool:
         """The mass estimate, kg (from mass_node); zero, negative or non-finite is refused."""
         if not (math.isfinite(m) and m > 0.0):
@@ -501,8 +510,9 @@ class CGEstimator(_Estimator):
             return self._emit(t, False, 'low_speed')
         R = p['wheel_radius']
         front, rear = forces[:2].sum(), forces[2:].sum()
-        s_f = models.slip_ratio(float(self._omega[:2].mean()), v, R, p['min_speed'])
-        s_r = models.slip_ratio(float(self._omega[2:].mean()), v, R, p['min_speed'])
+        omega = self._omega_at(t)
+        s_f = models.slip_ratio(float(omega[:2].mean()), v, R, p['min_speed'])
+        s_r = models.slip_ratio(float(omega[2:].mean()), v, R, p['min_speed'])
         for force, slip in ((front, s_f), (rear, s_r)):
             if not abs(slip) >= p['min_slip']:
                 return self._emit(t, False, 'small_slip', slip_front=s_f, slip_rear=s_r)
@@ -513,8 +523,9 @@ class CGEstimator(_Estimator):
                 return self._emit(t, False, 'small_axle_force')
             if force * slip <= 0.0:
                 return self._emit(t, False, 'slip_force_sign_mismatch')
-        load_f = models.normal_load_from_slip(front, s_f, p['slip_stiffness_front'])
-        load_r = models.normal_load_from_slip(rear, s_r, p['slip_stiffness_rear'])
+        f_roll = p['rolling_resistance']
+        load_f = models.normal_load_from_slip(front, s_f, p['slip_stiffness_front'], f_roll)
+        load_r = models.normal_load_from_slip(rear, s_r, p['slip_stiffness_rear'], f_roll)
         slip_sd = self.speed.speed_stddev / v
         self.filter.R = self._R(((load_f * slip_sd / s_f) ** 2, (load_r * slip_sd / s_r) ** 2))
         ok = self._safe_update([load_f, load_r], [self.mass, a_x])

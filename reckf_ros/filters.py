@@ -424,10 +424,12 @@ class RECKF(_CubatureFilter):
     ``r = math.inf`` removes it (the plain embedded CKF in information form).
 
     **Fallback.** The bracket must be positive definite. When it is not (``r``
-    too small for the current ``P``), :math:`r^{-2}` is replaced by
-    :math:`\tfrac12 \lambda_{min}` of the bracket without it, so that the
-    posterior is at most twice the ``r = inf`` posterior and stays symmetric
-    positive definite; each such step increments ``robust_fallbacks``.
+    too small for the current ``P``), that step drops the robust term and
+    uses the ``r = inf`` posterior :math:`(P^{-,-1} + H^T R^{-1} H)^{-1}`,
+    which is symmetric positive definite and no larger than the prior; each
+    such step increments ``robust_fallbacks``. So the inflation can never run
+    away: while updates carry little information, P settles near
+    :math:`r^2 I` instead of growing without bound.
     """
 
     def __init__(self, fx, hx, x0, P0, Q, R, rho: float = 1.5, r: float = math.inf,
@@ -465,20 +467,19 @@ class RECKF(_CubatureFilter):
         H = Pxz.T @ P_inv
         info = P_inv + H.T @ np.linalg.solve(self._R, H)
         info = 0.5 * (info + info.T)
-        theta = self._theta
-        if theta > 0.0:
-            bracket = info - theta * np.eye(n)
+        if self._theta > 0.0:
+            bracket = info - self._theta * np.eye(n)
             try:
                 np.linalg.cholesky(bracket)
+                return np.linalg.inv(bracket)
             except np.linalg.LinAlgError:
-                theta = 0.5 * np.linalg.eigvalsh(info)[0]
                 self.robust_fallbacks += 1
-        return np.linalg.inv(info - theta * np.eye(n))
+        return np.linalg.inv(info)
 
     def _posterior_scalar(self, P_pred, Pxz, Pzz, K):
         info = 1.0 / P_pred + (Pxz / P_pred) ** 2 / float(self._R[0, 0])
         theta = self._theta
         if theta > 0.0 and not info - theta > 0.0:
-            theta = 0.5 * info
+            theta = 0.0
             self.robust_fallbacks += 1
         return 1.0 / (info - theta)

@@ -87,6 +87,17 @@ def linear_tyre_force(slip_stiffness: float, slip: float, normal_load: float) ->
     return slip_stiffness * slip * normal_load
 
 
-def normal_load_from_slip(force: float, slip: float, slip_stiffness: float) -> float:
-    r"""Eq. (6) inverted, the 'measured' load: :math:`F_z = F_x / (C_x s)`."""
-    return force / (slip_stiffness * slip)
+def normal_load_from_slip(force: float, slip: float, slip_stiffness: float,
+                          rolling_resistance: float = 0.0) -> float:
+    r"""Eq. (6) inverted, the 'measured' load, with the rolling resistance.
+
+    .. math:: F_z = \frac{F_x}{C_x s + f_{roll}}
+
+    :math:`F_x` from torque (Eq. 1-2) is the ground force of the slip model
+    *plus* the rolling resistance :math:`f_{roll} F_z`, the moment the rolling
+    tyre takes from the wheel (Eq. 3 counts it as :math:`m g f_{roll}`). Left
+    out, it makes the loads too large by :math:`f_{roll}/(C_x s)`: 7-9 % at the
+    slips of a moderate acceleration. ``rolling_resistance=0`` is the paper's
+    plain :math:`F_x / (C_x s)`.
+    """
+    return force / (slip_stiffness * slip + rolling_resistance)

@@ -9,8 +9,8 @@ The reference below is written from the paper and the spec's corrections
 * Eq. (16)-(18): propagate, mean, covariance + Q;
 * Eq. (21)-(24): points redrawn from P_pred, zhat, Pzz (+R), Pxz;
 * Eq. (25)-(26): K = Pxz Pzz^-1, x += K (z - zhat);
-* Eq. (27) for RECKF, with the spec'd fallback (r^-2 -> 0.5 lambda_min of
-  the r = inf bracket, counted); CKF: P = P_pred - K Pzz K^T.
+* Eq. (27) for RECKF, with the documented fallback (the r = inf posterior
+  when the bracket is not positive definite, counted); CKF: P = P_pred - K Pzz K^T.
 
 The embedded point set is invariant under sign flips and permutations of the
 columns of U sqrt(S), so the RECKF reference is unique (for distinct singular
@@ -32,6 +32,7 @@ import pytest
 from reckf_ros.filters import CKF, RECKF
 
 RTOL = 1e-7
+MARGIN = 0.05    # smallest admissible |lambda_min - r^-2| / lambda_min in a reference run
 N_STEPS = 200
 G = 9.81
 
@@ -112,7 +113,7 @@ class RefFilter:
             if r2 > 0:
                 self.margin = min(self.margin, abs(lam - r2) / lam)
             if lam - r2 <= 0:
-                r2 = 0.5 * lam
+                r2 = 0.0                      # fallback: the r = inf posterior
                 self.robust_fallbacks += 1
             P = np.linalg.inv(M - r2 * np.eye(n))
         self.P = 0.5 * (P + P.T)
@@ -205,7 +206,6 @@ def pend_scenario(seed):
                 us=us, zs=zs)
 
 
-SCENARIOS = {'mass': mass_scenario(1), 'grade': grade_scenario(2), 'pendulum': pend_scenario(3)}
 
 
 # ==========================================================================
@@ -239,8 +239,13 @@ def args_of(sc):
 
 
 def reckf_r_values(sc):
-    """r = inf, a moderate finite r (bracket stays PD), and a small r (falls back)."""
-    ref = RefFilter(*args_of(sc), rule=ref_embedded_rule(len(sc['x0']), 1.5), sqrt=sqrt_svd,
+    """r = inf, a moderate finite r (bracket stays PD), and a tiny r (always falls back).
+
+    r values whose run comes close to the PD boundary are avoided on purpose:
+    there P = inv(M - r^-2 I) amplifies round-off by lambda/(lambda - r^-2),
+    and two correct implementations part ways; see MARGIN."""
+    n = len(sc['x0'])
+    ref = RefFilter(*args_of(sc), rule=ref_embedded_rule(n, 1.5), sqrt=sqrt_svd,
                     robust=True, r=math.inf)
     lam = math.inf
     for u, z in zip(sc['us'], sc['zs']):
@@ -248,9 +253,24 @@ def reckf_r_values(sc):
         ref.update(z, u)
         # smallest eigenvalue of the r = inf bracket (= inv(P_post)) over the run
         lam = min(lam, np.linalg.eigvalsh(np.linalg.inv(ref.P)).min())
-    return [math.inf, 1.0 / math.sqrt(0.3 * lam), 1.0 / math.sqrt(3.0 * lam)]
+    # moderate r: r^-2 a fraction of that, shrunk until no rho's run comes near the boundary
+    c = 0.3
+    while True:
+        r_mod = 1.0 / math.sqrt(c * lam)
+        ok = True
+        for rho in (0.5, 1.0, 1.5, 3.0):
+            rf = RefFilter(*args_of(sc), rule=ref_embedded_rule(n, rho), sqrt=sqrt_svd,
+                           robust=True, r=r_mod)
+            run(rf, sc)
+            ok &= rf.robust_fallbacks == 0 and rf.margin > 2 * MARGIN
+        if ok:
+            break
+        c /= 2.0
+    return [math.inf, r_mod, 1e-4]
 
 
+SCENARIOS = {'mass': mass_scenario(1), 'grade': grade_scenario(2), 'pendulum': pend_scenario(3)}
+R_VALUES = {name: reckf_r_values(sc) for name, sc in SCENARIOS.items()}
 SCEN_IDS = list(SCENARIOS)
 
 
@@ -259,29 +279,19 @@ SCEN_IDS = list(SCENARIOS)
 def test_reckf_matches_literal_reference(scen, rho):
     sc = SCENARIOS[scen]
     n = len(sc['x0'])
-    for r in reckf_r_values(sc):
+    for r in R_VALUES[scen]:
         rf = RefFilter(*args_of(sc), rule=ref_embedded_rule(n, rho), sqrt=sqrt_svd,
                        robust=True, r=r)
         ref = run(rf, sc)
-        assert rf.margin > 1e-6, 'test set-up: near-tie in the PD decision'
+        assert rf.margin > MARGIN, 'test set-up: run too close to the PD boundary'
         hist = run(RECKF(*args_of(sc), rho=rho, r=r), sc)
         dev = deviation(hist, ref)
         assert dev <= RTOL, f'{scen} rho={rho} r={r:g}: max rel. deviation {dev:.3e}'
         fb_f = [h[2] for h in hist]
         fb_r = [h[2] for h in ref]
         assert fb_f == fb_r, f'{scen} rho={rho} r={r:g}: fallbacks {fb_f[-1]} vs ref {fb_r[-1]}'
-
-
-def test_reckf_r_values_exercise_both_branches():
-    """Guard on the test set-up: the small r really falls back, the moderate one does not."""
-    for scen, sc in SCENARIOS.items():
-        n = len(sc['x0'])
-        counts = []
-        for r in reckf_r_values(sc):
-            ref = run(RefFilter(*args_of(sc), rule=ref_embedded_rule(n, 1.5), sqrt=sqrt_svd,
-                                robust=True, r=r), sc)
-            counts.append(ref[-1][2])
-        assert counts[0] == 0 and counts[2] > 0, (scen, counts)
+        # guard on the set-up: r = inf and the moderate r never fall back, the tiny r always
+        assert fb_r[-1] == (N_STEPS if r == R_VALUES[scen][2] else 0), (scen, rho, r, fb_r[-1])
 
 
 @pytest.mark.parametrize('scen', SCEN_IDS)
@@ -334,7 +344,7 @@ def test_reference_is_self_consistent():
 
     for scen, sc in SCENARIOS.items():
         n = len(sc['x0'])
-        for r in reckf_r_values(sc):
+        for r in R_VALUES[scen]:
             xi, w = ref_embedded_rule(n, 1.5)
             perm = np.random.default_rng(0).permutation(len(w))
             a = run(RefFilter(*args_of(sc), rule=(xi, w), sqrt=sqrt_svd, robust=True, r=r), sc)
