@@ -62,7 +62,7 @@ class _Estimator:
         self._reset_unreported = False
         self._stamps: dict[str, float] = {}
         self._last_imu_t: Optional[float] = None
-        self._slopes = [CausalSlope(self.params['wheel_accel_window']) for _ in range(4)]
+        self._slope = CausalSlope(self.params['wheel_accel_window'], size=4)
         self._torque: Optional[np.ndarray] = None
         self._omega: Optional[np.ndarray] = None
         self._init_filter(*self._initial_state())
@@ -150,7 +150,7 @@ class _Estimator:
                 self.filter.r = new[self._robust_key]
             self._q_dt = 0.0
         if new['wheel_accel_window'] != old['wheel_accel_window']:
-            self._slopes = [CausalSlope(new['wheel_accel_window']) for _ in range(4)]
+            self._slope = CausalSlope(new['wheel_accel_window'], size=4)
         self._on_params_changed(old)
 
     def _on_params_changed(self, old: Mapping[str, Any]) -> None:
@@ -186,19 +186,14 @@ class _Estimator:
             return False
         last = self._stamps.get('wheel_speed')
         if last is not None and (t < last or t - last > self.params['max_time_jump']):
-            for s in self._slopes:
-                s.reset()
+            self._slope.reset()
         self._omega = a
         self._stamps['wheel_speed'] = t
-        for slope, w in zip(self._slopes, a):
-            slope.add(t, float(w))
+        self._slope.add(t, a)
         return True
 
     def _wheel_accel(self) -> Optional[np.ndarray]:
-        values = [s.value for s in self._slopes]
-        if any(v is None for v in values):
-            return None
-        return np.array(values)
+        return self._slope.value
 
     def _tyre_forces(self) -> Optional[np.ndarray]:
         accel = self._wheel_accel()
@@ -243,8 +238,7 @@ class _Estimator:
         return dt
 
     def _restart_time(self, keep_imu: bool = False) -> None:
-        for s in self._slopes:
-            s.reset()
+        self._slope.reset()
         self._stamps.clear()
         self._torque = self._omega = None
         if not keep_imu:
@@ -279,7 +273,7 @@ class _Estimator:
             'algorithm': self.algorithm,
             'resets': str(self.resets),
             'time_resets': str(self.time_resets),
-            'robust_fallbacks': str(getattr(self.filter, 'robust_fallbacks', 0)),
+            'robust_fallbacks': str(self.filter.robust_fallbacks),
         }
         for reason, count in sorted(self.rejected.items()):
             values[f'rejected.{reason}'] = str(count)

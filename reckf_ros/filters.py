@@ -143,12 +143,23 @@ def _matrix(name: str, M, n: int, definite: bool) -> np.ndarray:
     if np.max(np.abs(a - a.T)) > 1e-9 * scale:
         raise ValueError(f'{name} must be symmetric')
     a = 0.5 * (a + a.T)
-    eig_min = np.linalg.eigvalsh(a)[0]
+    eig_min = _smallest_eigenvalue(a)
     if definite and not eig_min > 0.0:
         raise ValueError(f'{name} must be positive definite (smallest eigenvalue {eig_min:g})')
     if not definite and eig_min < -1e-12 * scale:
         raise ValueError(f'{name} must be positive semi-definite (smallest eigenvalue {eig_min:g})')
     return a
+
+
+def _smallest_eigenvalue(a: np.ndarray) -> float:
+    """Of a symmetric matrix; closed form for 1x1 and 2x2 (the hot path)."""
+    if a.shape[0] == 1:
+        return float(a[0, 0])
+    if a.shape[0] == 2:
+        half_trace = 0.5 * float(a[0, 0] + a[1, 1])
+        det = float(a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0])
+        return half_trace - math.sqrt(max(half_trace * half_trace - det, 0.0))
+    return float(np.linalg.eigvalsh(a)[0])
 
 
 def _inputs(u):
@@ -194,7 +205,9 @@ class _CubatureFilter:
         self.y = np.zeros(m)           # last innovation z - zhat
         self.S = self._R.copy()        # last innovation covariance P_zz
         self.K = np.zeros((n, m))      # last gain W
-        self._scalar = (n == 1 and m == 1)
+        self.robust_fallbacks = 0      # RECKF: steps where Eq. (27) fell back (CKF: 0)
+        # n = 1: the same equations on Python floats and length-m vectors
+        self._scalar = n == 1
         self._xi1 = [float(v) for v in self._xi[:, 0]] if n == 1 else None
         self._w1 = [float(v) for v in self._w] if n == 1 else None
 
@@ -241,7 +254,8 @@ class _CubatureFilter:
     def _posterior(self, P_pred, Pxz, Pzz, K) -> np.ndarray:
         raise NotImplementedError
 
-    def _posterior_scalar(self, P_pred: float, Pxz: float, Pzz: float, K: float) -> float:
+    def _posterior_scalar(self, P_pred: float, Pxz, Pzz, K) -> float:
+        """n = 1 posterior variance; Pxz, K are floats (m = 1) or (m,) arrays."""
         raise NotImplementedError
 
     # -- helpers
@@ -253,7 +267,7 @@ class _CubatureFilter:
         out = np.empty((X.shape[0], dim))
         for i, xi in enumerate(X):
             yi = np.asarray(func(xi, u), dtype=float)
-            if yi.shape != (dim,) and not (dim == 1 and yi.size == 1):
+            if yi.shape != (dim,):
                 raise ValueError(f'{name} must return shape ({dim},), got {yi.shape}')
             out[i] = yi.reshape(dim)
         if not np.all(np.isfinite(out)):
@@ -301,8 +315,22 @@ class _CubatureFilter:
         """
         z = _vector('z', z, self.m)
         u = _inputs(u)
-        if self._scalar:
-            return self._update_scalar(float(z[0]), u)
+        counted = self.robust_fallbacks
+        try:
+            if not self._scalar:
+                self._update_n(z, u)
+            elif self.m == 1:
+                self._update_scalar(float(z[0]), u)
+            else:
+                self._update_n1(z, u)
+        except np.linalg.LinAlgError as err:
+            self.robust_fallbacks = counted
+            raise ValueError(f'update failed ({err}); state kept') from None
+        except ValueError:
+            self.robust_fallbacks = counted
+            raise
+
+    def _update_n(self, z: np.ndarray, u) -> None:
         x, P = self._x, self._P
         X = self._spread(x, P)
         Z = self._propagate(self.hx, 'hx', X, u, self.m)
@@ -330,9 +358,9 @@ class _CubatureFilter:
         vals = []
         for xi in self._xi1:
             v = np.asarray(fx(arr([x + s * xi]), u), dtype=float)
-            if v.size != 1:
+            if v.shape != (1,):
                 raise ValueError(f'fx must return shape (1,), got {v.shape}')
-            vals.append(float(v.reshape(-1)[0]))
+            vals.append(float(v[0]))
         w = self._w1
         xm = math.fsum(wi * vi for wi, vi in zip(w, vals))
         P = math.fsum(wi * (vi - xm) ** 2 for wi, vi in zip(w, vals)) + float(self._Q[0, 0])
@@ -350,10 +378,10 @@ class _CubatureFilter:
         for xi in self._xi1:
             p = x + s * xi
             v = np.asarray(hx(arr([p]), u), dtype=float)
-            if v.size != 1:
+            if v.shape != (1,):
                 raise ValueError(f'hx must return shape (1,), got {v.shape}')
             pts.append(p)
-            vals.append(float(v.reshape(-1)[0]))
+            vals.append(float(v[0]))
         w = self._w1
         zhat = math.fsum(wi * vi for wi, vi in zip(w, vals))
         Pzz = math.fsum(wi * (vi - zhat) ** 2 for wi, vi in zip(w, vals)) + float(self._R[0, 0])
@@ -367,6 +395,27 @@ class _CubatureFilter:
         self._x = arr([x_new])
         self._P = arr([[P_new]])
         self.y, self.S, self.K = arr([y]), arr([[Pzz]]), arr([[K]])
+
+    def _update_n1(self, z: np.ndarray, u) -> None:
+        x = float(self._x[0])
+        P = float(self._P[0, 0])
+        s = self._scalar_sqrt(P)
+        dx = self._xi[:, 0] * s
+        Z = self._propagate(self.hx, 'hx', (dx + x).reshape(-1, 1), u, self.m)
+        w = self._w
+        zhat = w @ Z
+        dz = Z - zhat
+        Pzz = (dz.T * w) @ dz + self._R
+        Pxz = (w * dx) @ dz                          # (m,)
+        K = np.linalg.solve(Pzz, Pxz)                # (m,): Pzz is symmetric
+        y = z - zhat
+        x_new = x + float(K @ y)
+        P_new = self._posterior_scalar(P, Pxz, Pzz, K)
+        if not (math.isfinite(x_new) and math.isfinite(P_new) and P_new > 0.0):
+            raise ValueError('update produced a non-finite state; state kept')
+        self._x = np.array([x_new])
+        self._P = np.array([[P_new]])
+        self.y, self.S, self.K = y, Pzz, K.reshape(1, -1)
 
     @staticmethod
     def _scalar_sqrt(P: float) -> float:
@@ -399,7 +448,8 @@ class CKF(_CubatureFilter):
         return P_pred - K @ Pzz @ K.T
 
     def _posterior_scalar(self, P_pred, Pxz, Pzz, K):
-        return P_pred - K * Pzz * K
+        # K Pzz K^T = K Pxz^T since K = Pxz Pzz^-1
+        return P_pred - (K * Pxz if self.m == 1 else float(K @ Pxz))
 
 
 def _svd_sqrt(P: np.ndarray) -> np.ndarray:
@@ -436,7 +486,6 @@ class RECKF(_CubatureFilter):
                  points: Optional[PointRule] = None):
         self._rule_rho = rho
         self.r = r                      # validated by the property setter
-        self.robust_fallbacks = 0
         super().__init__(fx, hx, x0, P0, Q, R, points)
         self.rho = getattr(self.points, 'rho', None)
 
@@ -477,7 +526,11 @@ class RECKF(_CubatureFilter):
         return np.linalg.inv(info)
 
     def _posterior_scalar(self, P_pred, Pxz, Pzz, K):
-        info = 1.0 / P_pred + (Pxz / P_pred) ** 2 / float(self._R[0, 0])
+        H = Pxz / P_pred                             # statistically linearised h
+        if self.m == 1:
+            info = 1.0 / P_pred + H * H / float(self._R[0, 0])
+        else:
+            info = 1.0 / P_pred + float(H @ np.linalg.solve(self._R, H))
         theta = self._theta
         if theta > 0.0 and not info - theta > 0.0:
             theta = 0.0

@@ -6,7 +6,8 @@ their own timestamps, so they behave identically online and offline.
 from __future__ import annotations
 
 import math
-from collections import deque
+
+import numpy as np
 
 
 class CausalSlope:
@@ -20,37 +21,40 @@ class CausalSlope:
     sampling. Its delay is half the window ((N-1)/2 samples); its noise gain
     is :math:`\sigma_y \sqrt{12 / (N (N^2-1))} / \Delta t` against
     :math:`\sqrt 2\,\sigma_y/\Delta t` for the raw difference (N = 5: 3.2x less).
-    ``value`` is ``None`` until two samples are in.
+    ``y`` may be a vector (the four wheels at once); ``value`` is ``None``
+    until two samples are in.
     """
 
-    def __init__(self, window: int = 5):
+    def __init__(self, window: int = 5, size: int = 1):
         if int(window) < 2:
             raise ValueError(f'window must be >= 2 samples, got {window}')
         self.window = int(window)
-        self._t: deque = deque(maxlen=self.window)
-        self._y: deque = deque(maxlen=self.window)
-        self.value: float | None = None
+        self._t = np.zeros(self.window)
+        self._y = np.zeros((self.window, size))
+        self.reset()
 
     def reset(self) -> None:
-        self._t.clear()
-        self._y.clear()
+        self._count = 0
+        self._last_t: float | None = None
         self.value = None
 
-    def add(self, t: float, y: float) -> float | None:
-        if self._t and not t > self._t[-1]:
+    def add(self, t: float, y) -> np.ndarray | None:
+        if self._last_t is not None and not t > self._last_t:
             return self.value          # duplicate or older stamp: ignore
-        self._t.append(t)
-        self._y.append(y)
-        n = len(self._t)
+        # shift the window by one (N is small; a roll is cheaper than bookkeeping)
+        self._t[:-1] = self._t[1:]
+        self._y[:-1] = self._y[1:]
+        self._t[-1] = t
+        self._y[-1] = y
+        self._last_t = t
+        self._count = min(self._count + 1, self.window)
+        n = self._count
         if n < 2:
             return None
-        t0 = self._t[-1]
-        ts = [ti - t0 for ti in self._t]
-        tm = sum(ts) / n
-        ym = sum(self._y) / n
-        den = sum((ti - tm) ** 2 for ti in ts)
-        num = sum((ti - tm) * (yi - ym) for ti, yi in zip(ts, self._y))
-        self.value = num / den
+        ts = self._t[-n:] - t          # relative times: no cancellation at large stamps
+        ys = self._y[-n:]
+        dt = ts - ts.mean()
+        self.value = (dt @ (ys - ys.mean(axis=0))) / (dt @ dt)
         return self.value
 
 

@@ -1,0 +1,60 @@
+"""Differentiator and speed observer against closed forms."""
+import numpy as np
+import pytest
+
+from reckf_ros.signals import CausalSlope, SpeedObserver
+
+
+def test_slope_is_exact_on_a_line_with_uneven_sampling():
+    d = CausalSlope(5, size=2)
+    for t in [1.0e9, 1.0e9 + 0.01, 1.0e9 + 0.013, 1.0e9 + 0.03, 1.0e9 + 0.041, 1.0e9 + 0.05]:
+        rel = t - 1.0e9
+        out = d.add(t, [3.0 * rel + 2.0, -0.5 * rel])
+    assert out == pytest.approx([3.0, -0.5], rel=1e-6)
+
+
+def test_slope_noise_gain_matches_the_formula():
+    rng = np.random.default_rng(3)
+    n, dt, sigma = 5, 0.01, 0.01
+    d = CausalSlope(n)
+    vals = [d.add(k * dt, rng.normal() * sigma) for k in range(20000)]
+    est = np.std([v[0] for v in vals[n:]])
+    expected = sigma * np.sqrt(12.0 / (n * (n * n - 1))) / dt
+    assert est == pytest.approx(expected, rel=0.05)
+
+
+def test_slope_ignores_repeated_or_older_stamps_and_resets():
+    d = CausalSlope(3)
+    assert d.add(0.0, 0.0) is None
+    d.add(0.1, 1.0)
+    first = d.value.copy()
+    d.add(0.1, 50.0)
+    d.add(0.05, 50.0)
+    assert d.value == pytest.approx(first)
+    d.reset()
+    assert d.value is None and d.add(1.0, 0.0) is None
+
+
+def test_refuses_a_window_below_two():
+    with pytest.raises(ValueError):
+        CausalSlope(1)
+
+
+def test_speed_observer_removes_accelerometer_offset_and_beats_raw_speed():
+    rng = np.random.default_rng(5)
+    obs = SpeedObserver(speed_noise=0.02, accel_noise=0.15)
+    v, acc, offset = 10.0, 1.0, 0.2
+    err, raw = [], []
+    for k in range(3000):
+        t = k * 0.01
+        obs.propagate(t, acc + offset + rng.normal() * 0.15)
+        if k % 2 == 0:
+            meas = v + rng.normal() * 0.02
+            obs.correct(t + 0.003, meas + acc * 0.003)
+            raw.append(meas - v)
+        if k > 1000:
+            err.append(obs.v - v)
+        v += acc * 0.01
+    assert obs.b == pytest.approx(offset, abs=0.03)
+    assert np.sqrt(np.mean(np.square(err))) < 0.4 * np.std(raw)   # about 0.007 vs 0.02 m/s
+    assert obs.speed_stddev < 0.02
