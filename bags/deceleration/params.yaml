@@ -97,12 +97,12 @@ cg_node:
     cg_process_noise: 0.002
     # noise of the slip-derived axle loads the CG filter assumes (R) [N]; default 400.0
     load_noise_stddev: 400.0
-    # gating: slip magnitude of both axles at least this; default 0.003
-    min_slip: 0.003
+    # gating: slip magnitude of both axles at least this; default 0.001
+    min_slip: 0.001
     # gating: slip magnitude beyond this leaves the linear tyre range; default 0.08
     max_slip: 0.08
-    # gating: no CG update below this ground speed [m/s]; default 1.0
-    min_speed: 1.0
+    # gating: no CG update below this ground speed [m/s]; default 0.5
+    min_speed: 0.5
     # gating: tyre force magnitude of both axles at least this [N]; default 300.0
     min_axle_force: 300.0
     # ground-speed sensor noise assumed by the speed observer [m/s]; default 0.03
