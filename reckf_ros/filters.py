@@ -34,6 +34,10 @@ import numpy as np
 
 __all__ = ['PointRule', 'SphericalRadialRule', 'EmbeddedRule', 'CKF', 'RECKF']
 
+#: RECKF applies the robust term of Eq. (27) only while r^-2 <= ROBUST_MARGIN *
+#: lambda_min(P^-1 + H^T R^-1 H): one step inflates P at most 1/(1 - margin) = 2x
+ROBUST_MARGIN = 0.5
+
 
 class PointRule:
     r"""A cubature rule for :math:`\int g(\xi)\,N(\xi; 0, I)\,d\xi \approx \sum_i w_i g(\xi_i)`.
@@ -473,13 +477,16 @@ class RECKF(_CubatureFilter):
     update and :math:`-r^{-2} I` the H-infinity inflation with bound ``r``.
     ``r = math.inf`` removes it (the plain embedded CKF in information form).
 
-    **Fallback.** The bracket must be positive definite. When it is not (``r``
-    too small for the current ``P``), that step drops the robust term and
-    uses the ``r = inf`` posterior :math:`(P^{-,-1} + H^T R^{-1} H)^{-1}`,
-    which is symmetric positive definite and no larger than the prior; each
-    such step increments ``robust_fallbacks``. So the inflation can never run
-    away: while updates carry little information, P settles near
-    :math:`r^2 I` instead of growing without bound.
+    **Fallback.** The bracket must be positive definite, and close to
+    singular it inflates P without bound (P grows as
+    :math:`1/(\lambda_{min} - r^{-2})`). So the robust term is used only while
+    :math:`r^{-2} \le \tfrac12 \lambda_{min}(P^{-,-1} + H^T R^{-1} H)`: one
+    step then at most doubles the ``r = inf`` posterior. Otherwise that step
+    drops the term and takes the ``r = inf`` posterior
+    :math:`(P^{-,-1} + H^T R^{-1} H)^{-1}` (symmetric positive definite, no
+    larger than the prior) and increments ``robust_fallbacks``. In a
+    direction the measurements do not see, P therefore stays below about
+    :math:`r^2` instead of growing without bound.
     """
 
     def __init__(self, fx, hx, x0, P0, Q, R, rho: float = 1.5, r: float = math.inf,
@@ -517,12 +524,9 @@ class RECKF(_CubatureFilter):
         info = P_inv + H.T @ np.linalg.solve(self._R, H)
         info = 0.5 * (info + info.T)
         if self._theta > 0.0:
-            bracket = info - self._theta * np.eye(n)
-            try:
-                np.linalg.cholesky(bracket)
-                return np.linalg.inv(bracket)
-            except np.linalg.LinAlgError:
-                self.robust_fallbacks += 1
+            if self._theta <= ROBUST_MARGIN * _smallest_eigenvalue(info):
+                return np.linalg.inv(info - self._theta * np.eye(n))
+            self.robust_fallbacks += 1
         return np.linalg.inv(info)
 
     def _posterior_scalar(self, P_pred, Pxz, Pzz, K):
@@ -532,7 +536,7 @@ class RECKF(_CubatureFilter):
         else:
             info = 1.0 / P_pred + float(H @ np.linalg.solve(self._R, H))
         theta = self._theta
-        if theta > 0.0 and not info - theta > 0.0:
+        if theta > 0.0 and not theta <= ROBUST_MARGIN * info:
             theta = 0.0
             self.robust_fallbacks += 1
         return 1.0 / (info - theta)

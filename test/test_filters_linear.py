@@ -103,7 +103,7 @@ NM = list(itertools.product((1, 2, 3), (1, 2, 3)))
 
 @pytest.mark.parametrize('n,m', NM, ids=[f'n{n}m{m}' for n, m in NM])
 def test_equals_textbook_kalman_300_random_steps(n, m):
-    rng0, mod = make_model(n, m, seed=100 * n + m)
+    _, mod = make_model(n, m, seed=100 * n + m)
     fx, hx = model_functions(mod)
     for name, f in _filters(fx, hx, mod):
         rng = np.random.default_rng(7 + 10 * n + m)       # same sequence for every filter
@@ -221,3 +221,35 @@ def test_u_is_passed_through_and_defaults_to_none():
         f.update(np.array([0.5]), [3.0])
         kinds = {(k, None if v is None else tuple(v)) for k, v in seen}
         assert kinds == {('f', None), ('h', None), ('f', (1.0, 2.0)), ('h', (3.0,))}, kinds
+
+
+@pytest.mark.parametrize('n,m', [(1, 1), (2, 2), (3, 1)])
+def test_injected_point_rules(n, m):
+    """points= takes a rule object: the default rules injected explicitly give the
+    same run; any degree-3 rule (here the embedded one in the CKF) still equals
+    the Kalman filter on a linear model; a rule of the wrong dimension is refused."""
+    from reckf_ros.filters import EmbeddedRule, SphericalRadialRule
+    _, mod = make_model(n, m, seed=900 + 10 * n + m)
+    fx, hx = model_functions(mod)
+    args = (fx, hx, mod['x0'], mod['P0'], mod['Q'], mod['R'])
+    pairs = [(CKF(*args), CKF(*args, points=SphericalRadialRule(n))),
+             (RECKF(*args, rho=3.0), RECKF(*args, points=EmbeddedRule(n, 3.0)))]
+    ckf_emb = CKF(*args, points=EmbeddedRule(n, 1.5))
+    ref = TextbookKF(mod['A'], mod['B'], mod['H'], mod['D'], mod['x0'], mod['P0'],
+                     mod['Q'], mod['R'])
+    rng = np.random.default_rng(3)
+    for k in range(30):
+        u = rng.uniform(-1, 1, 2)
+        z = rng.standard_normal(m)
+        for f in [g for pair in pairs for g in pair] + [ckf_emb]:
+            f.predict(u)
+            f.update(z, u)
+        ref.predict(u)
+        ref.update(z, u)
+        for a, b in pairs:
+            np.testing.assert_allclose(a.x, b.x, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(a.P, b.P, rtol=1e-12, atol=1e-14)
+        assert_close_state(ckf_emb, ref, f'CKF with embedded points, step {k}')
+    for C in (CKF, RECKF):
+        with pytest.raises(ValueError):
+            C(*args, points=SphericalRadialRule(n + 1))

@@ -10,7 +10,8 @@ The reference below is written from the paper and the spec's corrections
 * Eq. (21)-(24): points redrawn from P_pred, zhat, Pzz (+R), Pxz;
 * Eq. (25)-(26): K = Pxz Pzz^-1, x += K (z - zhat);
 * Eq. (27) for RECKF, with the documented fallback (the r = inf posterior
-  when the bracket is not positive definite, counted); CKF: P = P_pred - K Pzz K^T.
+  when r^-2 > 0.5 lambda_min of the r = inf bracket, counted);
+  CKF: P = P_pred - K Pzz K^T.
 
 The embedded point set is invariant under sign flips and permutations of the
 columns of U sqrt(S), so the RECKF reference is unique (for distinct singular
@@ -19,7 +20,8 @@ filter must match the reference with one of the usual square roots
 (Cholesky, U sqrt(S), symmetric sqrtm) over the whole run.
 
 Models: (a) the paper's mass model x = [m], f = identity,
-h = (F - 0.5 rho_air C_D A v^2)/m - g f_roll; (b) x = [m (t), theta] (mass in
+h = (F - 0.5 rho_air C_D A v^2)/m - g f_roll, and the same with a second,
+linear measurement (n = 1, m = 2); (b) x = [m (t), theta] (mass in
 tonnes and road grade), f = identity, z = [a_x, g cos theta]; (c) a damped pendulum
 x = [theta, omega] with nonlinear f and h.
 """
@@ -82,14 +84,19 @@ class RefFilter:
 
     def _points(self, x, P):                 # Eq. (15)/(20), one point per row
         S = self.sqrt(P)
-        return np.array([S @ xi + x for xi in self.xi])
+        return x + self.xi @ S.T
+
+    @staticmethod
+    def _wcov(w, a, b):
+        """sum_i w_i a_i b_i^T (rows a_i, b_i)."""
+        return (a * w[:, None]).T @ b
 
     def predict(self, u=None):
         X = self._points(self.x, self.P)
         Xs = np.array([self.fx(Xi, u) for Xi in X])                 # Eq. (16)
-        x = sum(wi * Xi for wi, Xi in zip(self.w, Xs))               # Eq. (17)
+        x = self.w @ Xs                                              # Eq. (17)
         # Eq. (18), written in the (algebraically equal) centred form
-        P = sum(wi * np.outer(Xi - x, Xi - x) for wi, Xi in zip(self.w, Xs)) + self.Q
+        P = self._wcov(self.w, Xs - x, Xs - x) + self.Q
         self.x, self.P = x, 0.5 * (P + P.T)
 
     def update(self, z, u=None):
@@ -97,9 +104,9 @@ class RefFilter:
         n = x.size
         X = self._points(x, Pp)                                      # Eq. (20)
         Z = np.array([self.hx(Xi, u) for Xi in X])                   # Eq. (21)
-        zh = sum(wi * Zi for wi, Zi in zip(self.w, Z))               # Eq. (22)
-        Pzz = sum(wi * np.outer(Zi - zh, Zi - zh) for wi, Zi in zip(self.w, Z)) + self.R
-        Pxz = sum(wi * np.outer(Xi - x, Zi - zh) for wi, Xi, Zi in zip(self.w, X, Z))
+        zh = self.w @ Z                                              # Eq. (22)
+        Pzz = self._wcov(self.w, Z - zh, Z - zh) + self.R            # Eq. (23)
+        Pxz = self._wcov(self.w, X - x, Z - zh)                      # Eq. (24)
         K = Pxz @ np.linalg.inv(Pzz)                                 # Eq. (25)
         self.x = x + K @ (np.asarray(z, dtype=float) - zh)           # Eq. (26)
         if not self.robust:
@@ -111,8 +118,8 @@ class RefFilter:
             r2 = 0.0 if math.isinf(self.r) else self.r ** -2
             lam = np.linalg.eigvalsh(M).min()
             if r2 > 0:
-                self.margin = min(self.margin, abs(lam - r2) / lam)
-            if lam - r2 <= 0:
+                self.margin = min(self.margin, abs(0.5 * lam - r2) / lam)
+            if r2 > 0.5 * lam:
                 r2 = 0.0                      # fallback: the r = inf posterior
                 self.robust_fallbacks += 1
             P = np.linalg.inv(M - r2 * np.eye(n))
@@ -135,6 +142,12 @@ def mass_fx(x, u):
 def mass_hx(x, u):
     m = x[0]
     return np.array([(u[0] - C_DRAG * u[1] ** 2) / m - G * F_ROLL])
+
+
+def mass2_hx(x, u):
+    # n = 1, m = 2: the accelerometer and a (linear) load sensor, total weight in kN
+    m = x[0]
+    return np.array([(u[0] - C_DRAG * u[1] ** 2) / m - G * F_ROLL, m * G / 1000.0])
 
 
 def grade_fx(x, u):
@@ -173,6 +186,15 @@ def mass_scenario(seed):
         zs.append(z)
     return dict(fx=mass_fx, hx=mass_hx, x0=np.array([800.0]), P0=np.array([[150.0 ** 2]]),
                 Q=np.array([[1e-2]]), R=np.array([[0.05 ** 2]]), us=us, zs=zs)
+
+
+def mass2_scenario(seed):
+    sc = mass_scenario(seed)
+    rng = np.random.default_rng(seed + 100)
+    sc['zs'] = [mass2_hx([M_TRUE], u) + np.array([0.05, 0.3]) * rng.standard_normal(2)
+                for u in sc['us']]
+    sc.update(hx=mass2_hx, R=np.diag([0.05 ** 2, 0.3 ** 2]))
+    return sc
 
 
 def grade_scenario(seed):
@@ -269,7 +291,8 @@ def reckf_r_values(sc):
     return [math.inf, r_mod, 1e-4]
 
 
-SCENARIOS = {'mass': mass_scenario(1), 'grade': grade_scenario(2), 'pendulum': pend_scenario(3)}
+SCENARIOS = {'mass': mass_scenario(1), 'mass2': mass2_scenario(4), 'grade': grade_scenario(2),
+             'pendulum': pend_scenario(3)}
 R_VALUES = {name: reckf_r_values(sc) for name, sc in SCENARIOS.items()}
 SCEN_IDS = list(SCENARIOS)
 

@@ -2,9 +2,10 @@
 
 For a linear model Pxz = Pp H^T, so Eq. (27) reads
     P = inv(inv(Pp) + H^T R^-1 H - r^-2 I).
-Fallback (filters.RECKF docstring): when that bracket is not positive
-definite, the step drops the robust term and takes the r = inf posterior
-inv(inv(Pp) + H^T R^-1 H); robust_fallbacks is incremented and P stays
+Fallback (filters.RECKF docstring): the robust term is used only while
+r^-2 <= 0.5 * lambda_min(inv(Pp) + H^T R^-1 H) (the bracket then stays well
+away from singular); otherwise the step takes the r = inf posterior
+inv(inv(Pp) + H^T R^-1 H), robust_fallbacks is incremented and P stays
 symmetric positive definite (P <= Pp).
 The state update uses K = Pxz Pzz^-1 and so does not depend on r in one step.
 
@@ -61,7 +62,7 @@ CASES = [(1, 1), (2, 1), (2, 2), (3, 1), (3, 2), (1, 2)]
 CASE_IDS = [f'n{n}m{m}' for n, m in CASES]
 
 
-@pytest.mark.parametrize('frac', [0.1, 0.4, 0.8, 0.95])
+@pytest.mark.parametrize('frac', [0.1, 0.3, 0.45, 0.49])
 @pytest.mark.parametrize('n,m', CASES, ids=CASE_IDS)
 def test_one_step_equals_eq27_closed_form(n, m, frac):
     """P = inv(inv(Pp) + H^T R^-1 H - r^-2 I) to 1e-10 with r^-2 = frac * lambda_min."""
@@ -91,7 +92,7 @@ def test_robust_P_exceeds_kalman_P_and_is_monotone_in_r(n, m):
     A, H, R = mod['A'], mod['H'], mod['R']
     Pp = A @ mod['P0'] @ A.T + mod['Q']
     lam = np.linalg.eigvalsh(info_matrix(Pp, H, R)).min()
-    r_min = 1.0 / math.sqrt(0.9 * lam)               # the bracket stays PD for r >= r_min
+    r_min = 1.0 / math.sqrt(0.45 * lam)              # robust term used for r >= r_min
     rs = [r_min * s for s in (1.0, 1.5, 3.0, 10.0, 100.0, 1e4, 1e6)] + [math.inf]
     z = rng.standard_normal(m)
     Ps, xs = [], []
@@ -123,6 +124,22 @@ def test_robust_P_exceeds_kalman_P_and_is_monotone_in_r(n, m):
         assert np.linalg.norm(x - xs[-1]) <= 1e-10 * max(1.0, np.linalg.norm(xs[-1]))
 
 
+@pytest.mark.parametrize('frac', [0.6, 0.95, 2.0])
+@pytest.mark.parametrize('n,m', CASES, ids=CASE_IDS)
+def test_near_singular_bracket_falls_back_instead_of_blowing_up(n, m, frac):
+    """r^-2 between 0.5 and 1 lambda_min: Eq. (27) would still be PD but huge."""
+    rng, mod = make(n, m, seed=41 * n + m)
+    A, H, R = mod['A'], mod['H'], mod['R']
+    Pp = A @ mod['P0'] @ A.T + mod['Q']
+    M = info_matrix(Pp, H, R)
+    r = 1.0 / math.sqrt(frac * np.linalg.eigvalsh(M).min())
+    f = new_filter(mod, r)
+    f.predict()
+    f.update(rng.standard_normal(m))
+    assert f.robust_fallbacks == 1
+    assert rel(f.P, np.linalg.inv(M)) <= 1e-10
+
+
 @pytest.mark.parametrize('r', [1e-3, 1e-1])
 @pytest.mark.parametrize('n,m', CASES, ids=CASE_IDS)
 def test_small_r_triggers_fallback(n, m, r):
@@ -132,7 +149,7 @@ def test_small_r_triggers_fallback(n, m, r):
     assert f.robust_fallbacks == 0
     Pp = A @ mod['P0'] @ A.T + mod['Q']
     M = info_matrix(Pp, H, R)
-    assert not is_pd(M - r ** -2 * np.eye(n)), 'test set-up: r must be small enough'
+    assert r ** -2 > 0.5 * np.linalg.eigvalsh(M).min(), 'test set-up: r must be small enough'
     f.predict()
     assert f.robust_fallbacks == 0, 'predict must not count fallbacks'
     f.update(rng.standard_normal(m))
@@ -171,8 +188,8 @@ def linear_robust_reference(mod, r, zs):
         x = x + P @ H.T @ np.linalg.solve(S, z - H @ x)
         M = info_matrix(P, H, R)
         lam = np.linalg.eigvalsh(0.5 * (M + M.T)).min()
-        margin = min(margin, abs(lam - r2) / lam)
-        if lam - r2 > 0:
+        margin = min(margin, abs(0.5 * lam - r2) / lam)
+        if r2 <= 0.5 * lam:
             B = M - r2 * np.eye(n)
         else:
             B = M
@@ -185,26 +202,23 @@ def linear_robust_reference(mod, r, zs):
 
 @pytest.mark.parametrize('n,m', CASES, ids=CASE_IDS)
 def test_multistep_with_fallback_bookkeeping(n, m):
-    """100 steps; r chosen so that the bracket fails at some steps and not at others."""
+    """100 steps, many r: x, P and the fallback count equal the reference at every step."""
     rng, mod = make(n, m, seed=1234 + n * 10 + m)
     zs = [rng.standard_normal(m) * 2 for _ in range(100)]
     A, H, R = mod['A'], mod['H'], mod['R']
     ref_inf, _ = linear_robust_reference(mod, math.inf, zs)
     lam_ss = np.linalg.eigvalsh(info_matrix(A @ ref_inf[-1][1] @ A.T + mod['Q'], H, R)).min()
-    # the r values: a scan of r^-2 = c * lambda_ss, keeping those that mix
-    # both branches (decided with a clear margin, no near-ties), plus fixed ones
-    scan = {}
-    for c in np.geomspace(0.05, 3.0, 15):
-        r = 1.0 / math.sqrt(c * lam_ss)
-        ref, margin = linear_robust_reference(mod, r, zs)
-        if 0 < ref[-1][2] < len(zs) and margin > MIN_MARGIN:
-            scan[r] = ref
-    assert scan, 'test set-up: no r gave a mix of fallback and normal steps'
-    mixed_rs = sorted(scan)[:2]
-    candidates = mixed_rs + [1.0 / math.sqrt(0.2 * lam_ss), 1.0 / math.sqrt(2.0 * lam_ss), 0.05]
+    # the r values: a scan of r^-2 = c * lambda_ss plus fixed ones, keeping the
+    # runs whose every decision has a clear margin (no near-ties). With the
+    # 0.5 margin rule a run tends to settle on one side of the decision, so
+    # both kinds must be among them: runs that use the robust term throughout
+    # and runs that fall back.
+    candidates = [1.0 / math.sqrt(c * lam_ss) for c in np.geomspace(0.05, 3.0, 15)]
+    candidates += [0.05, 1e3]
     runs = [(r, *linear_robust_reference(mod, r, zs)) for r in candidates]
     runs = [(r, ref) for r, ref, margin in runs if margin > MIN_MARGIN]
-    assert len(runs) >= 3, 'test set-up: too many near-ties in the PD decision'
+    assert any(ref[-1][2] == 0 and not math.isinf(r) for r, ref in runs), 'no robust-only run'
+    assert any(ref[-1][2] > 0 for r, ref in runs), 'no run with fallbacks'
     for r, ref in runs:
         f = new_filter(mod, r)
         for k, z in enumerate(zs):
