@@ -1,0 +1,67 @@
+# Parameters of cg_node (reckf_ros): online CG position (distance to the front axle).
+#
+# Usage: ros2 run reckf_ros cg_node --ros-args --params-file config/cg_node.yaml
+# Every key: meaning [unit]; default. Units are SI. Every parameter can be
+# changed at run time with `ros2 param set /cg_node NAME VALUE`; a value that
+# makes no sense is refused with a reason and the estimate is kept.
+# Generated from reckf_ros/parameters.py (the one parameter table) by
+# `python -c "from reckf_ros.node_common import write_configs; write_configs('config')"`;
+# a test checks that this file still matches the table.
+cg_node:
+  ros__parameters:
+    # joint names of the four wheels, order front-left, front-right, rear-left, rear-right; default ['front_left_wheel_joint', 'front_right_wheel_joint', 'rear_left_wheel_joint', 'rear_right_wheel_joint']
+    wheel_joints: ['front_left_wheel_joint', 'front_right_wheel_joint', 'rear_left_wheel_joint', 'rear_right_wheel_joint']
+    # effective rolling radius R [m]; default 0.31
+    wheel_radius: 0.31
+    # J: one wheel with its motor [kg m^2]; default 1.2
+    wheel_inertia: 1.2
+    # C_D; default 0.3
+    drag_coefficient: 0.3
+    # A (Table 3) [m^2]; default 2.2
+    frontal_area: 2.2
+    # rho_air [kg/m^3]; default 1.206
+    air_density: 1.206
+    # f_roll; default 0.012
+    rolling_resistance: 0.012
+    # g [m/s^2]; default 9.81
+    gravity: 9.81
+    # L = a + b (Table 3) [m]; default 2.91
+    wheelbase: 2.91
+    # h: CG height above ground [m]; default 0.55
+    cg_height: 0.55
+    # C_xf in F_x = C_x s F_z (Table 3) [1/slip]; default 28.0
+    slip_stiffness_front: 28.0
+    # C_xr [1/slip]; default 28.0
+    slip_stiffness_rear: 28.0
+    # 'reckf' (robust embedded CKF) or 'ckf' (baseline); default 'reckf'
+    algorithm: 'reckf'
+    # a the estimate starts from (must lie inside the wheelbase) [m]; default 1.455
+    initial_front_axle_distance: 1.455
+    # embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian fourth moment); default 1.5
+    cubature_rho: 1.5
+    # r of Eq. (27) for the CG filter; .inf disables [m]; default 1.0
+    cg_robust_bound: 1.0
+    # sqrt(P0) of the CG filter [m]; default 0.5
+    initial_front_axle_distance_stddev: 0.5
+    # random-walk intensity of a (Q = q^2 dt) [m/sqrt(s)]; default 0.002
+    cg_process_noise: 0.002
+    # noise of the slip-derived axle loads the CG filter assumes (R) [N]; default 400.0
+    load_noise_stddev: 400.0
+    # gating: slip magnitude of both axles at least this; default 0.001
+    min_slip: 0.001
+    # gating: slip magnitude beyond this leaves the linear tyre range; default 0.08
+    max_slip: 0.08
+    # gating: no CG update below this ground speed [m/s]; default 0.5
+    min_speed: 0.5
+    # gating: tyre force magnitude of both axles at least this [N]; default 300.0
+    min_axle_force: 300.0
+    # ground-speed sensor noise assumed by the speed observer [m/s]; default 0.03
+    speed_noise_stddev: 0.03
+    # an input older than this (against the IMU stamp) is stale: no update [s]; default 0.1
+    max_input_age: 0.1
+    # a stamp gap larger than this (or any backwards step) restarts the time handling [s]; default 1.0
+    max_time_jump: 1.0
+    # causal least-squares slope window for dw/dt (>= 2) [samples]; default 5
+    wheel_accel_window: 5
+    # diagnostics: converged once stddev is below this [m]; default 0.03
+    converged_cg_stddev: 0.03

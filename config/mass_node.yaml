@@ -1,0 +1,59 @@
+# Parameters of mass_node (reckf_ros): online vehicle mass estimation.
+#
+# Usage: ros2 run reckf_ros mass_node --ros-args --params-file config/mass_node.yaml
+# Every key: meaning [unit]; default. Units are SI. Every parameter can be
+# changed at run time with `ros2 param set /mass_node NAME VALUE`; a value that
+# makes no sense is refused with a reason and the estimate is kept.
+# Generated from reckf_ros/parameters.py (the one parameter table) by
+# `python -c "from reckf_ros.node_common import write_configs; write_configs('config')"`;
+# a test checks that this file still matches the table.
+mass_node:
+  ros__parameters:
+    # joint names of the four wheels, order front-left, front-right, rear-left, rear-right; default ['front_left_wheel_joint', 'front_right_wheel_joint', 'rear_left_wheel_joint', 'rear_right_wheel_joint']
+    wheel_joints: ['front_left_wheel_joint', 'front_right_wheel_joint', 'rear_left_wheel_joint', 'rear_right_wheel_joint']
+    # effective rolling radius R [m]; default 0.31
+    wheel_radius: 0.31
+    # J: one wheel with its motor [kg m^2]; default 1.2
+    wheel_inertia: 1.2
+    # C_D; default 0.3
+    drag_coefficient: 0.3
+    # A (Table 3) [m^2]; default 2.2
+    frontal_area: 2.2
+    # rho_air [kg/m^3]; default 1.206
+    air_density: 1.206
+    # f_roll; default 0.012
+    rolling_resistance: 0.012
+    # g [m/s^2]; default 9.81
+    gravity: 9.81
+    # L = a + b (Table 3) [m]; default 2.91
+    wheelbase: 2.91
+    # h: CG height above ground [m]; default 0.55
+    cg_height: 0.55
+    # C_xf in F_x = C_x s F_z (Table 3) [1/slip]; default 28.0
+    slip_stiffness_front: 28.0
+    # C_xr [1/slip]; default 28.0
+    slip_stiffness_rear: 28.0
+    # 'reckf' (robust embedded CKF) or 'ckf' (baseline); default 'reckf'
+    algorithm: 'reckf'
+    # mass the estimate starts from [kg]; default 1270.0
+    initial_mass: 1270.0
+    # embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian fourth moment); default 1.5
+    cubature_rho: 1.5
+    # r of Eq. (27); .inf disables the robust term [state unit]; default 150.0
+    robust_bound: 150.0
+    # sqrt(P0) of the mass filter [kg]; default 250.0
+    initial_mass_stddev: 250.0
+    # random-walk intensity of the mass (Q = q^2 dt) [kg/sqrt(s)]; default 0.5
+    mass_process_noise: 0.5
+    # accelerometer noise the mass filter assumes (R); the true level may differ [m/s^2]; default 0.1
+    accel_noise_stddev: 0.1
+    # gating: no mass update while the sum of tyre forces is smaller in magnitude [N]; default 400.0
+    min_tyre_force: 400.0
+    # an input older than this (against the IMU stamp) is stale: no update [s]; default 0.1
+    max_input_age: 0.1
+    # a stamp gap larger than this (or any backwards step) restarts the time handling [s]; default 1.0
+    max_time_jump: 1.0
+    # causal least-squares slope window for dw/dt (>= 2) [samples]; default 5
+    wheel_accel_window: 5
+    # diagnostics: converged once stddev is below this [kg]; default 15.0
+    converged_mass_stddev: 15.0

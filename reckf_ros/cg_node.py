@@ -1,0 +1,87 @@
+"""``cg_node``: online estimate of the CG's distance to the front axle (a) and rear axle (b).
+
+Subscribes (best effort, relative names, remappable):
+
+* ``mass``         (std_msgs/Float64, kg) - from mass_node; nothing is published before it
+* ``velocity``     (geometry_msgs/TwistStamped, ``twist.linear.x``, m/s)
+* ``wheel_torque`` (sensor_msgs/JointState, ``effort``, N m)
+* ``wheel_speed``  (sensor_msgs/JointState, ``velocity``, rad/s)
+* ``imu``          (sensor_msgs/Imu, ``linear_acceleration.x``, m/s^2) - drives the filter
+
+Publishes (reliable): ``cg/front_axle_distance`` and ``cg/rear_axle_distance``
+(std_msgs/Float64, m), one each per ``imu`` message once a mass has arrived;
+``/diagnostics`` at 1 Hz. Service ``~/reset``.
+
+Thin shell around :class:`~reckf_ros.estimators.CGEstimator` and
+:class:`~reckf_ros.conversions.MessageFeeder`; see :mod:`reckf_ros.node_common`.
+"""
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from geometry_msgs.msg import TwistStamped
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64
+
+from .estimators import CGEstimator
+from .node_common import OUTPUT_QOS, EstimatorNode, StartupError
+
+
+class CGNode(EstimatorNode):
+    """CG position from slip-based axle loads, given the mass estimate."""
+
+    def __init__(self, **kwargs):
+        super().__init__('cg_node', CGEstimator, **kwargs)
+        self.front_pub = self.create_publisher(Float64, 'cg/front_axle_distance', OUTPUT_QOS)
+        self.rear_pub = self.create_publisher(Float64, 'cg/rear_axle_distance', OUTPUT_QOS)
+        self.subscribe(Float64, 'mass', self.mass_callback)
+        self.subscribe(TwistStamped, 'velocity', self.velocity_callback)
+        self.subscribe(JointState, 'wheel_torque', self.wheel_torque_callback)
+        self.subscribe(JointState, 'wheel_speed', self.wheel_speed_callback)
+        self.subscribe(Imu, 'imu', self.imu_callback)
+        self.get_logger().info(
+            f'estimating the CG with {self.estimator.algorithm}, starting from a = '
+            f'{self.estimator.estimate:.3f} m; joints {self.estimator.params["wheel_joints"]}')
+
+    def mass_callback(self, msg):
+        self.feeder.mass(msg)
+
+    def velocity_callback(self, msg):
+        self.feeder.velocity(msg)
+
+    def wheel_torque_callback(self, msg):
+        self.feeder.wheel_torque(msg)
+
+    def wheel_speed_callback(self, msg):
+        self.feeder.wheel_speed(msg)
+
+    def imu_callback(self, msg):
+        estimate = self.feeder.imu(msg)
+        if estimate is None:          # no mass yet
+            self.warn_throttled('no_mass', "waiting for the first 'mass' message")
+            return
+        self.front_pub.publish(Float64(data=estimate.value))
+        self.rear_pub.publish(Float64(data=self.estimator.rear_axle_distance))
+        self.note_estimate(estimate)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    try:
+        node = CGNode()
+    except StartupError as err:
+        rclpy.logging.get_logger('cg_node').fatal(str(err))
+        rclpy.try_shutdown()
+        return 1
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

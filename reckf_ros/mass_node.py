@@ -1,0 +1,78 @@
+"""``mass_node``: online vehicle mass estimate (RECKF, or CKF as baseline).
+
+Subscribes (best effort, relative names, remappable):
+
+* ``wheel_torque`` (sensor_msgs/JointState, ``effort``, N m)
+* ``wheel_speed``  (sensor_msgs/JointState, ``velocity``, rad/s)
+* ``imu``          (sensor_msgs/Imu, ``linear_acceleration.x``, m/s^2) - drives the filter
+* ``velocity``     (geometry_msgs/TwistStamped, ``twist.linear.x``, m/s) - optional:
+  without it the drag term uses the wheel speed (diagnostics ``speed_source``)
+
+Publishes (reliable): ``mass`` (std_msgs/Float64, kg), one message per ``imu``
+message from the first on; ``/diagnostics`` at 1 Hz. Service ``~/reset``.
+
+The node is a thin shell: all conversion goes through
+:class:`~reckf_ros.conversions.MessageFeeder`, all estimation through
+:class:`~reckf_ros.estimators.MassEstimator`; see :mod:`reckf_ros.node_common`.
+"""
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from geometry_msgs.msg import TwistStamped
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64
+
+from .estimators import MassEstimator
+from .node_common import OUTPUT_QOS, EstimatorNode, StartupError
+
+
+class MassNode(EstimatorNode):
+    """Vehicle mass from wheel torques, wheel speeds and the accelerometer."""
+
+    def __init__(self, **kwargs):
+        super().__init__('mass_node', MassEstimator, **kwargs)
+        self.mass_pub = self.create_publisher(Float64, 'mass', OUTPUT_QOS)
+        self.subscribe(JointState, 'wheel_torque', self.wheel_torque_callback)
+        self.subscribe(JointState, 'wheel_speed', self.wheel_speed_callback)
+        self.subscribe(TwistStamped, 'velocity', self.velocity_callback)
+        self.subscribe(Imu, 'imu', self.imu_callback)
+        self.get_logger().info(
+            f'estimating mass with {self.estimator.algorithm}, starting from '
+            f'{self.estimator.estimate:.1f} kg; joints {self.estimator.params["wheel_joints"]}')
+
+    def wheel_torque_callback(self, msg):
+        self.feeder.wheel_torque(msg)
+
+    def wheel_speed_callback(self, msg):
+        self.feeder.wheel_speed(msg)
+
+    def velocity_callback(self, msg):
+        self.feeder.velocity(msg)
+
+    def imu_callback(self, msg):
+        estimate = self.feeder.imu(msg)
+        self.mass_pub.publish(Float64(data=estimate.value))
+        self.note_estimate(estimate)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    try:
+        node = MassNode()
+    except StartupError as err:
+        rclpy.logging.get_logger('mass_node').fatal(str(err))
+        rclpy.try_shutdown()
+        return 1
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,328 @@
+"""Plumbing both estimator nodes share: parameters, QoS, diagnostics, reset, guards.
+
+A node here is a thin shell around one estimator object
+(:class:`~reckf_ros.estimators.MassEstimator` or
+:class:`~reckf_ros.estimators.CGEstimator`) and its
+:class:`~reckf_ros.conversions.MessageFeeder`: callbacks hand messages to the
+feeder and publish what the estimator returns; they do no math.
+
+Parameters come from the one table, :mod:`reckf_ros.parameters`:
+
+* the on-set callback (registered before declaring, so start values are
+  checked too) validates every change with :func:`parameters.coerce` and
+  :func:`parameters.validate_together` against the would-be full set, and
+  refuses nonsense with a reason;
+* the post-set callback pushes accepted values into
+  ``estimator.set_params`` (the estimate is kept);
+* a pre-set callback turns an integer given for a double parameter
+  (``ros2 param set /mass_node initial_mass 900``) into a double, and the
+  same is done for overrides at start (``-p initial_mass:=800``).
+
+Time: every estimate is stamped by the messages' ``header.stamp`` (inside
+the feeder). The node clock (wall or ``/clock`` with ``use_sim_time``) only
+drives the 1 Hz diagnostics timer. The ``now`` of the input-age check is in
+stamp time: the stamp of the newest input plus the wall time elapsed since it
+arrived, so it works with bag stamps and sim time alike.
+"""
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from collections import Counter
+from typing import Any, Callable, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from std_srvs.srv import Trigger
+
+from . import parameters
+from .conversions import InputError, MessageFeeder, stamp_seconds
+
+#: inputs: best effort matches reliable and best-effort publishers alike
+INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                       reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE)
+#: outputs: reliable, so reliable and best-effort subscribers both receive them
+OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+DIAGNOSTICS_PERIOD = 1.0          # s (node clock)
+WARN_THROTTLE = 5.0               # s (wall) between two warnings of one kind
+
+_LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
+           'ERROR': DiagnosticStatus.ERROR, 'STALE': DiagnosticStatus.STALE}
+
+
+class StartupError(RuntimeError):
+    """A parameter value at start makes no sense; the node must not run."""
+
+
+def parameter_descriptor(spec: parameters.ParamSpec) -> ParameterDescriptor:
+    """A ``ParameterDescriptor`` from one row of the parameter table.
+
+    Bounded numbers get a range (rclpy enforces it and refuses out-of-range
+    values itself); an open lower bound (strictly above) and the validation
+    rclpy cannot express are left to the on-set callback. A range with an
+    infinite end is not given to rclpy at all (``.inf`` is a valid value).
+    """
+    unit = f' [{spec.unit}]' if spec.unit else ''
+    default = spec.default
+    d = ParameterDescriptor(description=f'{spec.description}{unit}; default {default}')
+    constraints = []
+    if spec.low is not None:
+        constraints.append(f'{">" if spec.low_open else ">="} {spec.low}')
+    if spec.high is not None:
+        constraints.append(f'<= {spec.high}')
+    if spec.name == 'algorithm':
+        constraints.append('one of ' + ', '.join(parameters.ALGORITHMS))
+    if spec.name == 'wheel_joints':
+        constraints.append('4 different non-empty names: FL, FR, RL, RR')
+    if constraints:
+        d.additional_constraints = ' and '.join(constraints)
+    finite = (spec.low is not None and spec.high is not None
+              and math.isfinite(spec.low) and math.isfinite(spec.high))
+    if finite and spec.kind is float:
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    elif finite and spec.kind is int:
+        d.integer_range = [IntegerRange(
+            from_value=int(spec.low), to_value=int(spec.high), step=1)]
+    return d
+
+
+def _as_double(param: Parameter) -> Parameter:
+    """An INTEGER value for a double parameter, as DOUBLE (800 -> 800.0)."""
+    spec = parameters.PARAMS.get(param.name)
+    if (spec is not None and spec.kind is float
+            and param.type_ == Parameter.Type.INTEGER):
+        return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+    return param
+
+
+class EstimatorNode(Node):
+    """Base of ``mass_node`` and ``cg_node``: one estimator behind ROS plumbing.
+
+    Subclasses create their topics and implement ``*_callback`` methods that
+    only call ``self.feeder`` and publish; :meth:`subscribe` wraps each one so
+    that a refused input is counted and warned about (throttled) and an
+    unexpected exception is logged and counted, never raised into the
+    executor.
+    """
+
+    def __init__(self, node_name: str, estimator_class, **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.table = estimator_class.node          # key into the parameter table
+        self.param_names = parameters.names_for(self.table)
+        self.estimator = None
+        self.feeder: Optional[MessageFeeder] = None
+        self.received: Counter = Counter()          # messages arrived, by input
+        self.callback_errors = 0
+        self._last_stamp: Optional[float] = None     # stamp of the latest input (s)
+        self._last_arrival = 0.0                     # its wall arrival (monotonic)
+        self._last_warned: dict[str, float] = {}
+        self._refused: set[str] = set()
+
+        try:
+            values = self._declare_parameters()
+            try:
+                self.estimator = estimator_class(values)
+            except (KeyError, ValueError) as err:
+                raise StartupError(f'{node_name}: bad parameters: {err}') from None
+        except StartupError:
+            self.destroy_node()           # nothing half-built stays in the graph
+            raise
+        self.feeder = MessageFeeder(self.estimator)
+
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', OUTPUT_QOS)
+        self.diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD,
+                                                   self.diagnostics_callback)
+        self.reset_srv = self.create_service(Trigger, '~/reset', self.reset_callback)
+
+    # ------------------------------------------------------------ parameters
+    def _declare_parameters(self) -> dict[str, Any]:
+        # callbacks first, so the start values pass the same checks
+        self.add_pre_set_parameters_callback(self.coerce_parameters_callback)
+        self.add_on_set_parameters_callback(self.validate_parameters_callback)
+        self.add_post_set_parameters_callback(self.apply_parameters_callback)
+        overrides = getattr(self, '_parameter_overrides', None)
+        if isinstance(overrides, dict):       # '-p initial_mass:=800' -> 800.0
+            for name in self.param_names:
+                if name in overrides:
+                    overrides[name] = _as_double(overrides[name])
+        specs = [parameters.PARAMS[n] for n in self.param_names]
+        try:
+            self.declare_parameters('', [(s.name, parameters.defaults(self.table)[s.name],
+                                          parameter_descriptor(s)) for s in specs])
+        except (ParameterException, TypeError, ValueError) as err:
+            raise StartupError(f'{self.get_name()}: bad parameter at start: {err}') from None
+        return self.parameter_values()
+
+    def parameter_values(self) -> dict[str, Any]:
+        """Current values of this node's table parameters."""
+        return {n: self.get_parameter(n).value for n in self.param_names
+                if self.has_parameter(n)}
+
+    def coerce_parameters_callback(self, params: list[Parameter]) -> list[Parameter]:
+        """Pre-set: an integer for a double parameter becomes a double."""
+        return [_as_double(p) for p in params]
+
+    def validate_parameters_callback(self, params: list[Parameter]) -> SetParametersResult:
+        """On-set: refuse (with the reason) what the table or the combination refuses."""
+        candidate = self.parameter_values()
+        for p in params:
+            if p.name not in self.param_names:
+                continue                    # e.g. use_sim_time: not ours to judge
+            try:
+                candidate[p.name] = parameters.coerce(p.name, p.value)
+            except (KeyError, ValueError) as err:
+                return SetParametersResult(successful=False, reason=str(err))
+        reason = parameters.validate_together(candidate)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def apply_parameters_callback(self, params: list[Parameter]) -> None:
+        """Post-set: accepted values go into the estimator at once (estimate kept)."""
+        if self.estimator is None:          # still declaring
+            return
+        changes = {p.name: p.value for p in params if p.name in self.param_names}
+        if not changes:
+            return
+        try:
+            self.estimator.set_params(changes)
+        except (KeyError, ValueError) as err:     # validated before; should not happen
+            self.get_logger().error(f'estimator refused accepted parameters {changes}: {err}')
+            return
+        self.get_logger().info(f'parameters changed: {changes}')
+
+    # ----------------------------------------------------------------- inputs
+    def subscribe(self, msg_type, topic: str, callback: Callable) -> Any:
+        """A best-effort subscription whose callback is guarded (see class doc)."""
+        return self.create_subscription(msg_type, topic, self._guarded(topic, callback),
+                                        INPUT_QOS)
+
+    def _guarded(self, name: str, callback: Callable) -> Callable:
+        def guarded_callback(msg):
+            self.received[name] += 1
+            header = getattr(msg, 'header', None)
+            if header is not None:
+                self._last_stamp = stamp_seconds(header.stamp)
+                self._last_arrival = time.monotonic()
+            try:
+                callback(msg)
+            except InputError as err:
+                self._refused.add(name)
+                self.warn_throttled(f'{name}.{err.reason}',
+                                    f"'{name}' input refused ({err.reason}): {err}")
+                return
+            except Exception:   # noqa: BLE001 - never take the node down; log and count
+                self.callback_errors += 1
+                if self.estimator is not None:
+                    self.estimator.reject(f'{name}_exception')
+                self.warn_throttled(f'{name}.exception',
+                                    f"unexpected error handling '{name}':\n"
+                                    + traceback.format_exc(), error=True)
+                return
+            if name in self._refused:
+                self._refused.discard(name)
+                self.get_logger().info(f"'{name}' input accepted again")
+        guarded_callback.__name__ = f'{name}_guarded_callback'
+        return guarded_callback
+
+    def warn_throttled(self, key: str, message: str, error: bool = False) -> None:
+        """Log at most once per ``WARN_THROTTLE`` seconds for each ``key``."""
+        now = time.monotonic()
+        last = self._last_warned.get(key)
+        if last is not None and now - last < WARN_THROTTLE:
+            return
+        self._last_warned[key] = now
+        log = self.get_logger()
+        (log.error if error else log.warning)(message)
+
+    def note_estimate(self, est) -> None:
+        """Warn (throttled) about IMU samples that could not be used for a reason
+        worth telling: stale inputs, non-finite IMU data, a filter failure."""
+        why = getattr(est, 'skipped', None)
+        if not why:
+            return
+        if why.startswith('stale_') or why in ('imu_non_finite', 'filter_failure'):
+            self.warn_throttled(f'skipped.{why}', f'no {self.estimator.state_name} update: {why}',
+                                error=(why == 'filter_failure'))
+
+    # ------------------------------------------------------------ diagnostics
+    def stamp_now(self) -> Optional[float]:
+        """'Now' in stamp time: newest input stamp + wall time since it arrived."""
+        if self._last_stamp is None:
+            return None
+        return self._last_stamp + (time.monotonic() - self._last_arrival)
+
+    def diagnostics_status(self) -> DiagnosticStatus:
+        level, message, values = self.estimator.diagnostics(self.stamp_now())
+        values = dict(values)
+        values['callback_errors'] = str(self.callback_errors)
+        for name, count in sorted(self.received.items()):
+            values[f'received.{name}'] = str(count)
+        status = DiagnosticStatus()
+        status.level = _LEVELS.get(level, DiagnosticStatus.ERROR)
+        status.name = f'{self.get_name()}: {self.estimator.state_name} estimator'
+        status.message = message
+        status.hardware_id = ''
+        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+        return status
+
+    def diagnostics_callback(self) -> None:
+        try:
+            msg = DiagnosticArray()
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.status = [self.diagnostics_status()]
+            self.diagnostics_pub.publish(msg)
+        except Exception:   # noqa: BLE001 - a diagnostics failure must not stop the node
+            self.callback_errors += 1
+            self.warn_throttled('diagnostics.exception', 'diagnostics failed:\n'
+                                + traceback.format_exc(), error=True)
+
+    # ------------------------------------------------------------------ reset
+    def reset_callback(self, request, response):
+        """``~/reset`` (std_srvs/Trigger): back to the initial value and variance."""
+        self.estimator.reset()
+        response.success = True
+        response.message = (f'{self.estimator.state_name} estimate reset to '
+                            f'{self.estimator.estimate:.6g}')
+        self.get_logger().info(response.message)
+        return response
+
+
+
+# ------------------------------------------------------------- config files
+_CONFIG_HEADER = """Parameters of {node} (reckf_ros): {what}.
+
+Usage: ros2 run reckf_ros {node} --ros-args --params-file config/{node}.yaml
+Every key: meaning [unit]; default. Units are SI. Every parameter can be
+changed at run time with `ros2 param set /{node} NAME VALUE`; a value that
+makes no sense is refused with a reason and the estimate is kept.
+Generated from reckf_ros/parameters.py (the one parameter table) by
+`python -c "from reckf_ros.node_common import write_configs; write_configs('config')"`;
+a test checks that this file still matches the table."""
+
+_WHAT = {parameters.MASS: 'online vehicle mass estimation',
+         parameters.CG: 'online CG position (distance to the front axle)'}
+
+
+def config_yaml(node: str) -> str:
+    """The text of ``config/<node>.yaml``: every parameter at its default, commented."""
+    header = _CONFIG_HEADER.format(node=node, what=_WHAT[node])
+    return parameters.params_yaml({node: parameters.defaults(node)}, header)
+
+
+def write_configs(directory) -> None:
+    """(Re)write ``config/mass_node.yaml`` and ``config/cg_node.yaml``."""
+    from pathlib import Path
+    for node in parameters.BOTH:
+        (Path(directory) / f'{node}.yaml').write_text(config_yaml(node), encoding='utf-8')
