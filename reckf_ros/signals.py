@@ -52,9 +52,9 @@ class CausalSlope:
         if n < 2:
             return None
         ts = self._t[-n:] - t          # relative times: no cancellation at large stamps
-        ys = self._y[-n:]
-        dt = ts - ts.mean()
-        self.value = (dt @ (ys - ys.mean(axis=0))) / (dt @ dt)
+        dt = ts - ts.sum() / n
+        # sum(dt) = 0, so sum(dt (y - mean y)) = sum(dt y)
+        self.value = (dt @ self._y[-n:]) / (dt @ dt)
         return self.value
 
 
