@@ -23,7 +23,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-rosbags</exec_depend>
+  <!-- play_bag, simulate and evaluate also need the pure-Python `rosbags`
+       library, which has no rosdep key: pip install rosbags. The nodes do not. -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

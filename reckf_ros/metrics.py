@@ -10,7 +10,8 @@ Definitions (``/work/shared/spec/interface.md``, 'evaluate --json'):
   never does. The settle instant is the stamp of the first estimate of the
   final run of estimates inside the tolerance (inclusive bound); an
   estimator inside from its first estimate on settles at that estimate's
-  time, 0 when it is the bag's first message.
+  time, 0 when it is the bag's first message. Rounded to the microsecond
+  (float seconds since the epoch carry ~0.2 us of noise).
 """
 from __future__ import annotations
 
@@ -75,7 +76,8 @@ def settle_time(t, estimate, truth, t0: float, *, abs_tol: Optional[float] = Non
         return None
     idx = np.flatnonzero(outside)
     first_in = 0 if idx.size == 0 else int(idx[-1]) + 1
-    return max(0.0, float(t[first_in] - t0))
+    # stamps are float seconds since the epoch (~0.2 us resolution): report us
+    return max(0.0, round(float(t[first_in] - t0), 6))
 
 
 def summarize(result) -> dict:

@@ -16,7 +16,10 @@ feeds them ``(topic, t_ns, msg)`` tuples in log-time order:
   recorded, never shown to the estimators.
 
 An input the adapter refuses (:class:`~reckf_ros.conversions.InputError`) is
-already counted by the estimator; the replay goes on. Messages are duck-typed:
+already counted by the estimator; the replay goes on. Any other exception
+from an estimator is handled as the nodes' callback guard does: counted as
+``<input>_exception``, no output for that message, kept in
+``ReplayResult.exceptions``. Messages are duck-typed:
 rosbags-deserialized messages and simple namespaces work alike. No ROS import.
 
 The node tests compare the nodes' published output with this driver, so it
@@ -24,6 +27,8 @@ stays small: no filtering, no reordering, no smoothing.
 """
 from __future__ import annotations
 
+import math
+from array import array
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Optional
 
@@ -55,40 +60,66 @@ class Trace:
     ``t`` (s, the IMU stamp), ``value``, ``stddev``, ``updated`` (bool),
     ``skipped`` (object: reason or None), ``innovation`` (N, m; NaN where no
     update), ``a_x`` (the IMU's specific force) and ``extra[key]`` (float,
-    NaN where the estimator did not report the key).
+    NaN where the estimator did not report the key). Stored column-wise in
+    ``array('d')`` while recording (about 8 bytes per number; a 1 h bag at
+    100 Hz stays in tens of MB).
     """
 
     def __init__(self, m: int):
         self.m = m
-        self._rows: list = []
-        self._extra: list = []
+        self.n = 0
+        self._nan_row = [math.nan] * m
+        self._t, self._value, self._stddev = array('d'), array('d'), array('d')
+        self._a_x, self._innov = array('d'), array('d')
+        self._updated = array('b')
+        self._skipped: list = []
+        self._extra: dict[str, array] = {}
         self.extra: dict[str, np.ndarray] = {}
+        self._done = False
 
     def add(self, est, a_x: float) -> None:
-        self._rows.append((est.t, est.value, est.stddev, est.updated, est.skipped,
-                           est.innovation, a_x))
-        self._extra.append(est.extra)
+        self._t.append(est.t)
+        self._value.append(est.value)
+        self._stddev.append(est.stddev)
+        self._updated.append(bool(est.updated))
+        self._skipped.append(est.skipped)
+        self._a_x.append(a_x)
+        y = est.innovation
+        if y is None:
+            self._innov.extend(self._nan_row)
+        else:
+            y = np.ravel(y).tolist()
+            self._innov.extend(y if len(y) == self.m else (y + self._nan_row)[:self.m])
+        cols = self._extra
+        for key, value in est.extra.items():
+            col = cols.get(key)
+            if col is None:
+                col = cols[key] = array('d', [math.nan]) * self.n
+            col.append(float(value))
+        self.n += 1
+        if len(cols) != len(est.extra):          # some keys not reported this time
+            for col in cols.values():
+                if len(col) < self.n:
+                    col.append(math.nan)
 
     def __len__(self) -> int:
-        return len(self.t) if hasattr(self, 't') else len(self._rows)
+        return self.n
 
     def finish(self) -> 'Trace':
-        rows = self._rows
-        n = len(rows)
-        self.t = np.array([r[0] for r in rows], dtype=float)
-        self.value = np.array([r[1] for r in rows], dtype=float)
-        self.stddev = np.array([r[2] for r in rows], dtype=float)
-        self.updated = np.array([r[3] for r in rows], dtype=bool)
-        self.skipped = np.array([r[4] for r in rows], dtype=object)
-        self.a_x = np.array([r[6] for r in rows], dtype=float)
-        self.innovation = np.full((n, self.m), np.nan)
-        for i, r in enumerate(rows):
-            if r[5] is not None:
-                self.innovation[i] = np.asarray(r[5], dtype=float).reshape(-1)[:self.m]
-        keys = sorted({k for e in self._extra for k in e})
-        self.extra = {k: np.array([float(e.get(k, np.nan)) for e in self._extra])
-                      for k in keys}
-        self._rows, self._extra = [], []
+        if self._done:
+            return self
+        self.t = np.frombuffer(self._t, dtype=float).copy()
+        self.value = np.frombuffer(self._value, dtype=float).copy()
+        self.stddev = np.frombuffer(self._stddev, dtype=float).copy()
+        self.a_x = np.frombuffer(self._a_x, dtype=float).copy()
+        self.updated = np.frombuffer(self._updated, dtype=np.int8).astype(bool)
+        self.skipped = np.empty(self.n, dtype=object)
+        self.skipped[:] = self._skipped
+        self.innovation = np.frombuffer(self._innov, dtype=float).copy().reshape(self.n, self.m)
+        self.extra = {k: np.frombuffer(c, dtype=float).copy() for k, c in sorted(self._extra.items())}
+        self._t = self._value = self._stddev = self._a_x = self._innov = None
+        self._updated, self._skipped, self._extra = None, None, {}
+        self._done = True
         return self
 
 
@@ -106,6 +137,7 @@ class ReplayResult:
     messages: int = 0
     imu_samples: int = 0
     input_errors: int = 0                 # InputError raised by the feeders
+    exceptions: list = field(default_factory=list)  # (node, input, repr) of other errors
     truth: dict = field(default_factory=dict)   # topic -> (t array, value array)
     inputs: dict = field(default_factory=dict)  # when record_inputs: see replay()
 
@@ -129,8 +161,100 @@ def truth_at(t_truth, v_truth, t) -> np.ndarray:
     return v_truth[np.clip(i, 0, t_truth.size - 1)]
 
 
+def _seconds(t_ns: int) -> float:
+    # as conversions.stamp_seconds computes a stamp (sec + nanosec 1e-9), so a
+    # log time and an equal header stamp compare equal
+    sec, nsec = divmod(int(t_ns), 1_000_000_000)
+    return sec + nsec * 1e-9
+
+
 def _normalise(topic: str) -> str:
     return topic if topic.startswith('/') else '/' + topic
+
+
+class Replay:
+    """The estimator pair of one algorithm, fed one message at a time.
+
+    ``feed(topic, t_ns, msg)`` for each message in log-time order, then
+    ``finish()`` for the :class:`ReplayResult`. Several ``Replay`` objects can
+    share one pass over a bag (``evaluate --algorithm both`` reads it once);
+    they only read the messages. :func:`replay` is the one-call form.
+    """
+
+    def __init__(self, mass_params: Optional[Mapping[str, Any]] = None,
+                 cg_params: Optional[Mapping[str, Any]] = None,
+                 algorithm: Optional[str] = None, routes: Optional[Mapping] = None,
+                 record_inputs: bool = False):
+        mass_params = dict(mass_params or {})
+        cg_params = dict(cg_params or {})
+        if algorithm is not None:
+            mass_params['algorithm'] = cg_params['algorithm'] = algorithm
+        self.mass_estimator = MassEstimator(mass_params)
+        self.cg_estimator = CGEstimator(cg_params)
+        self.mass_feeder = MessageFeeder(self.mass_estimator)
+        self.cg_feeder = MessageFeeder(self.cg_estimator)
+        self.feeders = (self.mass_feeder, self.cg_feeder)
+        self.routes = {_normalise(k): v for k, v in (routes or DEFAULT_ROUTES).items()}
+        self.record_inputs = record_inputs
+        self.mass_trace, self.cg_trace = Trace(1), Trace(2)
+        self.truth: dict[str, tuple[list, list]] = {TRUTH_MASS: ([], []), TRUTH_A: ([], [])}
+        self.inputs: dict[str, list] = {'velocity': [], 'wheel_torque': [], 'wheel_speed': []}
+        self.joints = self.mass_estimator.params['wheel_joints']
+        self.first_ns = self.last_ns = None
+        self.count = self.imu_count = self.errors = 0
+        self.failures: list = []
+
+    def feed(self, topic: str, t_ns: int, msg) -> None:
+        """One logged message: to the feeders (inputs) or the truth record."""
+        self.count += 1
+        if self.first_ns is None:
+            self.first_ns = t_ns
+        self.last_ns = t_ns
+        topic = _normalise(topic)
+        kinds = self.routes.get(topic)
+        if kinds is None:
+            series = self.truth.get(topic)
+            if series is not None:
+                series[0].append(_seconds(t_ns))
+                series[1].append(float(msg.data))
+            return
+        for kind in kinds:
+            if kind == 'imu':
+                self._imu(msg)
+                continue
+            for feeder in self.feeders:
+                try:
+                    _guarded(feeder, kind, msg, self.failures)
+                except InputError:
+                    self.errors += 1        # counted by the estimator already
+            if self.record_inputs:
+                _record(self.inputs, kind, msg, self.joints)
+
+    def _imu(self, msg) -> None:
+        # mass_node first; its estimate is what cg_node receives on 'mass'
+        self.imu_count += 1
+        est = _guarded(self.mass_feeder, 'imu', msg, self.failures)
+        if est is not None:
+            self.mass_trace.add(est, float(msg.linear_acceleration.x))
+            self.cg_estimator.add_mass(est.t, est.value)
+        cg_out = _guarded(self.cg_feeder, 'imu', msg, self.failures)
+        if cg_out is not None:
+            self.cg_trace.add(cg_out, float(msg.linear_acceleration.x))
+
+    def finish(self) -> ReplayResult:
+        """The traces as arrays, the truth, the counters."""
+        res = ReplayResult(self.mass_estimator.algorithm, self.mass_trace.finish(),
+                           self.cg_trace.finish(), self.mass_estimator, self.cg_estimator)
+        res.t0 = None if self.first_ns is None else _seconds(self.first_ns)
+        res.t_end = None if self.last_ns is None else _seconds(self.last_ns)
+        res.messages, res.imu_samples = self.count, self.imu_count
+        res.input_errors, res.exceptions = self.errors, self.failures
+        res.truth = {k: (np.array(t, dtype=float), np.array(v, dtype=float))
+                     for k, (t, v) in self.truth.items()}
+        if self.record_inputs:
+            res.inputs = {k: np.array(v, dtype=float).reshape(-1, 2 if k == 'velocity' else 5)
+                          for k, v in self.inputs.items()}
+        return res
 
 
 def replay(messages: Iterable, mass_params: Optional[Mapping[str, Any]] = None,
@@ -146,66 +270,29 @@ def replay(messages: Iterable, mass_params: Optional[Mapping[str, Any]] = None,
     ``inputs`` holds the raw signals for plotting: ``'velocity'`` (N, 2) of
     (t, v); ``'wheel_torque'``/``'wheel_speed'`` (N, 5) of (t, FL, FR, RL, RR).
     """
-    mass_params = dict(mass_params or {})
-    cg_params = dict(cg_params or {})
-    if algorithm is not None:
-        mass_params['algorithm'] = cg_params['algorithm'] = algorithm
-    mass_est = MassEstimator(mass_params)
-    cg_est = CGEstimator(cg_params)
-    feeders = (MessageFeeder(mass_est), MessageFeeder(cg_est))
-    mass_feed, cg_feed = feeders
-    route = {_normalise(k): v for k, v in (routes or DEFAULT_ROUTES).items()}
-    mass_trace, cg_trace = Trace(1), Trace(2)
-    truth: dict[str, tuple[list, list]] = {TRUTH_MASS: ([], []), TRUTH_A: ([], [])}
-    inputs: dict[str, list] = {'velocity': [], 'wheel_torque': [], 'wheel_speed': []}
-    joints = mass_est.params['wheel_joints']
-    result = ReplayResult(mass_est.algorithm, mass_trace, cg_trace, mass_est, cg_est)
-    first_ns = last_ns = None
-    count = imu_count = errors = 0
-
+    r = Replay(mass_params, cg_params, algorithm, routes, record_inputs)
+    feed = r.feed
     for topic, t_ns, msg in messages:
-        count += 1
-        if first_ns is None:
-            first_ns = t_ns
-        last_ns = t_ns
-        topic = _normalise(topic)
-        kinds = route.get(topic)
-        if kinds is None:
-            series = truth.get(topic)
-            if series is not None:
-                series[0].append(t_ns * 1e-9)
-                series[1].append(float(msg.data))
-            continue
-        for kind in kinds:
-            if kind == 'imu':
-                imu_count += 1
-                a_x = float(msg.linear_acceleration.x)
-                est = mass_feed.imu(msg)
-                mass_trace.add(est, a_x)
-                cg_est.add_mass(est.t, est.value)
-                cg_out = cg_feed.imu(msg)
-                if cg_out is not None:
-                    cg_trace.add(cg_out, a_x)
-                continue
-            for feeder in feeders:
-                try:
-                    getattr(feeder, kind)(msg)
-                except InputError:
-                    errors += 1        # counted by the estimator already
-            if record_inputs:
-                _record(inputs, kind, msg, joints)
+        feed(topic, t_ns, msg)
+    return r.finish()
 
-    result.t0 = None if first_ns is None else first_ns * 1e-9
-    result.t_end = None if last_ns is None else last_ns * 1e-9
-    result.messages, result.imu_samples, result.input_errors = count, imu_count, errors
-    mass_trace.finish()
-    cg_trace.finish()
-    result.truth = {k: (np.array(t, dtype=float), np.array(v, dtype=float))
-                    for k, (t, v) in truth.items()}
-    if record_inputs:
-        result.inputs = {k: np.array(v, dtype=float).reshape(-1, 2 if k == 'velocity' else 5)
-                         for k, v in inputs.items()}
-    return result
+
+def _guarded(feeder, kind: str, msg, failures: list):
+    """``feeder.<kind>(msg)``, with the nodes' guard around it.
+
+    A node's callback never lets an exception out: it counts
+    ``<input>_exception`` in the estimator, logs it and publishes nothing for
+    that message. The replay does the same (so it stays comparable with the
+    nodes) and keeps the error in ``failures``; ``InputError`` passes through.
+    """
+    try:
+        return getattr(feeder, kind)(msg)
+    except InputError:
+        raise
+    except Exception as err:   # noqa: BLE001 - mirrors node_common's guard
+        feeder.estimator.reject(f'{kind}_exception')
+        failures.append((feeder.estimator.node, kind, repr(err)))
+        return None
 
 
 def _record(inputs: dict, kind: str, msg, joints) -> None:

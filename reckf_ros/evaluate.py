@@ -1,0 +1,316 @@
+"""``evaluate BAG``: run the estimators offline over a bag and score them.
+
+::
+
+    evaluate BAG [--params FILE] [--algorithm reckf|ckf|both] [--json FILE]
+                 [--plots DIR] [--set name=value ...]
+
+The messages go through :func:`reckf_ros.replay.replay`, i.e. through the same
+:class:`~reckf_ros.conversions.MessageFeeder` and estimator objects the nodes
+run, so an offline result predicts the online one.
+
+Evaluation protocol (the spec's, for every outside check alike):
+``initial_mass`` = 800 kg and ``initial_front_axle_distance`` = wheelbase / 2,
+whatever the params file says; everything else from the params file
+(``BAG/params.yaml`` by default, sections ``mass_node`` and ``cg_node``);
+then the ``--set`` overrides, which may name any estimator parameter of
+:data:`reckf_ros.parameters.PARAMS` (an unknown name or a refused value is an
+error, exit code 2). ``--set wheelbase=...`` moves the protocol's a0 with it
+unless ``initial_front_axle_distance`` is also set.
+
+Output: the paper's Tables 4/5 (RMSE of m and a, CKF and RECKF) beside the
+paper's numbers when the bag directory is named after one of its tests
+(``acceleration``, ``deceleration``), then final error and settle time.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Mapping, Optional, Sequence
+
+from . import metrics, parameters
+from .replay import TOPICS, Replay
+
+PROTOCOL_INITIAL_MASS = 800.0
+
+#: the paper's RMSE (Tables 4 and 5): test -> algorithm -> (mass kg, a m)
+PAPER_RMSE = {
+    'acceleration': {'ckf': (111.20, 0.3691), 'reckf': (76.76, 0.3586)},
+    'deceleration': {'ckf': (242.33, 0.5330), 'reckf': (224.44, 0.4663)},
+}
+PAPER_TABLE = {'acceleration': 'Table 4', 'deceleration': 'Table 5'}
+
+ALGORITHM_CHOICES = {'reckf': ('reckf',), 'ckf': ('ckf',), 'both': ('ckf', 'reckf')}
+
+#: file keys that are ROS's own, not estimator parameters (silently ignored)
+_ROS_KEYS = {'use_sim_time', 'qos_overrides', 'start_type_description_service'}
+
+
+class EvaluateError(Exception):
+    """A usage problem (bad parameter, missing file): exit code 2."""
+
+
+# ------------------------------------------------------------------ params
+
+def parse_sets(items: Sequence[str]) -> dict[str, Any]:
+    """``name=value`` strings to validated values (YAML syntax: ``.inf``, lists).
+
+    Raises :class:`EvaluateError` naming the parameter for an unknown name or
+    a refused value.
+    """
+    import yaml
+    out: dict[str, Any] = {}
+    for item in items or ():
+        name, sep, text = item.partition('=')
+        name = name.strip()
+        if not sep or not name:
+            raise EvaluateError(f'--set {item!r}: expected name=value')
+        if name not in parameters.PARAMS:
+            raise EvaluateError(f'--set {item}: unknown parameter {name!r} (known: '
+                                f'{", ".join(n for n in parameters.PARAMS if n != "algorithm")})')
+        if name == 'algorithm':
+            raise EvaluateError(f'--set {item}: choose the filter with --algorithm')
+        try:
+            parsed = yaml.safe_load(text)
+        except yaml.YAMLError:
+            parsed = text
+        try:
+            out[name] = parameters.coerce(name, parsed)
+        except ValueError as err:
+            try:
+                out[name] = parameters.coerce(name, text)
+            except ValueError:
+                raise EvaluateError(f'--set {item}: {err}') from None
+    return out
+
+
+def build_params(params_file, sets: Optional[Mapping[str, Any]] = None,
+                 warn=None) -> tuple[dict, dict]:
+    """(mass_node params, cg_node params) under the evaluation protocol.
+
+    ``sets`` are already-validated overrides (see :func:`parse_sets`). Keys
+    of the file that are no estimator parameter are dropped (reported through
+    ``warn``); refused file values raise :class:`EvaluateError`.
+    """
+    sets = dict(sets or {})
+    out = []
+    for node in parameters.BOTH:
+        try:
+            raw = parameters.load_params_file(params_file, node)
+        except (OSError, ValueError) as err:
+            raise EvaluateError(f'cannot read params file {params_file}: {err}') from None
+        values = {}
+        for name, value in raw.items():
+            if name in parameters.PARAMS:
+                if node in parameters.PARAMS[name].nodes:
+                    values[name] = value
+            elif name not in _ROS_KEYS and warn:
+                warn(f'{params_file}: {node}: ignoring {name!r} (not an estimator parameter)')
+        if node == parameters.MASS:
+            values['initial_mass'] = PROTOCOL_INITIAL_MASS
+        values.update({k: v for k, v in sets.items() if node in parameters.PARAMS[k].nodes})
+        if node == parameters.CG and 'initial_front_axle_distance' not in sets:
+            try:
+                wheelbase = parameters.coerce('wheelbase', values.get(
+                    'wheelbase', parameters.PARAMS['wheelbase'].default))
+            except ValueError as err:
+                raise EvaluateError(f'{params_file}: {node}: {err}') from None
+            values['initial_front_axle_distance'] = wheelbase / 2.0
+        try:
+            out.append(parameters.resolve(node, values))
+        except (KeyError, ValueError) as err:
+            raise EvaluateError(f'{params_file}: {node}: {err}') from None
+    return out[0], out[1]
+
+
+# -------------------------------------------------------------------- bags
+
+def bag_messages(bag, topics: Iterable[str] = TOPICS) -> Iterator[tuple]:
+    """``(topic, t_ns, msg)`` of a rosbag2 directory, in log-time order."""
+    from .bag_io import read_messages
+    for topic, _msgtype, t_ns, msg in read_messages(str(bag), topics=list(topics)):
+        yield topic, t_ns, msg
+
+
+def _message_count(bag, topics: Iterable[str] = TOPICS) -> Optional[int]:
+    from .bag_io import message_counts
+    try:
+        counts = message_counts(str(bag))
+    except Exception:   # noqa: BLE001 - only the progress bar's total
+        return None
+    return sum(n for t, n in counts.items() if t in set(topics))
+
+
+def paper_test(bag) -> Optional[str]:
+    """The paper's test a bag reproduces, from its directory name, or None."""
+    name = Path(os.path.normpath(str(bag))).name.lower()
+    for test in PAPER_RMSE:
+        if name == test or name.startswith(test + '_') or name.startswith(test + '-'):
+            return test
+    return None
+
+
+# ------------------------------------------------------------------- run
+
+def evaluate_bag(bag, params_file=None, algorithms: Sequence[str] = ('ckf', 'reckf'),
+                 sets: Optional[Mapping[str, Any]] = None, record_inputs: bool = False,
+                 progress: bool = False, warn=None) -> dict:
+    """Replay ``bag`` (one pass, one estimator pair per algorithm); ``{algorithm: ReplayResult}``."""
+    bag = Path(bag)
+    if not (bag / 'metadata.yaml').is_file():
+        raise EvaluateError(f'{bag} is not a rosbag2 directory (no metadata.yaml)')
+    params_file = Path(params_file) if params_file else bag / 'params.yaml'
+    if not params_file.is_file():
+        raise EvaluateError(f'params file {params_file} not found (use --params FILE)')
+    mass_params, cg_params = build_params(params_file, sets, warn=warn)
+    total = _message_count(bag) if progress else None
+    runs = {a: Replay(mass_params, cg_params, a, record_inputs=record_inputs)
+            for a in algorithms}
+    feeds = [r.feed for r in runs.values()]
+    messages = bag_messages(bag)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(messages, total=total, desc=f'{bag.name} {"+".join(algorithms)}',
+                   unit='msg', file=sys.stderr, leave=False)
+        messages = bar
+    try:
+        for topic, t_ns, msg in messages:      # one pass over the bag for all filters
+            for feed in feeds:
+                feed(topic, t_ns, msg)
+    finally:
+        if bar is not None:
+            bar.close()
+    results = {a: r.finish() for a, r in runs.items()}
+    return results
+
+
+def check_truth(bag, results: Mapping) -> None:
+    from .replay import TRUTH_A, TRUTH_MASS
+    for res in results.values():
+        for topic in (TRUTH_MASS, TRUTH_A):
+            if res.truth[topic][0].size == 0:
+                raise EvaluateError(f'{bag}: no ground truth on {topic}; cannot score')
+
+
+def to_json(bag, scores: Mapping[str, Mapping[str, Any]]) -> dict:
+    """The spec's structure: ``{"bag": ..., "results": {alg: {6 keys}}}``."""
+    order = [a for a in ('reckf', 'ckf') if a in scores]
+    return {'bag': str(bag),
+            'results': {a: {k: scores[a][k] for k in metrics.KEYS} for a in order}}
+
+
+def _fmt(value, digits: int, signed: bool = False, none: str = 'never') -> str:
+    if value is None:
+        return none
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return f'{value:+.{digits}f}' if signed else f'{value:.{digits}f}'
+
+
+def format_table(bag, scores: Mapping[str, Mapping[str, Any]], results=None) -> str:
+    """The paper's Table 4/5 (RMSE) beside its numbers, then final error and settle time."""
+    test = paper_test(bag)
+    algs = [a for a in ('ckf', 'reckf') if a in scores]
+    head = [a.upper() for a in algs]
+    lines = []
+    title = f'RMSE over the whole run, {bag}'
+    if test:
+        title += f' (the paper\'s {test} test, {PAPER_TABLE[test]})'
+    lines.append(title)
+    cols = ['Symbol'] + head + ([f'paper {h}' for h in head] if test else [])
+    widths = [16] + [12] * (len(cols) - 1)
+
+    def row(cells):
+        return ''.join(str(c).ljust(w) if i == 0 else str(c).rjust(w)
+                       for i, (c, w) in enumerate(zip(cells, widths)))
+
+    lines.append(row(cols))
+    for label, key, digits, idx in (('m [kg]', 'mass_rmse_kg', 2, 0),
+                                    ('a [m]', 'front_axle_distance_rmse_m', 4, 1)):
+        cells = [label] + [_fmt(scores[a][key], digits, none='n/a') for a in algs]
+        if test:
+            cells += [f'{PAPER_RMSE[test][a][idx]:.{digits}f}' for a in algs]
+        lines.append(row(cells))
+    lines.append('')
+    lines.append('Final error (estimate - truth) and settle time (from the bag\'s first '
+                 'message; band 2 % of m, 0.05 m of a)')
+    lines.append(row(['Symbol'] + head))
+    for label, key, digits, signed in (
+            ('m final [kg]', 'mass_final_error_kg', 2, True),
+            ('a final [m]', 'front_axle_distance_final_error_m', 4, True),
+            ('m settle [s]', 'mass_settle_time_s', 3, False),
+            ('a settle [s]', 'front_axle_distance_settle_time_s', 3, False)):
+        lines.append(row([label] + [_fmt(scores[a][key], digits, signed,
+                                         none='n/a' if 'final' in key else 'never')
+                                    for a in algs]))
+    if results:
+        lines.append('')
+        for a in algs:
+            r = results[a]
+            lines.append(f'{a.upper()}: {r.imu_samples} IMU samples; updates accepted: '
+                         f'mass {r.mass_estimator.updates}, a {r.cg_estimator.updates}; '
+                         f'inputs refused: {r.input_errors}')
+            if r.exceptions:
+                node, kind, err = r.exceptions[0]
+                lines.append(f'  WARNING: {len(r.exceptions)} estimator exceptions (as a node '
+                             f'would log them, no output for those samples); first: '
+                             f'{node} {kind}: {err}')
+    return '\n'.join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog='evaluate',
+        description='Run the mass and CG estimators offline over a rosbag2 directory '
+                    'and score them against its ground truth (RMSE, final error, '
+                    'settle time), under the evaluation protocol: initial_mass = 800 kg, '
+                    'initial_front_axle_distance = wheelbase / 2.')
+    p.add_argument('bag', help='rosbag2 directory (metadata.yaml inside)')
+    p.add_argument('--params', metavar='FILE',
+                   help='ROS 2 params file with mass_node/cg_node sections '
+                        '(default: BAG/params.yaml)')
+    p.add_argument('--algorithm', choices=tuple(ALGORITHM_CHOICES), default='both',
+                   help='which filter to run (default: both)')
+    p.add_argument('--json', metavar='FILE', help='write the metrics as JSON to FILE')
+    p.add_argument('--plots', metavar='DIR', help='write the figures (PNG) to DIR')
+    p.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
+                   dest='sets', help='override an estimator parameter (repeatable), '
+                                     'e.g. --set accel_noise_stddev=0.5')
+    return p
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+
+    def warn(text):
+        print(f'evaluate: warning: {text}', file=sys.stderr)
+
+    try:
+        sets = parse_sets(args.sets)
+        results = evaluate_bag(args.bag, args.params, ALGORITHM_CHOICES[args.algorithm],
+                               sets, record_inputs=bool(args.plots),
+                               progress=sys.stderr.isatty(), warn=warn)
+        check_truth(args.bag, results)
+    except EvaluateError as err:
+        parser.error(str(err))          # exit code 2
+    scores = {a: metrics.summarize(r) for a, r in results.items()}
+    print(format_table(args.bag, scores, results))
+    if args.json:
+        with open(args.json, 'w', encoding='utf-8') as fh:
+            json.dump(to_json(args.bag, scores), fh, indent=2)
+            fh.write('\n')
+    if args.plots:
+        from .plots import write_figures
+        paths = write_figures(results, args.plots, name=Path(os.path.normpath(args.bag)).name)
+        print(f'figures: {", ".join(str(p) for p in paths)}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
