@@ -39,6 +39,8 @@ cg_node:
     initial_front_axle_distance: 1.455
     # embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian fourth moment); default 1.5
     cubature_rho: 1.5
+    # RECKF: the robust term removes at most this fraction of the information an update brings (so weak excitation cannot inflate P); 1 allows all; default 0.5
+    robust_inflation_cap: 0.5
     # r of Eq. (27) for the CG filter; .inf disables [m]; default 1.0
     cg_robust_bound: 1.0
     # sqrt(P0) of the CG filter [m]; default 0.5

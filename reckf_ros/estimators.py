@@ -85,7 +85,8 @@ class _Estimator:
             self.filter = CKF(fx, hx, x0, P0, Q, self._R())
         else:
             self.filter = RECKF(fx, hx, x0, P0, Q, self._R(), rho=self.params['cubature_rho'],
-                                r=self.params[self._robust_key])
+                                r=self.params[self._robust_key],
+                                inflation_cap=self.params['robust_inflation_cap'])
         self._q_dt = 0.0
 
     def _set_process_noise(self, dt: float, q: float) -> None:
@@ -146,8 +147,9 @@ class _Estimator:
             self._init_filter(x, P)
         else:
             self.filter.R = self._R()
-            if hasattr(self.filter, 'r'):
+            if isinstance(self.filter, RECKF):
                 self.filter.r = new[self._robust_key]
+                self.filter.inflation_cap = new['robust_inflation_cap']
             self._q_dt = 0.0
         if new['wheel_accel_window'] != old['wheel_accel_window']:
             self._slope = CausalSlope(new['wheel_accel_window'], size=4)
@@ -250,10 +252,18 @@ class _Estimator:
         innov = self.filter.y.copy() if updated else None
         return Estimate(t, self.estimate, self.stddev, updated, skipped, innov, extra)
 
+    def _safe_predict(self) -> bool:
+        try:
+            self.filter.predict()
+        except (ValueError, np.linalg.LinAlgError, OverflowError):
+            self._hard_reset('filter_failure')
+            return False
+        return True
+
     def _safe_update(self, z, u) -> bool:
         try:
             self.filter.update(z, u)
-        except (ValueError, np.linalg.LinAlgError):
+        except (ValueError, np.linalg.LinAlgError, OverflowError):
             self._hard_reset('filter_failure')
             return False
         self.updates += 1
@@ -360,7 +370,8 @@ class MassEstimator(_Estimator):
         if dt is None:
             return self._emit(t, False, 'time_restart')
         self._set_process_noise(dt, self.params['mass_process_noise'])
-        self.filter.predict()
+        if not self._safe_predict():
+            return self._emit(t, False, 'filter_failure')
         why = self._stale(t, self._needed_inputs())
         forces = None if why else self._tyre_forces()
         if why is None and forces is None:
@@ -368,11 +379,12 @@ class MassEstimator(_Estimator):
         if why:
             return self._emit(t, False, why)
         total = float(forces.sum())
+        axles = dict(force_front=float(forces[0] + forces[1]), force_rear=float(forces[2] + forces[3]))
         if abs(total) < self.params['min_tyre_force']:
-            return self._emit(t, False, 'low_excitation', force=total)
+            return self._emit(t, False, 'low_excitation', force=total, **axles)
         v = self._speed(t)
         ok = self._safe_update([a_x], [total, v])
-        return self._emit(t, ok, None if ok else 'filter_failure', force=total, speed=v)
+        return self._emit(t, ok, None if ok else 'filter_failure', force=total, speed=v, **axles)
 
     def diagnostics(self, now=None):
         level, msg, values = super().diagnostics(now)
@@ -491,7 +503,8 @@ class CGEstimator(_Estimator):
         if dt is None:
             return self._emit(t, False, 'time_restart')
         self._set_process_noise(dt, self.params['cg_process_noise'])
-        self.filter.predict()
+        if not self._safe_predict():
+            return self._emit(t, False, 'filter_failure')
         why = self._stale(t, self._needed_inputs())
         forces = None if why else self._tyre_forces()
         if why is None and forces is None:

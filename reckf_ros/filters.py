@@ -34,10 +34,6 @@ import numpy as np
 
 __all__ = ['PointRule', 'SphericalRadialRule', 'EmbeddedRule', 'CKF', 'RECKF']
 
-#: RECKF applies the robust term of Eq. (27) only while r^-2 <= ROBUST_MARGIN *
-#: lambda_min(P^-1 + H^T R^-1 H): one step inflates P at most 1/(1 - margin) = 2x
-ROBUST_MARGIN = 0.5
-
 
 class PointRule:
     r"""A cubature rule for :math:`\int g(\xi)\,N(\xi; 0, I)\,d\xi \approx \sum_i w_i g(\xi_i)`.
@@ -477,22 +473,31 @@ class RECKF(_CubatureFilter):
     update and :math:`-r^{-2} I` the H-infinity inflation with bound ``r``.
     ``r = math.inf`` removes it (the plain embedded CKF in information form).
 
-    **Fallback.** The bracket must be positive definite, and close to
-    singular it inflates P without bound (P grows as
-    :math:`1/(\lambda_{min} - r^{-2})`). So the robust term is used only while
-    :math:`r^{-2} \le \tfrac12 \lambda_{min}(P^{-,-1} + H^T R^{-1} H)`: one
-    step then at most doubles the ``r = inf`` posterior. Otherwise that step
-    drops the term and takes the ``r = inf`` posterior
-    :math:`(P^{-,-1} + H^T R^{-1} H)^{-1}` (symmetric positive definite, no
-    larger than the prior) and increments ``robust_fallbacks``. In a
-    direction the measurements do not see, P therefore stays below about
-    :math:`r^2` instead of growing without bound.
+    **Fallback.** The bracket must be positive definite. When it is not (``r``
+    too small for the current ``P``), that step drops the robust term and
+    takes the ``r = inf`` posterior :math:`(P^{-,-1} + H^T R^{-1} H)^{-1}`
+    (symmetric positive definite, no larger than the prior) and increments
+    ``robust_fallbacks``. Note that Eq. (27) itself inflates P without bound
+    as the bracket nears singular (P grows as :math:`1/(\lambda_{min} - r^{-2})`)
+    and, with a fixed r, removes :math:`r^{-2}` of information at every update
+    however little the measurement brings.
+
+    **Inflation cap** (``inflation_cap=c``, off by default: the paper's
+    Eq. 27). With ``0 < c <= 1`` the term is limited to a fraction of the
+    information the measurement brings,
+    :math:`\theta = \min(r^{-2}, c\,\lambda_{min}(H^T R^{-1} H))` in place
+    of :math:`r^{-2}`; each step where the cap acts increments
+    ``robust_fallbacks``. An update then never increases P, and a weakly
+    informative measurement cannot pump P up; for n = 1 the robust step is an
+    R inflated by at most :math:`1/(1-c)`. (For m < n the measured
+    information is singular and the cap switches the term off.)
     """
 
     def __init__(self, fx, hx, x0, P0, Q, R, rho: float = 1.5, r: float = math.inf,
-                 points: Optional[PointRule] = None):
+                 points: Optional[PointRule] = None, inflation_cap: Optional[float] = None):
         self._rule_rho = rho
         self.r = r                      # validated by the property setter
+        self.inflation_cap = inflation_cap
         super().__init__(fx, hx, x0, P0, Q, R, points)
         self.rho = getattr(self.points, 'rho', None)
 
@@ -511,6 +516,21 @@ class RECKF(_CubatureFilter):
         self._r = value
         self._theta = 0.0 if math.isinf(value) else value ** -2
 
+    @property
+    def inflation_cap(self) -> Optional[float]:
+        return self._cap
+
+    @inflation_cap.setter
+    def inflation_cap(self, value):
+        if value is not None:
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f'inflation_cap must be a number or None, got {value!r}') from None
+            if not 0.0 < value <= 1.0:
+                raise ValueError(f'inflation_cap must lie in (0, 1], got {value}')
+        self._cap = value
+
     def _default_rule(self, n):
         return EmbeddedRule(n, self._rule_rho)
 
@@ -521,22 +541,35 @@ class RECKF(_CubatureFilter):
         n = self.n
         P_inv = np.linalg.inv(P_pred)
         H = Pxz.T @ P_inv
-        info = P_inv + H.T @ np.linalg.solve(self._R, H)
-        info = 0.5 * (info + info.T)
-        if self._theta > 0.0:
-            if self._theta <= ROBUST_MARGIN * _smallest_eigenvalue(info):
-                return np.linalg.inv(info - self._theta * np.eye(n))
-            self.robust_fallbacks += 1
+        measured = H.T @ np.linalg.solve(self._R, H)
+        info = P_inv + 0.5 * (measured + measured.T)
+        theta = self._theta
+        if theta > 0.0 and self._cap is not None:
+            limit = self._cap * max(_smallest_eigenvalue(0.5 * (measured + measured.T)), 0.0)
+            if theta > limit:
+                theta = limit
+                self.robust_fallbacks += 1
+        if theta > 0.0:
+            bracket = info - theta * np.eye(n)
+            try:
+                np.linalg.cholesky(bracket)
+                return np.linalg.inv(bracket)
+            except np.linalg.LinAlgError:
+                self.robust_fallbacks += 1
         return np.linalg.inv(info)
 
     def _posterior_scalar(self, P_pred, Pxz, Pzz, K):
         H = Pxz / P_pred                             # statistically linearised h
         if self.m == 1:
-            info = 1.0 / P_pred + H * H / float(self._R[0, 0])
+            measured = H * H / float(self._R[0, 0])
         else:
-            info = 1.0 / P_pred + float(H @ np.linalg.solve(self._R, H))
+            measured = float(H @ np.linalg.solve(self._R, H))
+        info = 1.0 / P_pred + measured
         theta = self._theta
-        if theta > 0.0 and not theta <= ROBUST_MARGIN * info:
+        if theta > 0.0 and self._cap is not None and theta > self._cap * measured:
+            theta = self._cap * measured
+            self.robust_fallbacks += 1
+        if theta > 0.0 and not info - theta > 0.0:
             theta = 0.0
             self.robust_fallbacks += 1
         return 1.0 / (info - theta)

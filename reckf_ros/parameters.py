@@ -76,6 +76,10 @@ _TABLE = [
     _p('robust_bound', 150.0, 'state unit',
        'r of Eq. (27); .inf disables the robust term', 0.0, math.inf,
        nodes=(MASS,), low_open=True),
+    _p('robust_inflation_cap', 0.5, '',
+       'RECKF: the robust term removes at most this fraction of the information '
+       'an update brings (so weak excitation cannot inflate P); 1 allows all',
+       0.0, 1.0, low_open=True),
     _p('initial_mass_stddev', 250.0, 'kg', 'sqrt(P0) of the mass filter',
        0.0, 1.0e5, nodes=(MASS,), low_open=True),
     _p('mass_process_noise', 0.5, 'kg/sqrt(s)',

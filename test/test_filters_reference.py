@@ -10,7 +10,7 @@ The reference below is written from the paper and the spec's corrections
 * Eq. (21)-(24): points redrawn from P_pred, zhat, Pzz (+R), Pxz;
 * Eq. (25)-(26): K = Pxz Pzz^-1, x += K (z - zhat);
 * Eq. (27) for RECKF, with the documented fallback (the r = inf posterior
-  when r^-2 > 0.5 lambda_min of the r = inf bracket, counted);
+  when the bracket is not positive definite, counted);
   CKF: P = P_pred - K Pzz K^T.
 
 The embedded point set is invariant under sign flips and permutations of the
@@ -118,8 +118,8 @@ class RefFilter:
             r2 = 0.0 if math.isinf(self.r) else self.r ** -2
             lam = np.linalg.eigvalsh(M).min()
             if r2 > 0:
-                self.margin = min(self.margin, abs(0.5 * lam - r2) / lam)
-            if r2 > 0.5 * lam:
+                self.margin = min(self.margin, abs(lam - r2) / lam)
+            if lam - r2 <= 0:
                 r2 = 0.0                      # fallback: the r = inf posterior
                 self.robust_fallbacks += 1
             P = np.linalg.inv(M - r2 * np.eye(n))

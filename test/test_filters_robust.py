@@ -2,11 +2,11 @@
 
 For a linear model Pxz = Pp H^T, so Eq. (27) reads
     P = inv(inv(Pp) + H^T R^-1 H - r^-2 I).
-Fallback (filters.RECKF docstring): the robust term is used only while
-r^-2 <= 0.5 * lambda_min(inv(Pp) + H^T R^-1 H) (the bracket then stays well
-away from singular); otherwise the step takes the r = inf posterior
-inv(inv(Pp) + H^T R^-1 H), robust_fallbacks is incremented and P stays
-symmetric positive definite (P <= Pp).
+Fallback (filters.RECKF docstring): when the bracket is not positive
+definite, the step takes the r = inf posterior inv(inv(Pp) + H^T R^-1 H),
+robust_fallbacks is incremented and P stays symmetric positive definite
+(P <= Pp). The optional inflation cap c replaces r^-2 by
+min(r^-2, c lambda_min(H^T R^-1 H)).
 The state update uses K = Pxz Pzz^-1 and so does not depend on r in one step.
 
 All expectations are computed here with plain numpy (independent of
@@ -62,7 +62,7 @@ CASES = [(1, 1), (2, 1), (2, 2), (3, 1), (3, 2), (1, 2)]
 CASE_IDS = [f'n{n}m{m}' for n, m in CASES]
 
 
-@pytest.mark.parametrize('frac', [0.1, 0.3, 0.45, 0.49])
+@pytest.mark.parametrize('frac', [0.1, 0.4, 0.8, 0.95])
 @pytest.mark.parametrize('n,m', CASES, ids=CASE_IDS)
 def test_one_step_equals_eq27_closed_form(n, m, frac):
     """P = inv(inv(Pp) + H^T R^-1 H - r^-2 I) to 1e-10 with r^-2 = frac * lambda_min."""
@@ -92,7 +92,7 @@ def test_robust_P_exceeds_kalman_P_and_is_monotone_in_r(n, m):
     A, H, R = mod['A'], mod['H'], mod['R']
     Pp = A @ mod['P0'] @ A.T + mod['Q']
     lam = np.linalg.eigvalsh(info_matrix(Pp, H, R)).min()
-    r_min = 1.0 / math.sqrt(0.45 * lam)              # robust term used for r >= r_min
+    r_min = 1.0 / math.sqrt(0.9 * lam)               # the bracket stays PD for r >= r_min
     rs = [r_min * s for s in (1.0, 1.5, 3.0, 10.0, 100.0, 1e4, 1e6)] + [math.inf]
     z = rng.standard_normal(m)
     Ps, xs = [], []
@@ -124,20 +124,63 @@ def test_robust_P_exceeds_kalman_P_and_is_monotone_in_r(n, m):
         assert np.linalg.norm(x - xs[-1]) <= 1e-10 * max(1.0, np.linalg.norm(xs[-1]))
 
 
-@pytest.mark.parametrize('frac', [0.6, 0.95, 2.0])
 @pytest.mark.parametrize('n,m', CASES, ids=CASE_IDS)
-def test_near_singular_bracket_falls_back_instead_of_blowing_up(n, m, frac):
-    """r^-2 between 0.5 and 1 lambda_min: Eq. (27) would still be PD but huge."""
+def test_bracket_just_not_pd_falls_back(n, m):
     rng, mod = make(n, m, seed=41 * n + m)
     A, H, R = mod['A'], mod['H'], mod['R']
     Pp = A @ mod['P0'] @ A.T + mod['Q']
     M = info_matrix(Pp, H, R)
-    r = 1.0 / math.sqrt(frac * np.linalg.eigvalsh(M).min())
+    r = 1.0 / math.sqrt(1.05 * np.linalg.eigvalsh(M).min())
     f = new_filter(mod, r)
     f.predict()
     f.update(rng.standard_normal(m))
     assert f.robust_fallbacks == 1
     assert rel(f.P, np.linalg.inv(M)) <= 1e-10
+
+
+@pytest.mark.parametrize('cap', [0.25, 0.5, 1.0])
+@pytest.mark.parametrize('m', [1, 2])
+def test_inflation_cap_limits_theta_to_the_measured_information(cap, m):
+    """n = 1: theta = min(r^-2, cap * H^T R^-1 H); P never exceeds the prior."""
+    rng, mod = make(1, m, seed=300 + m)
+    A, H, R = mod['A'], mod['H'], mod['R']
+    for r in (1e-3, 0.3, 3.0, 1e3):
+        f = RECKF(*funcs(mod), mod["x0"], mod["P0"], mod["Q"], R, r=r,
+                  inflation_cap=cap)
+        for _ in range(20):
+            f.predict()
+            Pp = float(f.P[0, 0])
+            f.update(rng.standard_normal(m))
+            measured = (H.T @ np.linalg.solve(R, H)).item()
+            theta = min(r ** -2, cap * measured)
+            expected = 1.0 / (1.0 / Pp + measured - theta)
+            assert float(f.P[0, 0]) == pytest.approx(expected, rel=1e-10)
+            assert float(f.P[0, 0]) <= Pp * (1 + 1e-12)
+
+
+def test_inflation_cap_keeps_weak_measurements_from_pumping_P():
+    """A barely informative sensor: uncapped Eq. (27) holds P near r^2, capped it shrinks."""
+    mod = {'x0': np.zeros(1), 'P0': np.eye(1) * 1e-2, 'Q': np.zeros((1, 1))}
+    fx, hx = (lambda x, u: x), (lambda x, u: 1e-3 * x)
+    rng = np.random.default_rng(9)
+    raw = RECKF(fx, hx, mod['x0'], mod['P0'], mod['Q'], np.eye(1), r=1.0)
+    capped = RECKF(fx, hx, mod['x0'], mod['P0'], mod['Q'], np.eye(1), r=1.0, inflation_cap=0.5)
+    for _ in range(200):
+        z = rng.standard_normal(1)
+        for f in (raw, capped):
+            f.predict()
+            f.update(z)
+    assert float(raw.P[0, 0]) > 0.1          # pumped from 1e-2 to the order of r^2 = 1
+    assert float(capped.P[0, 0]) <= 1e-2     # never above where it started
+    assert capped.robust_fallbacks == 200
+
+
+def test_inflation_cap_is_validated():
+    mod = {'x0': np.zeros(1), 'P0': np.eye(1), 'Q': np.zeros((1, 1))}
+    for bad in (0.0, -0.1, 1.5, math.nan, 'x'):
+        with pytest.raises(ValueError):
+            RECKF(lambda x, u: x, lambda x, u: x, mod['x0'], mod['P0'], mod['Q'], np.eye(1),
+                  r=1.0, inflation_cap=bad)
 
 
 @pytest.mark.parametrize('r', [1e-3, 1e-1])
@@ -167,7 +210,7 @@ def test_small_r_triggers_fallback(n, m, r):
 # about 1/MIN_MARGIN in P and, through the gain, in x: keep the compared runs
 # away from near-ties so that 1e-9 measures the implementation, not the
 # conditioning of the case.
-MIN_MARGIN = 1e-2
+MIN_MARGIN = 5e-2
 
 
 def linear_robust_reference(mod, r, zs):
@@ -188,8 +231,8 @@ def linear_robust_reference(mod, r, zs):
         x = x + P @ H.T @ np.linalg.solve(S, z - H @ x)
         M = info_matrix(P, H, R)
         lam = np.linalg.eigvalsh(0.5 * (M + M.T)).min()
-        margin = min(margin, abs(0.5 * lam - r2) / lam)
-        if r2 <= 0.5 * lam:
+        margin = min(margin, abs(lam - r2) / lam)
+        if lam - r2 > 0:
             B = M - r2 * np.eye(n)
         else:
             B = M
@@ -209,10 +252,9 @@ def test_multistep_with_fallback_bookkeeping(n, m):
     ref_inf, _ = linear_robust_reference(mod, math.inf, zs)
     lam_ss = np.linalg.eigvalsh(info_matrix(A @ ref_inf[-1][1] @ A.T + mod['Q'], H, R)).min()
     # the r values: a scan of r^-2 = c * lambda_ss plus fixed ones, keeping the
-    # runs whose every decision has a clear margin (no near-ties). With the
-    # 0.5 margin rule a run tends to settle on one side of the decision, so
-    # both kinds must be among them: runs that use the robust term throughout
-    # and runs that fall back.
+    # runs whose every decision has a clear margin (no near-ties); both kinds
+    # must be among them: runs that use the robust term throughout and runs
+    # that fall back.
     candidates = [1.0 / math.sqrt(c * lam_ss) for c in np.geomspace(0.05, 3.0, 15)]
     candidates += [0.05, 1e3]
     runs = [(r, *linear_robust_reference(mod, r, zs)) for r in candidates]

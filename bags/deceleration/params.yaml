@@ -41,6 +41,8 @@ mass_node:
     cubature_rho: 1.5
     # r of Eq. (27); .inf disables the robust term [state unit]; default 150.0
     robust_bound: 150.0
+    # RECKF: the robust term removes at most this fraction of the information an update brings (so weak excitation cannot inflate P); 1 allows all; default 0.5
+    robust_inflation_cap: 0.5
     # sqrt(P0) of the mass filter [kg]; default 250.0
     initial_mass_stddev: 250.0
     # random-walk intensity of the mass (Q = q^2 dt) [kg/sqrt(s)]; default 0.5
@@ -89,6 +91,8 @@ cg_node:
     initial_front_axle_distance: 1.455
     # embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian fourth moment); default 1.5
     cubature_rho: 1.5
+    # RECKF: the robust term removes at most this fraction of the information an update brings (so weak excitation cannot inflate P); 1 allows all; default 0.5
+    robust_inflation_cap: 0.5
     # r of Eq. (27) for the CG filter; .inf disables [m]; default 1.0
     cg_robust_bound: 1.0
     # sqrt(P0) of the CG filter [m]; default 0.5
