@@ -165,10 +165,12 @@ class _Estimator:
 
     @staticmethod
     def _wheels(values: Sequence[float]) -> Optional[np.ndarray]:
-        a = np.asarray(values, dtype=float)
-        if a.shape != (4,) or not np.all(np.isfinite(a)):
+        try:
+            if len(values) != 4 or not all(math.isfinite(v) for v in values):
+                return None
+        except TypeError:
             return None
-        return a
+        return np.array(values, dtype=float)
 
     def add_wheel_torque(self, t: float, torques: Sequence[float]) -> bool:
         """Four wheel torques, N m (FL, FR, RL, RR); positive drives."""
@@ -378,8 +380,9 @@ class MassEstimator(_Estimator):
             why = 'differentiator_warming_up'
         if why:
             return self._emit(t, False, why)
-        total = float(forces.sum())
-        axles = dict(force_front=float(forces[0] + forces[1]), force_rear=float(forces[2] + forces[3]))
+        f_fl, f_fr, f_rl, f_rr = forces.tolist()
+        axles = dict(force_front=f_fl + f_fr, force_rear=f_rl + f_rr)
+        total = axles['force_front'] + axles['force_rear']
         if abs(total) < self.params['min_tyre_force']:
             return self._emit(t, False, 'low_excitation', force=total, **axles)
         v = self._speed(t)
@@ -516,10 +519,11 @@ class CGEstimator(_Estimator):
         if not v >= p['min_speed']:
             return self._emit(t, False, 'low_speed')
         R = p['wheel_radius']
-        front, rear = forces[:2].sum(), forces[2:].sum()
-        omega = self._omega_at(t)
-        s_f = models.slip_ratio(float(omega[:2].mean()), v, R, p['min_speed'])
-        s_r = models.slip_ratio(float(omega[2:].mean()), v, R, p['min_speed'])
+        f_fl, f_fr, f_rl, f_rr = forces.tolist()
+        front, rear = f_fl + f_fr, f_rl + f_rr
+        w_fl, w_fr, w_rl, w_rr = self._omega_at(t).tolist()
+        s_f = models.slip_ratio(0.5 * (w_fl + w_fr), v, R, p['min_speed'])
+        s_r = models.slip_ratio(0.5 * (w_rl + w_rr), v, R, p['min_speed'])
         for force, slip in ((front, s_f), (rear, s_r)):
             if not abs(slip) >= p['min_slip']:
                 return self._emit(t, False, 'small_slip', slip_front=s_f, slip_rear=s_r)
