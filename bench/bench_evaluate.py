@@ -17,7 +17,10 @@ crossings the gating skips), the fixtures' rates (IMU 100 Hz, wheels 100 Hz
    in-memory messages (no bag), in IMU samples/s (``--algorithm``);
 3. cProfile of ``replay`` over the first ``--profile-seconds`` of the drive.
 
-Reports figures, asserts nothing.
+Reports figures, asserts nothing. The drive is for throughput, not accuracy:
+its tyres obey F_x = C_x s F_z for the force *from torque*, while the CG
+estimator (like the simulator) counts the rolling resistance in that force,
+so a ends about 3 cm off here.
 """
 from __future__ import annotations
 
