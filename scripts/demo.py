@@ -31,6 +31,9 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+from reckf_ros import metrics  # noqa: E402  (the repository, as evaluate uses it)
+
 STOP_TIMEOUT = 10.0         # s: SIGINT, then kill
 
 
@@ -97,8 +100,9 @@ class Listener:
         self.node = node
         self.mass = self.true_mass = self.a = self.true_a = math.nan
         self.t0 = self.t = None
-        self.mass_err: list[float] = []
-        self.a_err: list[float] = []
+        # (IMU time of the latest sample seen, estimate, truth in force) per estimate
+        self.mass_rows: list[tuple[float, float, float]] = []
+        self.a_rows: list[tuple[float, float, float]] = []
         qos = QoSProfile(depth=100)
         node.create_subscription(Float64, 'mass', self.mass_callback, qos)
         node.create_subscription(Float64, 'cg/front_axle_distance', self.a_callback, qos)
@@ -114,13 +118,13 @@ class Listener:
 
     def mass_callback(self, msg):
         self.mass = msg.data
-        if math.isfinite(self.true_mass):
-            self.mass_err.append(msg.data - self.true_mass)
+        if math.isfinite(self.true_mass) and self.t is not None:
+            self.mass_rows.append((self.t, msg.data, self.true_mass))
 
     def a_callback(self, msg):
         self.a = msg.data
-        if math.isfinite(self.true_a):
-            self.a_err.append(msg.data - self.true_a)
+        if math.isfinite(self.true_a) and self.t is not None:
+            self.a_rows.append((self.t, msg.data, self.true_a))
 
     def true_mass_callback(self, msg):
         self.true_mass = msg.data
@@ -129,8 +133,13 @@ class Listener:
         self.true_a = msg.data
 
     @staticmethod
-    def rmse(errors):
-        return math.sqrt(sum(e * e for e in errors) / len(errors)) if errors else math.nan
+    def scores(rows, **band) -> tuple:
+        """RMSE, final error and settle time (reckf_ros.metrics, as evaluate)."""
+        if not rows:
+            return math.nan, math.nan, None
+        t, est, true = (list(c) for c in zip(*rows))
+        return (metrics.rmse(est, true), metrics.final_error(est, true),
+                metrics.settle_time(t, est, true, 0.0, **band))
 
     def row(self) -> str:
         t = f'{self.t:7.2f}' if self.t is not None else '      -'
@@ -139,6 +148,10 @@ class Listener:
 
 
 HEADER = '  t (s)  mass (kg)  true (kg)    a (m)  true (m)'
+
+
+def _seconds(value) -> str:
+    return 'never' if value is None else f'{value:.2f} s'
 
 
 def resolve_bag(name: str) -> Path:
@@ -209,14 +222,16 @@ def run_bag(bag: Path, rate: float, procs: Processes, executor, listener, timeou
         print(listener.row())
     if player.poll() is None:
         print(f'demo: play_bag still running after {timeout:.0f} s; stopping it')
+    m_rmse, m_final, m_settle = listener.scores(listener.mass_rows,
+                                                rel_tol=metrics.MASS_REL_TOLERANCE)
+    a_rmse, a_final, a_settle = listener.scores(listener.a_rows,
+                                                abs_tol=metrics.A_ABS_TOLERANCE)
     result = {
         'bag': bag.name,
-        'mass_final_error_kg': listener.mass - listener.true_mass,
-        'mass_rmse_kg': listener.rmse(listener.mass_err),
-        'a_final_error_m': listener.a - listener.true_a,
-        'a_rmse_m': listener.rmse(listener.a_err),
-        'mass_estimates': len(listener.mass_err),
-        'a_estimates': len(listener.a_err),
+        'mass_final_error_kg': m_final, 'mass_rmse_kg': m_rmse, 'mass_settle_s': m_settle,
+        'a_final_error_m': a_final, 'a_rmse_m': a_rmse, 'a_settle_s': a_settle,
+        'mass_estimates': len(listener.mass_rows),
+        'a_estimates': len(listener.a_rows),
     }
     codes = procs.stop_all()
     result['exit_codes'] = codes
@@ -262,9 +277,11 @@ def main(argv=None) -> int:
     print('\n== results (estimate - truth; RMSE over every published estimate) ==')
     for r in results:
         print(f"{r['bag']:>14}: mass final {r['mass_final_error_kg']:+8.1f} kg, "
-              f"RMSE {r['mass_rmse_kg']:7.1f} kg ({r['mass_estimates']} estimates) | "
-              f"a final {r['a_final_error_m']:+7.3f} m, RMSE {r['a_rmse_m']:6.3f} m "
-              f"({r['a_estimates']} estimates) | exit codes {r['exit_codes']}")
+              f"RMSE {r['mass_rmse_kg']:7.1f} kg, settled {_seconds(r['mass_settle_s'])} "
+              f"({r['mass_estimates']} estimates) | "
+              f"a final {r['a_final_error_m']:+7.3f} m, RMSE {r['a_rmse_m']:6.3f} m, "
+              f"settled {_seconds(r['a_settle_s'])} ({r['a_estimates']} estimates) | "
+              f"exit codes {r['exit_codes']}")
         ok = ok and all(c == 0 for c in r['exit_codes'].values())
     if codes:
         print(f'stopped early: {codes}')
