@@ -17,14 +17,12 @@ Thin shell around :class:`~reckf_ros.estimators.CGEstimator` and
 """
 import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
 from .estimators import CGEstimator
-from .node_common import OUTPUT_QOS, EstimatorNode, StartupError
+from .node_common import OUTPUT_QOS, EstimatorNode, run
 
 
 class CGNode(EstimatorNode):
@@ -66,21 +64,7 @@ class CGNode(EstimatorNode):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    try:
-        node = CGNode()
-    except StartupError as err:
-        rclpy.logging.get_logger('cg_node').fatal(str(err))
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run(CGNode, 'cg_node', args)
 
 
 if __name__ == '__main__':

@@ -254,13 +254,20 @@ class _Estimator:
         innov = self.filter.y.copy() if updated else None
         return Estimate(t, self.estimate, self.stddev, updated, skipped, innov, extra)
 
-    def _safe_predict(self) -> bool:
+    def _predict_to(self, t: float, dt: float, q: float):
+        """Time update to ``t``; then (tyre forces, None) if an update may follow,
+        else (None, the reason it may not)."""
+        self._set_process_noise(dt, q)
         try:
             self.filter.predict()
         except (ValueError, np.linalg.LinAlgError, OverflowError):
             self._hard_reset('filter_failure')
-            return False
-        return True
+            return None, 'filter_failure'
+        why = self._stale(t, self._needed_inputs())
+        if why:
+            return None, why
+        forces = self._tyre_forces()
+        return (forces, None) if forces is not None else (None, 'differentiator_warming_up')
 
     def _safe_update(self, z, u) -> bool:
         try:
@@ -371,13 +378,7 @@ class MassEstimator(_Estimator):
         dt = self._check_time(t)
         if dt is None:
             return self._emit(t, False, 'time_restart')
-        self._set_process_noise(dt, self.params['mass_process_noise'])
-        if not self._safe_predict():
-            return self._emit(t, False, 'filter_failure')
-        why = self._stale(t, self._needed_inputs())
-        forces = None if why else self._tyre_forces()
-        if why is None and forces is None:
-            why = 'differentiator_warming_up'
+        forces, why = self._predict_to(t, dt, self.params['mass_process_noise'])
         if why:
             return self._emit(t, False, why)
         f_fl, f_fr, f_rl, f_rr = forces.tolist()
@@ -505,13 +506,7 @@ class CGEstimator(_Estimator):
             return None
         if dt is None:
             return self._emit(t, False, 'time_restart')
-        self._set_process_noise(dt, self.params['cg_process_noise'])
-        if not self._safe_predict():
-            return self._emit(t, False, 'filter_failure')
-        why = self._stale(t, self._needed_inputs())
-        forces = None if why else self._tyre_forces()
-        if why is None and forces is None:
-            why = 'differentiator_warming_up'
+        forces, why = self._predict_to(t, dt, self.params['cg_process_noise'])
         if why:
             return self._emit(t, False, why)
         p = self.params

@@ -17,14 +17,12 @@ The node is a thin shell: all conversion goes through
 """
 import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
 from .estimators import MassEstimator
-from .node_common import OUTPUT_QOS, EstimatorNode, StartupError
+from .node_common import OUTPUT_QOS, EstimatorNode, run
 
 
 class MassNode(EstimatorNode):
@@ -57,21 +55,7 @@ class MassNode(EstimatorNode):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    try:
-        node = MassNode()
-    except StartupError as err:
-        rclpy.logging.get_logger('mass_node').fatal(str(err))
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run(MassNode, 'mass_node', args)
 
 
 if __name__ == '__main__':

@@ -35,7 +35,9 @@ from typing import Any, Callable, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+import rclpy
 from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
@@ -298,6 +300,28 @@ class EstimatorNode(Node):
         self.get_logger().info(response.message)
         return response
 
+
+
+def run(node_class, name: str, args=None) -> int:
+    """The body of a node's ``main`` (the Jazzy demo_nodes_py talker shape).
+
+    Exit code 1, with the reason logged, when a start parameter is refused.
+    """
+    rclpy.init(args=args)
+    try:
+        node = node_class()
+    except StartupError as err:
+        rclpy.logging.get_logger(name).fatal(str(err))
+        rclpy.try_shutdown()
+        return 1
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
 
 
 # ------------------------------------------------------------- config files
