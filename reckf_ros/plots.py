@@ -76,6 +76,14 @@ def _shade_skipped(ax, t, updated) -> None:
                     transform=ax.get_xaxis_transform(), linewidth=0, zorder=0)
 
 
+def _traces(results, which):
+    """(algorithm, non-empty trace of ``which``) for CKF then RECKF, as run."""
+    for alg in ('ckf', 'reckf'):
+        tr = getattr(results[alg], which) if alg in results else None
+        if tr is not None and len(tr):
+            yield alg, tr
+
+
 def _relative(t, t0):
     return np.asarray(t, dtype=float) - t0
 
@@ -124,12 +132,7 @@ def _estimate_figure(results: Mapping, which: str, t0: float, title: str, unit: 
         ax.step(x, y, where='post', color=COLORS['truth'], linewidth=1.6, zorder=4)
         labels.append(('truth', x[-1], y[-1], COLORS['truth']))
     values = []
-    for alg in ('ckf', 'reckf'):
-        if alg not in results:
-            continue
-        tr = getattr(results[alg], which)
-        if not len(tr):
-            continue
+    for alg, tr in _traces(results, which):
         x = _relative(tr.t, t0)
         y, s = tr.value * scale, 2.0 * tr.stddev * scale
         ax.fill_between(x, y - s, y + s, color=COLORS[alg], alpha=0.15, linewidth=0, zorder=2)
@@ -149,12 +152,7 @@ def _estimate_figure(results: Mapping, which: str, t0: float, title: str, unit: 
     for k, label in enumerate(innov_labels):
         a = axes[1 + k]
         items = []
-        for alg in ('ckf', 'reckf'):
-            if alg not in results:
-                continue
-            tr = getattr(results[alg], which)
-            if not len(tr):
-                continue
+        for alg, tr in _traces(results, which):
             x = _relative(tr.t, t0)
             y = tr.innovation[:, k] * innov_scale
             a.plot(x, y, '.', markersize=2.0, color=COLORS[alg], alpha=0.6, zorder=3)
