@@ -1,5 +1,9 @@
 """The one table of every parameter the estimators take (no ROS imports).
 
+Every vehicle value is strictly positive: a real car has a wheel inertia, a
+drag coefficient, air and rolling resistance, and a zero there is a typo
+more often than an idealisation; such a value is refused.
+
 The nodes declare exactly these (with description and range), ``evaluate
 --set`` overrides exactly these, ``simulate`` writes exactly these into a
 bag's ``params.yaml``, and the estimator objects read them. One table, so
@@ -52,11 +56,11 @@ _TABLE = [
        'joint names of the four wheels, order front-left, front-right, '
        'rear-left, rear-right'),
     _p('wheel_radius', 0.31, 'm', 'effective rolling radius R', 0.05, 3.0, low_open=True),
-    _p('wheel_inertia', 1.2, 'kg m^2', 'J: one wheel with its motor', 0.0, 100.0),
-    _p('drag_coefficient', 0.30, '', 'C_D', 0.0, 3.0),
+    _p('wheel_inertia', 1.2, 'kg m^2', 'J: one wheel with its motor', 0.0, 100.0, low_open=True),
+    _p('drag_coefficient', 0.30, '', 'C_D', 0.0, 3.0, low_open=True),
     _p('frontal_area', 2.2, 'm^2', 'A (Table 3)', 0.0, 50.0, low_open=True),
-    _p('air_density', 1.206, 'kg/m^3', 'rho_air', 0.0, 5.0),
-    _p('rolling_resistance', 0.012, '', 'f_roll', 0.0, 0.5),
+    _p('air_density', 1.206, 'kg/m^3', 'rho_air', 0.0, 5.0, low_open=True),
+    _p('rolling_resistance', 0.012, '', 'f_roll', 0.0, 0.5, low_open=True),
     _p('gravity', 9.81, 'm/s^2', 'g', 1.0, 30.0, low_open=True),
     _p('wheelbase', 2.91, 'm', 'L = a + b (Table 3)', 0.0, 20.0, low_open=True),
     _p('cg_height', 0.55, 'm', 'h: CG height above ground', 0.0, 5.0, low_open=True),
