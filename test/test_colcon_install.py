@@ -54,6 +54,7 @@ def test_install_layout(workspace):
     assert (prefix / 'share' / 'reckf_ros' / 'package.xml').is_file()
     configs = sorted(p.name for p in (prefix / 'share' / 'reckf_ros' / 'config').glob('*.yaml'))
     assert configs == ['cg_node.yaml', 'mass_node.yaml']
+    assert (prefix / 'share' / 'reckf_ros' / 'launch' / 'reckf.launch.py').is_file()
     for name in ('acceleration', 'deceleration'):
         if (REPO / 'bags' / name / 'metadata.yaml').exists():
             assert (prefix / 'share' / 'reckf_ros' / 'bags' / name / 'metadata.yaml').is_file()
@@ -110,3 +111,14 @@ def test_installed_mass_node_runs_with_installed_config_and_stops_on_sigint(work
     out = proc.stdout.read()
     assert up and alive and seen, out
     assert rc == 0, out
+
+
+def test_launch_file_is_valid_python_with_a_launch_description():
+    """ros2 launch is not installable here: check what can be checked without it."""
+    import ast
+    tree = ast.parse((REPO / 'launch' / 'reckf.launch.py').read_text())
+    functions = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+    assert 'generate_launch_description' in functions
+    text = (REPO / 'launch' / 'reckf.launch.py').read_text()
+    for name in ('mass_node', 'cg_node'):
+        assert name in text
