@@ -228,6 +228,12 @@ class _Estimator:
     def _needed_inputs(self) -> Sequence[str]:
         return ('wheel_torque', 'wheel_speed')
 
+    def _road_specific_force(self, a_x: float) -> float:
+        p = self.params
+        if not p['imu_pitch_gradient']:
+            return a_x
+        return models.road_specific_force(a_x, p['imu_pitch_gradient'], p['gravity'])
+
     def _check_time(self, t: float) -> Optional[float]:
         """dt since the last IMU sample, or None when the time handling restarts."""
         last = self._last_imu_t
@@ -375,6 +381,7 @@ class MassEstimator(_Estimator):
         if not (math.isfinite(a_x) and math.isfinite(t)):
             self.rejected['imu_non_finite'] += 1
             return self._emit(t, False, 'imu_non_finite')
+        a_x = self._road_specific_force(a_x)
         dt = self._check_time(t)
         if dt is None:
             return self._emit(t, False, 'time_restart')
@@ -500,6 +507,7 @@ class CGEstimator(_Estimator):
         if not (math.isfinite(a_x) and math.isfinite(t)):
             self.rejected['imu_non_finite'] += 1
             return self._emit(t, False, 'imu_non_finite') if self.mass else None
+        a_x = self._road_specific_force(a_x)
         dt = self._check_time(t)
         self.speed.propagate(t, a_x)
         if self.mass is None:

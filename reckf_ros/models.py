@@ -101,3 +101,21 @@ def normal_load_from_slip(force: float, slip: float, slip_stiffness: float,
     plain :math:`F_x / (C_x s)`.
     """
     return force / (slip_stiffness * slip + rolling_resistance)
+
+
+def road_specific_force(body_specific_force: float, pitch_gradient: float,
+                        gravity: float) -> float:
+    r"""Specific force along the road from a body-mounted accelerometer.
+
+    On the sprung mass the accelerometer also reads :math:`g \sin\varphi` of
+    the body's own pitch (squat when accelerating, dive when braking). With a
+    quasi-static pitch :math:`\varphi = k\,a_x` (``pitch_gradient`` k, rad per
+    m/s²) it reads :math:`a_x (1 + g k)` for small angles, so
+
+    .. math:: a_x = \frac{f_{body}}{1 + g k}
+
+    Left in, it biases the mass by :math:`-g k` (1.5 deg/g: -2.6 %); the grade
+    part of the specific force is kept, as Eq. (3) needs it. ``k = 0``: a
+    road-aligned (or pitch-free) IMU.
+    """
+    return body_specific_force / (1.0 + gravity * pitch_gradient)

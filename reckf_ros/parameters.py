@@ -67,6 +67,10 @@ _TABLE = [
     _p('slip_stiffness_front', 28.0, '1/slip',
        'C_xf in F_x = C_x s F_z (Table 3)', 0.0, 500.0, low_open=True),
     _p('slip_stiffness_rear', 28.0, '1/slip', 'C_xr', 0.0, 500.0, low_open=True),
+    _p('imu_pitch_gradient', 0.0, 'rad/(m/s^2)',
+       'body pitch per unit longitudinal acceleration at the IMU (squat/dive, '
+       'positive nose-up when accelerating); 0 for a road-aligned IMU',
+       -0.02, 0.02),
     _p('algorithm', 'reckf', '', "'reckf' (robust embedded CKF) or 'ckf' (baseline)"),
     _p('initial_mass', 1270.0, 'kg', 'mass the estimate starts from',
        0.0, 1.0e6, nodes=(MASS,), low_open=True),

@@ -147,3 +147,21 @@ def test_mass_filter_falls_back_to_wheel_speed_for_drag():
         out = est.add_imu(t, 2.0)
     assert est.speed_source == 'wheel_speed' and out.updated
     assert np.isfinite(out.value)
+
+
+def test_imu_pitch_gradient_removes_the_squat_bias():
+    """A body IMU reads a (1 + g k); told k, the mass is unbiased again."""
+    import math as _m
+    from synthetic import drive
+    k = _m.radians(3.0) / 9.81                  # 3 deg/g: a 5 % bias left alone
+    results = {}
+    for told in (0.0, k):
+        est = MassEstimator({**PROTOCOL_M, 'imu_pitch_gradient': told})
+        for t, torques, omegas, v, a_x, _ in drive(seconds=8.0, accel_noise=0.05):
+            est.add_wheel_torque(t, torques)
+            est.add_wheel_speed(t, omegas)
+            est.add_velocity(t, v)
+            last = est.add_imu(t, a_x * (1.0 + 9.81 * k))
+        results[told] = last.value
+    assert results[0.0] < 0.97 * TRUTH['m']
+    assert abs(results[k] - TRUTH['m']) < 0.01 * TRUTH['m']

@@ -65,3 +65,11 @@ def test_linear_tyre_and_its_inverse():
     # C_x = 28, s = 0.01, F_z = 4000 N -> 1120 N, and back
     assert models.linear_tyre_force(28.0, 0.01, 4000.0) == pytest.approx(1120.0, rel=1e-12)
     assert models.normal_load_from_slip(1120.0, 0.01, 28.0) == pytest.approx(4000.0, rel=1e-12)
+
+
+def test_road_specific_force_removes_body_pitch():
+    # 1.5 deg/g of squat: k = 0.0261799 rad / 9.81 m/s^2; the body IMU reads
+    # a (1 + g k) = 1.4 * 1.0261799 for a = 1.4 m/s^2
+    k = math.radians(1.5) / 9.81
+    assert models.road_specific_force(1.4 * (1.0 + 9.81 * k), k, 9.81) == pytest.approx(1.4)
+    assert models.road_specific_force(1.4, 0.0, 9.81) == 1.4

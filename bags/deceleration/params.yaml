@@ -33,6 +33,8 @@ mass_node:
     slip_stiffness_front: 28.0
     # C_xr [1/slip]; default 28.0
     slip_stiffness_rear: 28.0
+    # body pitch per unit longitudinal acceleration at the IMU (squat/dive, positive nose-up when accelerating); 0 for a road-aligned IMU [rad/(m/s^2)]; default 0.0
+    imu_pitch_gradient: 0.0
     # 'reckf' (robust embedded CKF) or 'ckf' (baseline); default 'reckf'
     algorithm: 'reckf'
     # mass the estimate starts from [kg]; default 1270.0
@@ -85,6 +87,8 @@ cg_node:
     slip_stiffness_front: 28.0
     # C_xr [1/slip]; default 28.0
     slip_stiffness_rear: 28.0
+    # body pitch per unit longitudinal acceleration at the IMU (squat/dive, positive nose-up when accelerating); 0 for a road-aligned IMU [rad/(m/s^2)]; default 0.0
+    imu_pitch_gradient: 0.0
     # 'reckf' (robust embedded CKF) or 'ckf' (baseline); default 'reckf'
     algorithm: 'reckf'
     # a the estimate starts from (must lie inside the wheelbase) [m]; default 1.455

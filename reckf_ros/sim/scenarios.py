@@ -27,6 +27,8 @@ params file tells the filter (the paper's 'unknown measurement noise').
 """
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field, replace
 
 from reckf_ros.sim.sensors import SensorConfig
@@ -66,6 +68,8 @@ class Scenario:
             parts.append(f'stop below {self.stop_speed:g} m/s')
         s = self.sensors
         parts.append(f'imu sigma={s.imu_noise:g} bias={s.imu_bias:g} m/s^2')
+        if s.imu_pitch_gradient:
+            parts.append(f'imu pitch {math.degrees(s.imu_pitch_gradient) * 9.81:g} deg/g')
         return ', '.join(parts)
 
 
@@ -102,6 +106,11 @@ register(Scenario(
     "acceleration manoeuvre, accelerometer sigma 0.5 m/s^2 and bias 0.05 m/s^2",
     v0=1.0 / 3.6, duration=12.0, manoeuvre=_ACCEL,
     sensors=SensorConfig(imu_noise=0.5, imu_bias=0.05)))
+register(Scenario(
+    'pitch',
+    "acceleration manoeuvre, IMU on the body with 1.5 deg/g of pitch (squat)",
+    v0=1.0 / 3.6, duration=12.0, manoeuvre=_ACCEL,
+    sensors=SensorConfig(imu_pitch_gradient=math.radians(1.5) / 9.81)))
 
 #: scenarios committed as fixture bags under bags/<name>
 FIXTURES = ('acceleration', 'deceleration')

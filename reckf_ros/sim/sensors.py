@@ -36,6 +36,9 @@ class SensorConfig:
     truth_rate: float = 10.0
     imu_noise: float = 0.15             # m/s^2, true white noise (filter is told 0.10)
     imu_bias: float = 0.0               # m/s^2, constant accelerometer bias (x)
+    #: rad of body pitch per m/s^2 of load transfer (IMU on the sprung mass:
+    #: squat nose-up when accelerating, dive when braking); 0: IMU stays level
+    imu_pitch_gradient: float = 0.0
     wheel_speed_noise: float = 0.005    # rad/s
     torque_noise: float = 1.0           # N m
     speed_noise: float = 0.02           # m/s
@@ -72,8 +75,11 @@ def sample(truth: Truth, cfg: SensorConfig = SensorConfig(), seed: int = 1) -> d
 
     k = _indices(n, rdt, cfg.imu_rate, 0.0)
     noise = rng_imu.standard_normal((len(k), 3)) * cfg.imu_noise
+    # body pitch follows the (lagged) load transfer dF = m h a / L, quasi-static
+    p = truth.vehicle
+    pitch = cfg.imu_pitch_gradient * truth.load_transfer[k] * p.wheelbase / (p.mass * p.cg_height)
     out['imu'] = dict(k=k, t_ns=stamp(k),
-                      ax=truth.specific_force[k] + cfg.imu_bias + noise[:, 0],
+                      ax=truth.specific_force[k] + g * np.sin(pitch) + cfg.imu_bias + noise[:, 0],
                       ay=noise[:, 1],
                       az=g * cos_t + noise[:, 2])
     k = _indices(n, rdt, cfg.wheel_rate, cfg.wheel_offset)
