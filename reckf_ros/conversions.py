@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from typing import Optional, Sequence
 
-from .estimators import CGEstimator, Estimate, MassEstimator
+from .estimators import Estimate
 
 
 class InputError(ValueError):
@@ -107,5 +107,4 @@ class MessageFeeder:
         return ok
 
 
-__all__ = ['InputError', 'MessageFeeder', 'joint_values', 'stamp_seconds',
-           'MassEstimator', 'CGEstimator']
+__all__ = ['InputError', 'MessageFeeder', 'joint_values', 'stamp_seconds']

@@ -13,6 +13,9 @@ the differentiator) and used by the next IMU sample.
 Time: a stamp that goes backwards, or jumps forward by more than
 ``max_time_jump``, restarts the time handling (differentiators, speed
 observer, input buffers) but keeps the estimate and its variance.
+
+The IMU's specific force is first freed of the body's own pitch when
+``imu_pitch_gradient`` is set (:func:`~reckf_ros.models.road_specific_force`).
 """
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Iterable, Mapping
+from typing import Any, Mapping
 
 MASS = 'mass_node'
 CG = 'cg_node'
@@ -287,7 +287,3 @@ def _yaml_value(v: Any) -> str:
             return '.inf' if v > 0 else '-.inf'
         return repr(v)
     return str(v)
-
-
-def all_names() -> Iterable[str]:
-    return PARAMS.keys()
