@@ -175,13 +175,67 @@ def _inputs(u):
     return a
 
 
+# ------------------------------------------------------------------ helpers
+
+def _inv(A: np.ndarray) -> np.ndarray:
+    """Inverse of a symmetric positive definite matrix (1x1: the reciprocal, the same number)."""
+    if A.shape[0] == 1:
+        return 1.0 / A
+    return np.linalg.inv(A)
+
+
+def _is_pd(A: np.ndarray) -> bool:
+    """Whether a symmetric matrix is positive definite (1x1: its entry > 0; else Cholesky)."""
+    if A.shape[0] == 1:
+        return bool(A[0, 0] > 0.0)
+    try:
+        np.linalg.cholesky(A)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+def _symmetric(A: np.ndarray) -> np.ndarray:
+    """(A + A^T) / 2, which for 1x1 is A itself."""
+    if A.shape[0] == 1:
+        return A
+    return 0.5 * (A + A.T)
+
+
+def _svd_sqrt(P: np.ndarray) -> np.ndarray:
+    r"""The SVD square root :math:`U\sqrt{S}` of :math:`P = U S V^T` (Eq. 13-14, 19).
+
+    For a symmetric positive semi-definite ``P`` the SVD is its eigendecomposition
+    (:math:`U = V`, ``S`` the eigenvalues), so ``U sqrt(S)`` is computed with
+    ``eigh`` (cheaper than ``svd`` for small matrices); the two differ only in the
+    order and sign of the columns, under which the embedded point set is invariant
+    (its vertices are all sign combinations). 1x1: :math:`\sqrt{P}`.
+    """
+    if P.shape[0] == 1:
+        return np.sqrt(P)
+    lam, U = np.linalg.eigh(P)
+    return U * np.sqrt(np.maximum(lam, 0.0))
+
+
 # ------------------------------------------------------------------ filters
 
 class _CubatureFilter:
-    """Shared time and measurement update of the cubature filters (Eq. 13-26)."""
+    r"""Shared time and measurement update of the cubature filters (Eq. 13-26).
+
+    Every state size n and measurement size m goes through the same
+    :meth:`predict` and :meth:`update`; where n = 1 or m = 1 a helper takes a
+    1x1 shortcut of the same formula (reciprocal for inverse, division for
+    solve). The subclasses choose the point rule, the square root of ``P`` and
+    the posterior covariance (:meth:`_posterior`).
+
+    Precomputed from the rule (shape (k, n), weights w): the weight column and
+    :math:`\Xi^T W` (n, k), so that :math:`P_{xz} = \sqrt{P}\,\Xi^T W (Z - \hat z)`
+    takes two small products (:math:`\chi_i - \hat x = \sqrt{P}\,\xi_i` exactly).
+    """
 
     def __init__(self, fx: Callable, hx: Callable, x0, P0, Q, R,
-                 points: Optional[PointRule]):
+                 points: Optional[PointRule], gate: Optional[float] = None,
+                 vectorized: bool = False):
         if not (callable(fx) and callable(hx)):
             raise ValueError('fx and hx must be callable')
         x0 = np.asarray(x0, dtype=float)
@@ -196,20 +250,26 @@ class _CubatureFilter:
         self._R = _matrix('R', R, m, definite=True)
         self.n, self.m = n, m
         self.fx, self.hx = fx, hx
+        self.vectorized = bool(vectorized)
+        self.gate = gate                # validated by the property setter
         rule = points if points is not None else self._default_rule(n)
         if not isinstance(rule, PointRule) or rule.n != n:
             raise ValueError(f'points must be a PointRule of dimension {n}')
         self.points = rule
-        self._xi = rule.points
-        self._w = rule.weights
-        self.y = np.zeros(m)           # last innovation z - zhat
-        self.S = self._R.copy()        # last innovation covariance P_zz
-        self.K = np.zeros((n, m))      # last gain W
-        self.robust_fallbacks = 0      # RECKF: steps where Eq. (27) fell back (CKF: 0)
-        # n = 1: the same equations on Python floats and length-m vectors
-        self._scalar = n == 1
-        self._xi1 = [float(v) for v in self._xi[:, 0]] if n == 1 else None
-        self._w1 = [float(v) for v in self._w] if n == 1 else None
+        self._xi = rule.points                         # (k, n)
+        self._w = rule.weights                         # (k,)
+        self._wcol = rule.weights[:, None]             # (k, 1)
+        self._wxi = (rule.points * self._wcol).T       # (n, k): Xi^T W
+        wmean = rule.weights @ rule.points             # sum_i w_i xi_i: 0 for a symmetric rule
+        self._wmean = wmean if wmean.any() else None
+        self._eye = np.eye(n)
+        self.y = np.zeros(m)           # innovation z - zhat of the last update call
+        self.S = self._R.copy()        # its covariance P_zz (R included)
+        self.nis = math.nan            # y^T S^-1 y of the last update call
+        self.K = np.zeros((n, m))      # gain W of the last applied update
+        self.innovation_rejections = 0  # update calls the gate refused
+        self.robust_capped = 0         # RECKF: updates where the inflation cap clamped r^-2
+        self.robust_not_pd = 0         # RECKF: updates whose Eq. (27) bracket was not PD
 
     # -- state, read and write (validated: a bad value changes nothing)
     @property
@@ -244,6 +304,22 @@ class _CubatureFilter:
     def R(self, value):
         self._R = _matrix('R', value, self.m, definite=True)
 
+    @property
+    def gate(self) -> Optional[float]:
+        """Chi-square threshold on the NIS, or None (no gate: every update applied)."""
+        return self._gate
+
+    @gate.setter
+    def gate(self, value):
+        if value is not None:
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f'gate must be None or a number, got {value!r}') from None
+            if math.isnan(value) or not value > 0.0:
+                raise ValueError(f'gate must be None or a chi-square threshold > 0, got {value}')
+        self._gate = value
+
     # -- pieces the subclasses choose
     def _default_rule(self, n: int) -> PointRule:
         raise NotImplementedError
@@ -251,26 +327,31 @@ class _CubatureFilter:
     def _sqrt(self, P: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def _posterior(self, P_pred, Pxz, Pzz, K) -> np.ndarray:
-        raise NotImplementedError
-
-    def _posterior_scalar(self, P_pred: float, Pxz, Pzz, K) -> float:
-        """n = 1 posterior variance; Pxz, K are floats (m = 1) or (m,) arrays."""
+    def _posterior(self, P_pred, Pxz, Pzz, K):
+        """Posterior covariance: ``(P, capped, not_pd)``, the flags for the robust counters."""
         raise NotImplementedError
 
     # -- helpers
-    def _spread(self, x: np.ndarray, P: np.ndarray) -> np.ndarray:
+    def _spread(self, x: np.ndarray, root: np.ndarray) -> np.ndarray:
         """Cubature points chi_i = sqrt(P) xi_i + x, one per row (Eq. 15, 20)."""
-        return x + self._xi @ self._sqrt(P).T
+        return x + self._xi @ root.T
 
-    def _propagate(self, func, name: str, X: np.ndarray, u, dim: int) -> np.ndarray:
-        out = np.empty((X.shape[0], dim))
-        for i, xi in enumerate(X):
-            yi = np.asarray(func(xi, u), dtype=float)
-            if yi.shape != (dim,):
-                raise ValueError(f'{name} must return shape ({dim},), got {yi.shape}')
-            out[i] = yi.reshape(dim)
-        if not np.all(np.isfinite(out)):
+    def _evaluate(self, func, name: str, X: np.ndarray, u, dim: int) -> np.ndarray:
+        """``func`` at every point (row of X): one call on all rows if vectorized."""
+        k = X.shape[0]
+        if self.vectorized:
+            out = np.asarray(func(X, u), dtype=float)
+            if out.shape != (k, dim):
+                raise ValueError(f'{name} (vectorized) must return shape ({k}, {dim}), '
+                                 f'got {out.shape}')
+        else:
+            out = np.empty((k, dim))
+            for i in range(k):
+                yi = np.asarray(func(X[i], u), dtype=float)
+                if yi.shape != (dim,):
+                    raise ValueError(f'{name} must return shape ({dim},), got {yi.shape}')
+                out[i] = yi
+        if not np.isfinite(out).all():
             raise ValueError(f'{name} returned a non-finite value at a cubature point')
         return out
 
@@ -284,21 +365,26 @@ class _CubatureFilter:
             P^- = \sum_i w_i (\chi^*_i - \hat x^-)(\chi^*_i - \hat x^-)^T + Q
 
         (the centred form of Eq. 18, equal in exact arithmetic since the
-        weights sum to one). Raises ``ValueError`` and changes nothing if
+        weights sum to one; the mean is summed as
+        :math:`\hat x + \sum_i w_i (\chi^*_i - \chi_i) + \sqrt{P} \sum_i w_i \xi_i`, the same
+        sum, which is exact for an identity f). Raises ``ValueError`` and changes nothing if
         ``u`` or ``f`` is not finite or of the wrong shape.
         """
         u = _inputs(u)
-        if self._scalar:
-            return self._predict_scalar(u)
-        X = self._spread(self._x, self._P)
-        Xs = self._propagate(self.fx, 'fx', X, u, self.n)
-        x = self._w @ Xs
+        root = self._sqrt(self._P)
+        X = self._spread(self._x, root)
+        Xs = self._evaluate(self.fx, 'fx', X, u, self.n)
+        # Eq. (17) as x + sum_i w_i (chi*_i - chi_i) + sqrt(P) sum_i w_i xi_i: the
+        # same sum, exact (x- = x) for an identity f (random-walk states)
+        x = self._x + self._w @ (Xs - X)
+        if self._wmean is not None:
+            x = x + root @ self._wmean
         d = Xs - x
-        P = (d.T * self._w) @ d + self._Q
-        self._x, self._P = x, 0.5 * (P + P.T)
+        P = d.T @ (d * self._wcol) + self._Q                         # Eq. (18)
+        self._x, self._P = x, _symmetric(P)
 
-    def update(self, z, u=None) -> None:
-        r"""Measurement update, Eq. (19)-(27).
+    def update(self, z, u=None) -> bool:
+        r"""Measurement update, Eq. (19)-(27), behind an optional innovation gate.
 
         .. math::
             \chi_i = \sqrt{P^-}\,\xi_i + \hat x^-, \quad Z_i = h(\chi_i, u), \quad
@@ -307,119 +393,54 @@ class _CubatureFilter:
             P_{zz} = \sum_i w_i (Z_i - \hat z)(Z_i - \hat z)^T + R, \quad
             P_{xz} = \sum_i w_i (\chi_i - \hat x^-)(Z_i - \hat z)^T,
 
-            K = P_{xz} P_{zz}^{-1}, \quad \hat x = \hat x^- + K (z - \hat z)
+            y = z - \hat z, \quad \mathrm{NIS} = y^T P_{zz}^{-1} y, \quad
+            K = P_{xz} P_{zz}^{-1}, \quad \hat x = \hat x^- + K y
 
         and the covariance by the subclass (CKF: :math:`P^- - K P_{zz} K^T`;
-        RECKF: Eq. 27). Raises ``ValueError`` and changes nothing on a
-        non-finite or wrongly shaped ``z`` or ``u``.
+        RECKF: Eq. 27). ``y``, ``S`` (:math:`= P_{zz}`) and ``nis`` are set by
+        every call that returns. With ``gate`` set and NIS > ``gate`` (or not
+        a number) the update is refused: x, P and ``K`` stay, the counter
+        ``innovation_rejections`` rises, and the call returns ``False``;
+        otherwise it returns ``True``. Raises ``ValueError`` and changes
+        nothing on a non-finite or wrongly shaped ``z`` or ``u``, a bad ``h``
+        or a non-finite result.
         """
         z = _vector('z', z, self.m)
         u = _inputs(u)
-        counted = self.robust_fallbacks
-        try:
-            if not self._scalar:
-                self._update_n(z, u)
-            elif self.m == 1:
-                self._update_scalar(float(z[0]), u)
-            else:
-                self._update_n1(z, u)
-        except np.linalg.LinAlgError as err:
-            self.robust_fallbacks = counted
-            raise ValueError(f'update failed ({err}); state kept') from None
-        except ValueError:
-            self.robust_fallbacks = counted
-            raise
-
-    def _update_n(self, z: np.ndarray, u) -> None:
         x, P = self._x, self._P
-        X = self._spread(x, P)
-        Z = self._propagate(self.hx, 'hx', X, u, self.m)
-        w = self._w
-        zhat = w @ Z
-        dz = Z - zhat
-        dx = X - x
-        Pzz = (dz.T * w) @ dz + self._R
-        Pxz = (dx.T * w) @ dz
-        K = np.linalg.solve(Pzz, Pxz.T).T
-        y = z - zhat
-        x_new = x + K @ y
-        P_new = self._posterior(P, Pxz, Pzz, K)
-        P_new = 0.5 * (P_new + P_new.T)
-        if not (np.all(np.isfinite(x_new)) and np.all(np.isfinite(P_new))):
-            raise ValueError('update produced a non-finite state; state kept')
+        try:
+            root = self._sqrt(P)
+            X = self._spread(x, root)                                # Eq. (20)
+            Z = self._evaluate(self.hx, 'hx', X, u, self.m)          # Eq. (21)
+            zhat = self._w @ Z                                       # Eq. (22)
+            dz = Z - zhat
+            Pzz = dz.T @ (dz * self._wcol) + self._R                 # Eq. (23)
+            Pxz = root @ (self._wxi @ dz)                            # Eq. (24)
+            y = z - zhat
+            if self.m == 1:                                          # Eq. (25), NIS
+                K = Pxz / Pzz
+                nis = float(y[0] * y[0] / Pzz[0, 0])
+            else:
+                sol = np.linalg.solve(Pzz, np.hstack((Pxz.T, y[:, None])))
+                K = sol[:, :-1].T
+                nis = float(y @ sol[:, -1])
+            if self._gate is not None and not nis <= self._gate:
+                self.y, self.S, self.nis = y, Pzz, nis
+                self.innovation_rejections += 1
+                return False
+            x_new = x + K @ y                                        # Eq. (26)
+            P_new, capped, not_pd = self._posterior(P, Pxz, Pzz, K)  # Eq. (27) / CKF
+            P_new = _symmetric(P_new)
+        except np.linalg.LinAlgError as err:
+            raise ValueError(f'update failed ({err}); state kept') from None
+        if not (np.isfinite(x_new).all() and np.isfinite(P_new).all()
+                and (np.diagonal(P_new) > 0.0).all()):
+            raise ValueError('update produced a non-finite or non-positive state; state kept')
         self._x, self._P = x_new, P_new
-        self.y, self.S, self.K = y, Pzz, K
-
-    # -- n = 1, m = 1: the same equations in Python floats (no small-array overhead)
-    def _predict_scalar(self, u) -> None:
-        x = float(self._x[0])
-        s = self._scalar_sqrt(float(self._P[0, 0]))
-        fx, arr = self.fx, np.array
-        vals = []
-        for xi in self._xi1:
-            v = np.asarray(fx(arr([x + s * xi]), u), dtype=float)
-            if v.shape != (1,):
-                raise ValueError(f'fx must return shape (1,), got {v.shape}')
-            vals.append(float(v[0]))
-        w = self._w1
-        xm = math.fsum(wi * vi for wi, vi in zip(w, vals))
-        P = math.fsum(wi * (vi - xm) ** 2 for wi, vi in zip(w, vals)) + float(self._Q[0, 0])
-        if not (math.isfinite(xm) and math.isfinite(P)):
-            raise ValueError('fx returned a non-finite value at a cubature point')
-        self._x = arr([xm])
-        self._P = arr([[P]])
-
-    def _update_scalar(self, z: float, u) -> None:
-        x = float(self._x[0])
-        P = float(self._P[0, 0])
-        s = self._scalar_sqrt(P)
-        hx, arr = self.hx, np.array
-        pts, vals = [], []
-        for xi in self._xi1:
-            p = x + s * xi
-            v = np.asarray(hx(arr([p]), u), dtype=float)
-            if v.shape != (1,):
-                raise ValueError(f'hx must return shape (1,), got {v.shape}')
-            pts.append(p)
-            vals.append(float(v[0]))
-        w = self._w1
-        zhat = math.fsum(wi * vi for wi, vi in zip(w, vals))
-        Pzz = math.fsum(wi * (vi - zhat) ** 2 for wi, vi in zip(w, vals)) + float(self._R[0, 0])
-        Pxz = math.fsum(wi * (pi - x) * (vi - zhat) for wi, pi, vi in zip(w, pts, vals))
-        K = Pxz / Pzz
-        y = z - zhat
-        x_new = x + K * y
-        P_new = self._posterior_scalar(P, Pxz, Pzz, K)
-        if not (math.isfinite(x_new) and math.isfinite(P_new) and P_new > 0.0):
-            raise ValueError('update produced a non-finite state; state kept')
-        self._x = arr([x_new])
-        self._P = arr([[P_new]])
-        self.y, self.S, self.K = arr([y]), arr([[Pzz]]), arr([[K]])
-
-    def _update_n1(self, z: np.ndarray, u) -> None:
-        x = float(self._x[0])
-        P = float(self._P[0, 0])
-        s = self._scalar_sqrt(P)
-        dx = self._xi[:, 0] * s
-        Z = self._propagate(self.hx, 'hx', (dx + x).reshape(-1, 1), u, self.m)
-        w = self._w
-        zhat = w @ Z
-        dz = Z - zhat
-        Pzz = (dz.T * w) @ dz + self._R
-        Pxz = (w * dx) @ dz                          # (m,)
-        K = np.linalg.solve(Pzz, Pxz)                # (m,): Pzz is symmetric
-        y = z - zhat
-        x_new = x + float(K @ y)
-        P_new = self._posterior_scalar(P, Pxz, Pzz, K)
-        if not (math.isfinite(x_new) and math.isfinite(P_new) and P_new > 0.0):
-            raise ValueError('update produced a non-finite state; state kept')
-        self._x = np.array([x_new])
-        self._P = np.array([[P_new]])
-        self.y, self.S, self.K = y, Pzz, K.reshape(1, -1)
-
-    @staticmethod
-    def _scalar_sqrt(P: float) -> float:
-        return math.sqrt(P) if P > 0.0 else 0.0
+        self.y, self.S, self.nis, self.K = y, Pzz, nis, K
+        self.robust_capped += capped
+        self.robust_not_pd += not_pd
+        return True
 
     def __repr__(self) -> str:
         return f'{type(self).__name__}(x={self._x}, P={self._P.tolist()})'
@@ -428,38 +449,44 @@ class _CubatureFilter:
 class CKF(_CubatureFilter):
     r"""Cubature Kalman filter: third-degree spherical-radial rule, 2n points.
 
+    ``CKF(fx, hx, x0, P0, Q, R)`` as ``shared/spec/interface.md`` fixes it;
+    optional ``points=`` (a :class:`PointRule`), ``gate=`` (chi-square
+    threshold on the NIS, see :meth:`update`) and ``vectorized=`` (``fx(X, u)``
+    and ``hx(X, u)`` take all points as a (k, n) array and return (k, n) /
+    (k, m)).
+
     Square root: Cholesky factor of ``P`` (any square root is valid for this
-    rule). Posterior covariance: :math:`P = P^- - K P_{zz} K^T`.
+    rule; the SVD one if Cholesky fails). Posterior covariance:
+    :math:`P = P^- - K P_{zz} K^T`, computed as :math:`P^- - K P_{xz}^T`
+    (equal, since :math:`K P_{zz} = P_{xz}`). ``robust_capped`` and
+    ``robust_not_pd`` stay 0.
     """
 
-    def __init__(self, fx, hx, x0, P0, Q, R, points: Optional[PointRule] = None):
-        super().__init__(fx, hx, x0, P0, Q, R, points)
+    def __init__(self, fx, hx, x0, P0, Q, R, points: Optional[PointRule] = None,
+                 gate: Optional[float] = None, vectorized: bool = False):
+        super().__init__(fx, hx, x0, P0, Q, R, points, gate, vectorized)
 
     def _default_rule(self, n):
         return SphericalRadialRule(n)
 
     def _sqrt(self, P):
+        if P.shape[0] == 1:
+            return np.sqrt(P)
         try:
             return np.linalg.cholesky(P)
         except np.linalg.LinAlgError:
             return _svd_sqrt(P)
 
     def _posterior(self, P_pred, Pxz, Pzz, K):
-        return P_pred - K @ Pzz @ K.T
-
-    def _posterior_scalar(self, P_pred, Pxz, Pzz, K):
-        # K Pzz K^T = K Pxz^T since K = Pxz Pzz^-1
-        return P_pred - (K * Pxz if self.m == 1 else float(K @ Pxz))
-
-
-def _svd_sqrt(P: np.ndarray) -> np.ndarray:
-    r"""The SVD square root :math:`U\sqrt{S}` of :math:`P = U S V^T` (Eq. 13-14, 19)."""
-    U, s, _ = np.linalg.svd(P)
-    return U * np.sqrt(s)
+        return P_pred - K @ Pxz.T, False, False
 
 
 class RECKF(_CubatureFilter):
     r"""Robust embedded cubature Kalman filter (the paper's RECKF).
+
+    ``RECKF(fx, hx, x0, P0, Q, R, rho=..., r=...)`` as
+    ``shared/spec/interface.md`` fixes it; optional ``points=``,
+    ``inflation_cap=``, ``gate=`` and ``vectorized=`` (see :class:`CKF`).
 
     Points: :class:`EmbeddedRule` with free parameter ``rho``; square root
     :math:`U\sqrt{S}` of the SVD :math:`P = U S V^T` (Eq. 13-15, 19-20 as the
@@ -473,11 +500,11 @@ class RECKF(_CubatureFilter):
     update and :math:`-r^{-2} I` the H-infinity inflation with bound ``r``.
     ``r = math.inf`` removes it (the plain embedded CKF in information form).
 
-    **Fallback.** The bracket must be positive definite. When it is not (``r``
-    too small for the current ``P``), that step drops the robust term and
-    takes the ``r = inf`` posterior :math:`(P^{-,-1} + H^T R^{-1} H)^{-1}`
-    (symmetric positive definite, no larger than the prior) and increments
-    ``robust_fallbacks``. Note that Eq. (27) itself inflates P without bound
+    **Bracket not positive definite.** When it is not (``r`` too small for
+    the current ``P``), that step drops the robust term and takes the
+    ``r = inf`` posterior :math:`(P^{-,-1} + H^T R^{-1} H)^{-1}` (symmetric
+    positive definite, no larger than the prior) and increments
+    ``robust_not_pd``. Note that Eq. (27) itself inflates P without bound
     as the bracket nears singular (P grows as :math:`1/(\lambda_{min} - r^{-2})`)
     and, with a fixed r, removes :math:`r^{-2}` of information at every update
     however little the measurement brings.
@@ -486,19 +513,22 @@ class RECKF(_CubatureFilter):
     Eq. 27). With ``0 < c <= 1`` the term is limited to a fraction of the
     information the measurement brings,
     :math:`\theta = \min(r^{-2}, c\,\lambda_{min}(H^T R^{-1} H))` in place
-    of :math:`r^{-2}`; each step where the cap acts increments
-    ``robust_fallbacks``. An update then never increases P, and a weakly
-    informative measurement cannot pump P up; for n = 1 the robust step is an
-    R inflated by at most :math:`1/(1-c)`. (For m < n the measured
-    information is singular and the cap switches the term off.)
+    of :math:`r^{-2}`; each step where the cap clamps increments
+    ``robust_capped``. An update then never increases P (the bracket is at
+    least :math:`P^{-,-1}`, so it is always PD), and a weakly informative
+    measurement cannot pump P up; for n = 1 the robust step is an R inflated
+    by at most :math:`1/(1-c)`. For m < n the measured information
+    :math:`H^T R^{-1} H` has rank m < n, its smallest eigenvalue is 0, and
+    the cap switches the term off (counted as capped).
     """
 
     def __init__(self, fx, hx, x0, P0, Q, R, rho: float = 1.5, r: float = math.inf,
-                 points: Optional[PointRule] = None, inflation_cap: Optional[float] = None):
+                 points: Optional[PointRule] = None, inflation_cap: Optional[float] = None,
+                 gate: Optional[float] = None, vectorized: bool = False):
         self._rule_rho = rho
         self.r = r                      # validated by the property setter
         self.inflation_cap = inflation_cap
-        super().__init__(fx, hx, x0, P0, Q, R, points)
+        super().__init__(fx, hx, x0, P0, Q, R, points, gate, vectorized)
         self.rho = getattr(self.points, 'rho', None)
 
     @property
@@ -538,38 +568,23 @@ class RECKF(_CubatureFilter):
         return _svd_sqrt(P)
 
     def _posterior(self, P_pred, Pxz, Pzz, K):
-        n = self.n
-        P_inv = np.linalg.inv(P_pred)
-        H = Pxz.T @ P_inv
-        measured = H.T @ np.linalg.solve(self._R, H)
-        info = P_inv + 0.5 * (measured + measured.T)
-        theta = self._theta
-        if theta > 0.0 and self._cap is not None:
-            limit = self._cap * max(_smallest_eigenvalue(0.5 * (measured + measured.T)), 0.0)
-            if theta > limit:
-                theta = limit
-                self.robust_fallbacks += 1
-        if theta > 0.0:
-            bracket = info - theta * np.eye(n)
-            try:
-                np.linalg.cholesky(bracket)
-                return np.linalg.inv(bracket)
-            except np.linalg.LinAlgError:
-                self.robust_fallbacks += 1
-        return np.linalg.inv(info)
-
-    def _posterior_scalar(self, P_pred, Pxz, Pzz, K):
-        H = Pxz / P_pred                             # statistically linearised h
-        if self.m == 1:
-            measured = H * H / float(self._R[0, 0])
+        n, m = self.n, self.m
+        P_inv = _inv(P_pred)
+        H = Pxz.T @ P_inv                                # (m, n), statistically linearised h
+        if m == 1:
+            measured = H.T @ (H / self._R[0, 0])         # H^T R^-1 H, exactly symmetric
         else:
-            measured = float(H @ np.linalg.solve(self._R, H))
-        info = 1.0 / P_pred + measured
-        theta = self._theta
-        if theta > 0.0 and self._cap is not None and theta > self._cap * measured:
-            theta = self._cap * measured
-            self.robust_fallbacks += 1
-        if theta > 0.0 and not info - theta > 0.0:
-            theta = 0.0
-            self.robust_fallbacks += 1
-        return 1.0 / (info - theta)
+            measured = _symmetric(H.T @ np.linalg.solve(self._R, H))
+        info = P_inv + measured
+        theta, capped = self._theta, False
+        if theta > 0.0 and self._cap is not None:
+            # rank(H^T R^-1 H) <= m: for m < n its smallest eigenvalue is 0
+            limit = 0.0 if m < n else self._cap * max(_smallest_eigenvalue(measured), 0.0)
+            if theta > limit:
+                theta, capped = limit, True
+        if theta > 0.0:
+            bracket = info - theta * self._eye
+            if _is_pd(bracket):
+                return _inv(bracket), capped, False
+            return _inv(info), capped, True
+        return _inv(info), capped, False

@@ -6,7 +6,7 @@
   (1e-9 relative) and positive definite;
 * bad inputs (NaN/inf in z or u, wrong shapes, bad fx/hx output), both from
   hypothesis and on fixed problems covering n = 1 (a separate code path) =>
-  ValueError, and x, P, Q, R, robust_fallbacks exactly as before; the filter
+  ValueError, and x, P, Q, R and the counters exactly as before; the filter
   then continues exactly as a twin that never saw the bad call;
 * bad constructor arguments (non-finite, wrong shape, non-symmetric P0/Q/R,
   P0 not PD, Q/R not PSD) => ValueError;
@@ -144,12 +144,16 @@ def test_random_problems_keep_x_P_finite_symmetric_pd(pb):
 
 def snapshot(f):
     return (np.array(f.x, copy=True), np.array(f.P, copy=True), np.array(f.Q, copy=True),
-            np.array(f.R, copy=True), fallbacks(f))
+            np.array(f.R, copy=True), counters(f))
 
 
 def fallbacks(f):
-    # robust_fallbacks belongs to RECKF (Eq. 27); a CKF need not carry it
-    return f.robust_fallbacks if isinstance(f, RECKF) else getattr(f, 'robust_fallbacks', 0)
+    # updates whose Eq. (27) bracket was not PD (RECKF; a CKF counts none)
+    return f.robust_not_pd
+
+
+def counters(f):
+    return (f.robust_not_pd, f.robust_capped, f.innovation_rejections)
 
 
 def assert_same(f, snap, where):
@@ -158,7 +162,7 @@ def assert_same(f, snap, where):
     assert np.array_equal(np.asarray(f.P), P), (where, f.P, P)
     assert np.array_equal(np.asarray(f.Q), Q), where
     assert np.array_equal(np.asarray(f.R), R), where
-    assert fallbacks(f) == fb, where
+    assert counters(f) == fb, where
 
 
 def bad_z_values(m, rng):
@@ -323,7 +327,7 @@ def test_bad_z_and_u_fixed_cases(n, m, algo, r):
 def test_bad_model_output_fixed_cases(n, m, algo, r, which, mode):
     """fx/hx returning a wrongly shaped ((n,1), (n+1,), (n-1,)) or non-finite
     result at the 2nd cubature point: ValueError, x, P, Q, R and
-    robust_fallbacks unchanged, and the filter continues like an untouched twin."""
+    the counters unchanged, and the filter continues like an untouched twin."""
     pb = _fixed_problem(n, m, algo, r)
     hist = list(zip(pb['ops'], pb['zs'], pb['us']))
     pf, ph = Poison(pb['fx'], mode, 2), Poison(pb['hx'], mode, 2)

@@ -79,7 +79,7 @@ class RefFilter:
         self.R = np.array(R, dtype=float)
         self.xi, self.w = rule
         self.sqrt, self.robust, self.r = sqrt, robust, r
-        self.robust_fallbacks = 0
+        self.robust_not_pd = 0
         self.margin = math.inf        # closest call of the PD decision (relative)
 
     def _points(self, x, P):                 # Eq. (15)/(20), one point per row
@@ -121,7 +121,7 @@ class RefFilter:
                 self.margin = min(self.margin, abs(lam - r2) / lam)
             if lam - r2 <= 0:
                 r2 = 0.0                      # fallback: the r = inf posterior
-                self.robust_fallbacks += 1
+                self.robust_not_pd += 1
             P = np.linalg.inv(M - r2 * np.eye(n))
         self.P = 0.5 * (P + P.T)
 
@@ -241,7 +241,7 @@ def run(f, sc, steps=N_STEPS):
         f.predict(u)
         f.update(z, u)
         out.append((np.array(f.x, dtype=float).copy(), np.array(f.P, dtype=float).copy(),
-                    int(f.robust_fallbacks) if hasattr(f, 'robust_fallbacks') else 0))
+                    int(f.robust_not_pd) if hasattr(f, 'robust_not_pd') else 0))
     return out
 
 
@@ -284,7 +284,7 @@ def reckf_r_values(sc):
             rf = RefFilter(*args_of(sc), rule=ref_embedded_rule(n, rho), sqrt=sqrt_svd,
                            robust=True, r=r_mod)
             run(rf, sc)
-            ok &= rf.robust_fallbacks == 0 and rf.margin > 2 * MARGIN
+            ok &= rf.robust_not_pd == 0 and rf.margin > 2 * MARGIN
         if ok:
             break
         c /= 2.0

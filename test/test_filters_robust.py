@@ -4,7 +4,7 @@ For a linear model Pxz = Pp H^T, so Eq. (27) reads
     P = inv(inv(Pp) + H^T R^-1 H - r^-2 I).
 Fallback (filters.RECKF docstring): when the bracket is not positive
 definite, the step takes the r = inf posterior inv(inv(Pp) + H^T R^-1 H),
-robust_fallbacks is incremented and P stays symmetric positive definite
+robust_not_pd is incremented and P stays symmetric positive definite
 (P <= Pp). The optional inflation cap c replaces r^-2 by
 min(r^-2, c lambda_min(H^T R^-1 H)).
 The state update uses K = Pxz Pzz^-1 and so does not depend on r in one step.
@@ -83,7 +83,7 @@ def test_one_step_equals_eq27_closed_form(n, m, frac):
     K = Pp @ H.T @ np.linalg.inv(H @ Pp @ H.T + R)
     x_exp = xp + K @ (z - H @ xp)
     assert np.linalg.norm(f.x - x_exp) <= 1e-10 * max(1.0, np.linalg.norm(x_exp))
-    assert f.robust_fallbacks == 0
+    assert f.robust_not_pd == 0
 
 
 @pytest.mark.parametrize('n,m', CASES, ids=CASE_IDS)
@@ -100,7 +100,7 @@ def test_robust_P_exceeds_kalman_P_and_is_monotone_in_r(n, m):
         f = new_filter(mod, r)
         f.predict()
         f.update(z)
-        assert f.robust_fallbacks == 0
+        assert f.robust_not_pd == 0
         Ps.append(np.array(f.P, dtype=float))
         xs.append(np.array(f.x, dtype=float))
     P_inf = Ps[-1]
@@ -134,7 +134,7 @@ def test_bracket_just_not_pd_falls_back(n, m):
     f = new_filter(mod, r)
     f.predict()
     f.update(rng.standard_normal(m))
-    assert f.robust_fallbacks == 1
+    assert f.robust_not_pd == 1
     assert rel(f.P, np.linalg.inv(M)) <= 1e-10
 
 
@@ -172,7 +172,7 @@ def test_inflation_cap_keeps_weak_measurements_from_pumping_P():
             f.update(z)
     assert float(raw.P[0, 0]) > 0.1          # pumped from 1e-2 to the order of r^2 = 1
     assert float(capped.P[0, 0]) <= 1e-2     # never above where it started
-    assert capped.robust_fallbacks == 200
+    assert capped.robust_capped == 200 and capped.robust_not_pd == 0
 
 
 def test_inflation_cap_is_validated():
@@ -189,14 +189,14 @@ def test_small_r_triggers_fallback(n, m, r):
     rng, mod = make(n, m, seed=900 + 3 * n + m)
     A, H, R = mod['A'], mod['H'], mod['R']
     f = new_filter(mod, r)
-    assert f.robust_fallbacks == 0
+    assert f.robust_not_pd == 0
     Pp = A @ mod['P0'] @ A.T + mod['Q']
     M = info_matrix(Pp, H, R)
     assert r ** -2 > 0.5 * np.linalg.eigvalsh(M).min(), 'test set-up: r must be small enough'
     f.predict()
-    assert f.robust_fallbacks == 0, 'predict must not count fallbacks'
+    assert f.robust_not_pd == 0, 'predict must not count fallbacks'
     f.update(rng.standard_normal(m))
-    assert f.robust_fallbacks == 1
+    assert f.robust_not_pd == 1
     P = np.array(f.P, dtype=float)
     assert np.all(np.isfinite(P)) and np.all(np.isfinite(f.x))
     assert np.linalg.norm(P - P.T) <= 1e-12 * np.linalg.norm(P)
@@ -267,7 +267,7 @@ def test_multistep_with_fallback_bookkeeping(n, m):
             f.predict()
             f.update(z)
             x_e, P_e, fb = ref[k]
-            assert f.robust_fallbacks == fb, (r, k, f.robust_fallbacks, fb)
+            assert f.robust_not_pd == fb, (r, k, f.robust_not_pd, fb)
             assert rel(f.P, P_e) <= 1e-9, (r, k, rel(f.P, P_e))
             assert np.linalg.norm(f.x - x_e) <= 1e-9 * max(1.0, np.linalg.norm(x_e)), (r, k)
 
@@ -278,4 +278,4 @@ def test_r_inf_never_falls_back():
     for _ in range(50):
         f.predict()
         f.update(rng.standard_normal(2) * 100)
-    assert f.robust_fallbacks == 0
+    assert f.robust_not_pd == 0

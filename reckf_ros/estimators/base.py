@@ -301,7 +301,8 @@ class _Estimator:
             'algorithm': self.algorithm,
             'resets': str(self.resets),
             'time_resets': str(self.time_resets),
-            'robust_fallbacks': str(self.filter.robust_fallbacks),
+            'robust_capped': str(self.filter.robust_capped),
+            'robust_not_pd': str(self.filter.robust_not_pd),
         }
         for reason, count in sorted(self.rejected.items()):
             values[f'rejected.{reason}'] = str(count)
