@@ -2,17 +2,30 @@
 
     .venv/bin/python bench/bench_core.py [--steps 20000] [--blocks 40] [--json FILE]
 
-Same model, same data, same process. n = 1 is the paper's mass model
+Same model, same data, same process, one run. Two models:
 
-    f(x) = x,   h(m, u) = (u0 - 0.5 * 1.206 * 0.30 * 2.2 * u1^2) / m - 9.81 * 0.012
+* ``mass`` (n = 1, 2): the paper's mass model
 
-(u = [total tyre force, speed]); n = 2 adds an accelerometer offset b to the
-state, x = [m, b], h = (u0 - drag) / m - g f_roll + b (nonlinear in m).
-FilterPy's ``CubatureKalmanFilter`` takes ``hx(x, *hx_args)`` and
-``fx(x, dt, *fx_args)``; u goes in through ``hx_args``.
+      f(x) = x,   h(m, u) = (u0 - 0.5 * 1.206 * 0.30 * 2.2 * u1^2) / m - 9.81 * 0.012
+
+  (u = [total tyre force, speed]); n = 2 adds an accelerometer offset b,
+  x = [m, b], h = (u0 - drag) / m - g f_roll + b (nonlinear in m);
+* ``dot`` (n = 2..5): x = [m, c_1 .. c_{n-1}],
+  h = (u0 - drag) / m - g f_roll + c . u[2:], a dot product of the extra
+  states with regressors carried in u (what an estimator with offsets, grade
+  or tyre terms looks like).
+
+Our filters run twice: ``per-point`` (fx, hx called once per cubature point, as
+FilterPy does) and ``vectorized`` (``vectorized=True``: one call on the (k, n)
+array of all points). RECKF has 2^n + 1 points, the CKFs 2n. FilterPy's
+``CubatureKalmanFilter`` takes ``hx(x, *hx_args)`` and ``fx(x, dt, *fx_args)``;
+u goes in through ``hx_args``.
 
 Each figure is the median over ``--blocks`` blocks of the mean step time of
-``--steps / --blocks`` consecutive steps, in microseconds. Also reported: one
+``--steps / --blocks`` consecutive steps, in microseconds. The filters' blocks
+are interleaved (block b of each, then block b + 1), and the ratio is the
+median over blocks of ours / FilterPy's in the same block, so that the load
+of a shared machine cancels. Also reported: one
 MassEstimator.add_imu (predict + gating + update + bookkeeping, what a node
 and evaluate pay per IMU sample), and that ours and FilterPy's CKF agree.
 Reports figures, asserts nothing about time.
@@ -34,51 +47,79 @@ from reckf_ros.filters import CKF, RECKF
 
 RHO_CDA = 0.5 * 1.206 * 0.30 * 2.2
 G_F = 9.81 * 0.012
+TRUTH = np.array([1270.0, 0.05, -0.02, 0.03, 0.01])
 
 
-def hx1(x, u):
+# per point: x (n,) -> (m,)
+def hx_mass1(x, u):
     return np.array([(u[0] - RHO_CDA * u[1] * u[1]) / x[0] - G_F])
 
 
-def hx2(x, u):
+def hx_mass2(x, u):
     return np.array([(u[0] - RHO_CDA * u[1] * u[1]) / x[0] - G_F + x[1]])
+
+
+def hx_dot(x, u):
+    return np.array([(u[0] - RHO_CDA * u[1] * u[1]) / x[0] - G_F + x[1:] @ u[2:]])
 
 
 def fx(x, u):
     return x
 
 
-def data(steps: int, n: int, seed: int = 1):
-    """(u, z) pairs of a drive with varying force; true m = 1270, b = 0.05."""
+# vectorized: X (k, n) -> (k, m)
+def hx_mass1_v(X, u):
+    return ((u[0] - RHO_CDA * u[1] * u[1]) / X[:, :1]) - G_F
+
+
+def hx_mass2_v(X, u):
+    return ((u[0] - RHO_CDA * u[1] * u[1]) / X[:, :1]) - G_F + X[:, 1:2]
+
+
+def hx_dot_v(X, u):
+    return ((u[0] - RHO_CDA * u[1] * u[1]) / X[:, :1]) - G_F + X[:, 1:] @ u[2:, None]
+
+
+MODELS = {('mass', 1): (hx_mass1, hx_mass1_v), ('mass', 2): (hx_mass2, hx_mass2_v)}
+MODELS.update({('dot', n): (hx_dot, hx_dot_v) for n in range(2, 6)})
+
+
+def data(steps: int, model: str, n: int, seed: int = 1):
+    """(u, z) of a drive with varying force; truth m = 1270 and TRUTH[1:n]."""
     rng = np.random.default_rng(seed)
     t = np.arange(steps) * 0.01
     force = 2000.0 + 1500.0 * np.sin(0.2 * t)
     v = 5.0 + 0.0005 * np.cumsum(force) / 1270.0 * 0.01 * 100
-    u = np.column_stack([force, v])
-    truth = np.array([1270.0, 0.05])
-    h = hx1 if n == 1 else hx2
-    z = np.array([h(truth[:n], ui)[0] for ui in u]) + rng.normal(size=steps) * 0.15
+    cols = [force, v]
+    if model == 'dot':
+        cols += [np.sin(0.7 * (j + 1) * t + j) for j in range(n - 1)]
+    u = np.column_stack(cols)
+    h = MODELS[(model, n)][0]
+    z = np.array([h(TRUTH[:n], ui)[0] for ui in u]) + rng.normal(size=steps) * 0.15
     return u, z.reshape(-1, 1)
 
 
 def setup(n: int):
-    x0 = np.array([800.0, 0.0])[:n]
-    P0 = np.diag([250.0 ** 2, 0.1 ** 2])[:n, :n]
-    Q = np.diag([0.5 ** 2 * 0.01, 1e-6 ** 2 + 1e-8])[:n, :n]
+    x0 = np.concatenate([[800.0], np.zeros(n - 1)])
+    P0 = np.diag([250.0 ** 2] + [0.1 ** 2] * (n - 1))
+    Q = np.diag([0.5 ** 2 * 0.01] + [1e-6 ** 2 + 1e-8] * (n - 1))
     R = np.array([[0.1 ** 2]])
     return x0, P0, Q, R
 
 
-#: RECKF's bound r per model. One r for every state (r^-2 I): 150 suits m (kg);
-#: with x = [m, b] it sends about 1 step in 10 to the fallback (and sigma_m to
-#: 4x the CKF's), so n = 2 is timed at r = 1e4: robust term on, no fallback.
-R_BOUND = {1: 150.0, 2: 1.0e4}
+#: RECKF's bound r. One r for every state (r^-2 I): 150 suits m (kg) alone;
+#: with offset states beside m it sends about 1 step in 10 to the not-PD
+#: fallback (and sigma_m to 4x the CKF's), so n >= 2 is timed at r = 1e4:
+#: robust term on, bracket PD (robust_not_pd is reported).
+def r_bound(n: int) -> float:
+    return 150.0 if n == 1 else 1.0e4
 
 
-def make_ours(cls, n):
+def make_ours(cls, model, n, vectorized):
     x0, P0, Q, R = setup(n)
-    kw = {'rho': 1.5, 'r': R_BOUND[n]} if cls is RECKF else {}
-    f = cls(fx, hx1 if n == 1 else hx2, x0, P0, Q, R, **kw)
+    kw = {'rho': 1.5, 'r': r_bound(n)} if cls is RECKF else {}
+    h = MODELS[(model, n)][1 if vectorized else 0]
+    f = cls(fx, h, x0, P0, Q, R, vectorized=vectorized, **kw)
 
     def step(u, z):
         f.predict()
@@ -86,10 +127,10 @@ def make_ours(cls, n):
     return f, step
 
 
-def make_filterpy(n):
+def make_filterpy(model, n):
     from filterpy.kalman import CubatureKalmanFilter
     x0, P0, Q, R = setup(n)
-    h = hx1 if n == 1 else hx2
+    h = MODELS[(model, n)][0]
     f = CubatureKalmanFilter(dim_x=n, dim_z=1, dt=0.01, hx=lambda x, u: h(x, u),
                              fx=lambda x, dt: x)
     f.x, f.P, f.Q, f.R = x0.copy(), P0.copy(), Q.copy(), R.copy()
@@ -100,19 +141,24 @@ def make_filterpy(n):
     return f, step
 
 
-def time_steps(step, u, z, blocks: int) -> float:
-    """Median over blocks of the mean step time, microseconds."""
-    steps = len(u)
-    per = max(1, steps // blocks)
-    out = []
+def time_interleaved(steppers: list, u, z, blocks: int) -> list:
+    """Per stepper, the mean step time of each block, microseconds.
+
+    The blocks are interleaved: block b of every stepper runs before block b + 1
+    of any, each over the same ``steps / blocks`` samples, so that a change of
+    the machine's load (2 shared cores) hits all of them alike.
+    """
+    per = max(1, len(u) // blocks)
     us, zs = list(u), list(z)
+    out = [[] for _ in steppers]
     for b in range(blocks):
         lo = b * per
-        t0 = time.perf_counter()
-        for i in range(lo, lo + per):
-            step(us[i], zs[i])
-        out.append((time.perf_counter() - t0) / per * 1e6)
-    return statistics.median(out)
+        for j, step in enumerate(steppers):
+            t0 = time.perf_counter()
+            for i in range(lo, lo + per):
+                step(us[i], zs[i])
+            out[j].append((time.perf_counter() - t0) / per * 1e6)
+    return out
 
 
 def mass_estimator_step(steps: int, blocks: int) -> dict:
@@ -172,38 +218,42 @@ def machine() -> dict:
             'numpy': np.__version__, 'date': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}
 
 
+CONFIGS = [('mass', 1), ('mass', 2), ('dot', 2), ('dot', 3), ('dot', 4), ('dot', 5)]
+VARIANTS = [('CKF', CKF, False), ('RECKF', RECKF, False), ('CKF', CKF, True), ('RECKF', RECKF, True)]
+
+
 def run(steps: int = 20000, blocks: int = 40) -> dict:
     import filterpy
     rows = []
-    for n in (1, 2):
-        u, z = data(steps, n)
-        fp, fp_step = make_filterpy(n)
-        t_fp = time_steps(fp_step, u, z, blocks)
-        ours = {}
-        for name, cls in (('CKF', CKF), ('RECKF', RECKF)):
-            f, step = make_ours(cls, n)
-            ours[name] = (time_steps(step, u, z, blocks), f)
-        # agreement: our CKF and FilterPy's CKF, same data, from the same start
-        f1, s1 = make_ours(CKF, n)
-        f2, s2 = make_filterpy(n)
+    for model, n in CONFIGS:
+        u, z = data(steps, model, n)
+        # agreement: our CKF (vectorized) and FilterPy's CKF, same data, same start
+        f1, s1 = make_ours(CKF, model, n, True)
+        f2, s2 = make_filterpy(model, n)
         diff = 0.0
         for ui, zi in zip(u[:2000], z[:2000]):
             s1(ui, zi)
             s2(ui, zi)
             m2 = float(np.ravel(f2.x)[0])
             diff = max(diff, abs(float(f1.x[0]) - m2) / abs(m2))
-        for name, (t_us, f) in ours.items():
-            rows.append({'n': n, 'filter': name, 'us_per_step': t_us,
-                         'filterpy_ckf_us_per_step': t_fp, 'ratio_ours_to_filterpy': t_us / t_fp,
-                         'speedup_vs_filterpy': t_fp / t_us,
-                         'final_mass': float(f.x[0])})
-        rows.append({'n': n, 'filter': 'filterpy CKF', 'us_per_step': t_fp,
-                     'filterpy_ckf_us_per_step': t_fp, 'ratio_ours_to_filterpy': 1.0,
-                     'speedup_vs_filterpy': 1.0, 'final_mass': float(np.ravel(fp.x)[0]),
+        fp, fp_step = make_filterpy(model, n)
+        ours = [make_ours(cls, model, n, vec) for _name, cls, vec in VARIANTS]
+        times = time_interleaved([fp_step] + [step for _f, step in ours], u, z, blocks)
+        t_fp = statistics.median(times[0])
+        rows.append({'model': model, 'n': n, 'filter': 'filterpy CKF', 'mode': 'per-point',
+                     'points': 2 * n, 'us_per_step': t_fp, 'ratio_ours_to_filterpy': 1.0,
+                     'final_mass': float(np.ravel(fp.x)[0]),
                      'max_rel_diff_ckf_vs_filterpy': diff})
+        for (name, _cls, vec), (f, _step), t in zip(VARIANTS, ours, times[1:]):
+            ratio = statistics.median(a / b for a, b in zip(t, times[0]))
+            rows.append({'model': model, 'n': n, 'filter': name,
+                         'mode': 'vectorized' if vec else 'per-point', 'points': len(f.points),
+                         'us_per_step': statistics.median(t), 'ratio_ours_to_filterpy': ratio,
+                         'final_mass': float(f.x[0]), 'robust_not_pd': f.robust_not_pd})
     est = mass_estimator_step(steps, blocks)
     return {'machine': machine(), 'filterpy': filterpy.__version__, 'steps': steps,
-            'blocks': blocks, 'rows': rows, 'mass_estimator': est}
+            'blocks': blocks, 'rows': rows, 'mass_estimator': est,
+            'targets': {'1': 0.25, '2..5': 0.5}}
 
 
 def table(res: dict) -> str:
@@ -211,14 +261,19 @@ def table(res: dict) -> str:
     lines = [f'core step (predict + update), median of {res["blocks"]} blocks, '
              f'{res["steps"]} steps; {m["cpu"]}, nproc {m["nproc"]}, Python {m["python"]}, '
              f'numpy {m["numpy"]}, filterpy {res["filterpy"]}, {m["date"]}, git {m["git"]}',
-             f'{"n":>2}  {"filter":<14}{"us/step":>10}{"ours/filterpy":>15}{"speed-up":>10}'
-             f'{"m after run":>13}']
+             'target (issue 11): vectorized ours / FilterPy <= 0.25 at n = 1, <= 0.5 at n = 2..5',
+             f'{"model":<6}{"n":>2}  {"filter":<14}{"mode":<12}{"points":>6}{"us/step":>10}'
+             f'{"ours/filterpy":>15}{"target":>8}{"m after run":>13}']
     for r in res['rows']:
-        lines.append(f'{r["n"]:>2}  {r["filter"]:<14}{r["us_per_step"]:>10.1f}'
-                     f'{r["ratio_ours_to_filterpy"]:>15.3f}{r["speedup_vs_filterpy"]:>9.2f}x'
-                     f'{r["final_mass"]:>13.2f}')
+        target = ''
+        if r['filter'] != 'filterpy CKF' and r['mode'] == 'vectorized':
+            lim = 0.25 if r['n'] == 1 else 0.5
+            target = 'met' if r['ratio_ours_to_filterpy'] <= lim else 'MISSED'
+        lines.append(f'{r["model"]:<6}{r["n"]:>2}  {r["filter"]:<14}{r["mode"]:<12}'
+                     f'{r["points"]:>6}{r["us_per_step"]:>10.1f}'
+                     f'{r["ratio_ours_to_filterpy"]:>15.3f}{target:>8}{r["final_mass"]:>13.2f}')
         if 'max_rel_diff_ckf_vs_filterpy' in r:
-            lines.append(f'    our CKF vs FilterPy CKF, first 2000 steps: max relative '
+            lines.append(f'        our CKF vs FilterPy CKF, first 2000 steps: max relative '
                          f'difference of m {r["max_rel_diff_ckf_vs_filterpy"]:.2e}')
     e = res['mass_estimator']
     lines.append(f'MassEstimator per IMU sample (3 inputs + add_imu): {e["sample_us"]:.1f} us, '

@@ -28,6 +28,7 @@ The point rule is injectable (``points=``), as in filterpy.
 from __future__ import annotations
 
 import math
+from operator import mul, sub
 from typing import Callable, Optional
 
 import numpy as np
@@ -112,6 +113,43 @@ class EmbeddedRule(PointRule):
         self.rho = rho
 
 
+# ------------------------------------------------------- LAPACK kernels
+
+def _lapack_kernels():
+    """numpy's own LAPACK gufuncs (``numpy.linalg._umath_linalg``), if usable.
+
+    ``np.linalg.eigh``/``eigvalsh``/``inv``/``solve``/``cholesky`` are thin
+    Python wrappers around these; on the 1x1 to 5x5 matrices of this package
+    the wrapper costs about three times the LAPACK call (3-4 us against ~1 us).
+    The kernels report a failure as NaN (with a RuntimeWarning) instead of
+    raising; the filters check their results for that. If the private module
+    is missing or does not reproduce the public functions on a test matrix,
+    the public functions are used.
+    """
+    public = (np.linalg.eigh, np.linalg.eigvalsh, np.linalg.inv, np.linalg.solve,
+              np.linalg.cholesky)
+    try:
+        from numpy.linalg import _umath_linalg as k
+        kernels = (k.eigh_lo, k.eigvalsh_lo, k.inv, k.solve, k.cholesky_lo)
+        A = np.array([[4.0, 2.0], [2.0, 3.0]])
+        B = np.array([[1.0], [2.0]])
+        for mine, ref in zip(kernels, public):
+            args = (A, B) if ref is np.linalg.solve else (A,)
+            got, exp = mine(*args), ref(*args)
+            got = got if isinstance(got, tuple) else (got,)
+            exp = tuple(exp) if isinstance(exp, tuple) else (exp,)
+            if len(got) != len(exp) or not all(
+                    np.allclose(np.abs(g), np.abs(e), rtol=1e-12, atol=1e-14)
+                    for g, e in zip(got, exp)):
+                return public
+        return kernels
+    except (ImportError, AttributeError, TypeError, ValueError):
+        return public
+
+
+_EIGH, _EIGVALSH, _INV, _SOLVE, _CHOLESKY = _lapack_kernels()
+
+
 # ---------------------------------------------------------------- validation
 
 def _vector(name: str, v, n: int) -> np.ndarray:
@@ -123,7 +161,7 @@ def _vector(name: str, v, n: int) -> np.ndarray:
         a = a.reshape(1)
     if a.shape != (n,):
         raise ValueError(f'{name} must have shape ({n},), got {a.shape}')
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f'{name} must be finite, got {a}')
     return a
 
@@ -159,7 +197,7 @@ def _smallest_eigenvalue(a: np.ndarray) -> float:
         half_trace = 0.5 * float(a[0, 0] + a[1, 1])
         det = float(a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0])
         return half_trace - math.sqrt(max(half_trace * half_trace - det, 0.0))
-    return float(np.linalg.eigvalsh(a)[0])
+    return float(_EIGVALSH(a)[0])
 
 
 def _inputs(u):
@@ -170,7 +208,7 @@ def _inputs(u):
         a = np.asarray(u, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f'u must be numeric, got {u!r}') from None
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f'u must be finite, got {a}')
     return a
 
@@ -181,18 +219,17 @@ def _inv(A: np.ndarray) -> np.ndarray:
     """Inverse of a symmetric positive definite matrix (1x1: the reciprocal, the same number)."""
     if A.shape[0] == 1:
         return 1.0 / A
-    return np.linalg.inv(A)
+    return _INV(A)
 
 
-def _is_pd(A: np.ndarray) -> bool:
-    """Whether a symmetric matrix is positive definite (1x1: its entry > 0; else Cholesky)."""
-    if A.shape[0] == 1:
-        return bool(A[0, 0] > 0.0)
+def _cholesky(A: np.ndarray) -> Optional[np.ndarray]:
+    """Lower Cholesky factor of A, or None when A is not positive definite."""
     try:
-        np.linalg.cholesky(A)
+        with np.errstate(invalid='ignore'):
+            L = _CHOLESKY(A)
     except np.linalg.LinAlgError:
-        return False
-    return True
+        return None
+    return None if np.isnan(L[-1, -1]) else L      # the kernel fills a failed factor with NaN
 
 
 def _symmetric(A: np.ndarray) -> np.ndarray:
@@ -213,7 +250,7 @@ def _svd_sqrt(P: np.ndarray) -> np.ndarray:
     """
     if P.shape[0] == 1:
         return np.sqrt(P)
-    lam, U = np.linalg.eigh(P)
+    lam, U = _EIGH(P)
     return U * np.sqrt(np.maximum(lam, 0.0))
 
 
@@ -262,6 +299,10 @@ class _CubatureFilter:
         self._wxi = (rule.points * self._wcol).T       # (n, k): Xi^T W
         wmean = rule.weights @ rule.points             # sum_i w_i xi_i: 0 for a symmetric rule
         self._wmean = wmean if wmean.any() else None
+        if n == 1:                                     # the same, as floats, for n = 1
+            self._xi1 = rule.points[:, 0].tolist()
+            self._w1 = rule.weights.tolist()
+            self._wxi1 = self._wxi[0].tolist()
         self._eye = np.eye(n)
         self.y = np.zeros(m)           # innovation z - zhat of the last update call
         self.S = self._R.copy()        # its covariance P_zz (R included)
@@ -331,6 +372,10 @@ class _CubatureFilter:
         """Posterior covariance: ``(P, capped, not_pd)``, the flags for the robust counters."""
         raise NotImplementedError
 
+    def _posterior_1(self, P_pred: float, Pxz: float, Pzz: float, K: float):
+        """:meth:`_posterior` for n = m = 1 on Python floats."""
+        raise NotImplementedError
+
     # -- helpers
     def _spread(self, x: np.ndarray, root: np.ndarray) -> np.ndarray:
         """Cubature points chi_i = sqrt(P) xi_i + x, one per row (Eq. 15, 20)."""
@@ -366,22 +411,35 @@ class _CubatureFilter:
 
         (the centred form of Eq. 18, equal in exact arithmetic since the
         weights sum to one; the mean is summed as
-        :math:`\hat x + \sum_i w_i (\chi^*_i - \chi_i) + \sqrt{P} \sum_i w_i \xi_i`, the same
-        sum, which is exact for an identity f). Raises ``ValueError`` and changes nothing if
-        ``u`` or ``f`` is not finite or of the wrong shape.
+        :math:`\hat x + \sum_i w_i (\chi^*_i - \chi_i) + \sqrt{P} \sum_i w_i \xi_i`,
+        the same sum, which is exact for an identity f). Raises ``ValueError``
+        and changes nothing if ``u`` or ``f`` is not finite or of the wrong
+        shape. n = 1 runs the same lines on Python floats (:meth:`_predict_1`).
         """
         u = _inputs(u)
+        if self.n == 1:
+            return self._predict_1(u)
         root = self._sqrt(self._P)
-        X = self._spread(self._x, root)
-        Xs = self._evaluate(self.fx, 'fx', X, u, self.n)
-        # Eq. (17) as x + sum_i w_i (chi*_i - chi_i) + sqrt(P) sum_i w_i xi_i: the
-        # same sum, exact (x- = x) for an identity f (random-walk states)
-        x = self._x + self._w @ (Xs - X)
+        X = self._x + self._xi @ root.T                              # Eq. (15)
+        Xs = self._evaluate(self.fx, 'fx', X, u, self.n)             # Eq. (16)
+        x = self._x + self._w @ (Xs - X)                             # Eq. (17)
         if self._wmean is not None:
             x = x + root @ self._wmean
         d = Xs - x
         P = d.T @ (d * self._wcol) + self._Q                         # Eq. (18)
         self._x, self._P = x, _symmetric(P)
+
+    def _predict_1(self, u) -> None:
+        """:meth:`predict` for n = 1, line for line on Python floats."""
+        x, s = float(self._x[0]), math.sqrt(float(self._P[0, 0]))
+        X = [x + s * xi for xi in self._xi1]                         # Eq. (15)
+        Xs = self._evaluate(self.fx, 'fx', np.array(X)[:, None], u, 1)[:, 0].tolist()
+        xm = x + sum(map(mul, self._w1, map(sub, Xs, X)))           # Eq. (17)
+        if self._wmean is not None:
+            xm += s * float(self._wmean[0])
+        d = [a - xm for a in Xs]
+        P = sum(map(mul, self._w1, map(mul, d, d))) + float(self._Q[0, 0])
+        self._x, self._P = np.array([xm]), np.array([[P]])           # Eq. (18)
 
     def update(self, z, u=None) -> bool:
         r"""Measurement update, Eq. (19)-(27), behind an optional innovation gate.
@@ -397,50 +455,90 @@ class _CubatureFilter:
             K = P_{xz} P_{zz}^{-1}, \quad \hat x = \hat x^- + K y
 
         and the covariance by the subclass (CKF: :math:`P^- - K P_{zz} K^T`;
-        RECKF: Eq. 27). ``y``, ``S`` (:math:`= P_{zz}`) and ``nis`` are set by
-        every call that returns. With ``gate`` set and NIS > ``gate`` (or not
-        a number) the update is refused: x, P and ``K`` stay, the counter
-        ``innovation_rejections`` rises, and the call returns ``False``;
+        RECKF: Eq. 27). :math:`P_{xz}` is formed as
+        :math:`\sqrt{P^-}\,\Xi^T W (Z - \hat z)` (:math:`\chi_i - \hat x^- =
+        \sqrt{P^-}\xi_i`, the same sum).
+
+        ``y``, ``S`` (:math:`= P_{zz}`) and ``nis`` are set by every call that
+        returns. With ``gate`` set and NIS > ``gate`` (or not a number) the
+        update is refused: x, P and ``K`` stay, ``innovation_rejections``
+        rises, no robust counter moves, and the call returns ``False``;
         otherwise it returns ``True``. Raises ``ValueError`` and changes
         nothing on a non-finite or wrongly shaped ``z`` or ``u``, a bad ``h``
-        or a non-finite result.
+        or a non-finite result. n = m = 1 (the paper's mass filter) runs the
+        same lines on Python floats (:meth:`_update_1`).
         """
         z = _vector('z', z, self.m)
         u = _inputs(u)
-        x, P = self._x, self._P
         try:
-            root = self._sqrt(P)
-            X = self._spread(x, root)                                # Eq. (20)
-            Z = self._evaluate(self.hx, 'hx', X, u, self.m)          # Eq. (21)
-            zhat = self._w @ Z                                       # Eq. (22)
-            dz = Z - zhat
-            Pzz = dz.T @ (dz * self._wcol) + self._R                 # Eq. (23)
-            Pxz = root @ (self._wxi @ dz)                            # Eq. (24)
-            y = z - zhat
-            if self.m == 1:                                          # Eq. (25), NIS
-                K = Pxz / Pzz
-                nis = float(y[0] * y[0] / Pzz[0, 0])
+            if self.n == 1 and self.m == 1:
+                y, S, nis, new = self._update_1(float(z[0]), u)
             else:
-                sol = np.linalg.solve(Pzz, np.hstack((Pxz.T, y[:, None])))
-                K = sol[:, :-1].T
-                nis = float(y @ sol[:, -1])
-            if self._gate is not None and not nis <= self._gate:
-                self.y, self.S, self.nis = y, Pzz, nis
-                self.innovation_rejections += 1
-                return False
-            x_new = x + K @ y                                        # Eq. (26)
-            P_new, capped, not_pd = self._posterior(P, Pxz, Pzz, K)  # Eq. (27) / CKF
-            P_new = _symmetric(P_new)
+                y, S, nis, new = self._update_nm(z, u)
         except np.linalg.LinAlgError as err:
             raise ValueError(f'update failed ({err}); state kept') from None
-        if not (np.isfinite(x_new).all() and np.isfinite(P_new).all()
-                and (np.diagonal(P_new) > 0.0).all()):
-            raise ValueError('update produced a non-finite or non-positive state; state kept')
-        self._x, self._P = x_new, P_new
-        self.y, self.S, self.nis, self.K = y, Pzz, nis, K
+        self.y, self.S, self.nis = y, S, nis
+        if new is None:
+            self.innovation_rejections += 1
+            return False
+        self._x, self._P, self.K, capped, not_pd = new
         self.robust_capped += capped
         self.robust_not_pd += not_pd
         return True
+
+    def _refuses(self, nis: float) -> bool:
+        """The gate: NIS above the threshold (or NaN) refuses the update."""
+        return self._gate is not None and not nis <= self._gate
+
+    def _update_nm(self, z: np.ndarray, u):
+        """:meth:`update`'s equations: (y, S, nis, None if refused else (x, P, K, capped, not_pd))."""
+        x, P = self._x, self._P
+        root = self._sqrt(P)
+        X = x + self._xi @ root.T                                    # Eq. (20)
+        Z = self._evaluate(self.hx, 'hx', X, u, self.m)              # Eq. (21)
+        zhat = self._w @ Z                                           # Eq. (22)
+        dz = Z - zhat
+        Pzz = dz.T @ (dz * self._wcol) + self._R                     # Eq. (23)
+        Pxz = root @ (self._wxi @ dz)                                # Eq. (24)
+        y = z - zhat
+        if self.m == 1:                                              # Eq. (25), NIS
+            K = Pxz / Pzz
+            nis = float(y[0] * y[0] / Pzz[0, 0])
+        else:
+            sol = _SOLVE(Pzz, np.hstack((Pxz.T, y[:, None])))
+            K = sol[:, :-1].T
+            nis = float(y @ sol[:, -1])
+        if self._refuses(nis):
+            return y, Pzz, nis, None
+        x_new = x + K @ y                                            # Eq. (26)
+        P_new, capped, not_pd = self._posterior(P, Pxz, Pzz, K)      # Eq. (27) / CKF
+        P_new = _symmetric(P_new)
+        # a non-finite entry anywhere makes the sum non-finite
+        if not (math.isfinite(x_new.sum() + P_new.sum()) and P_new.diagonal().min() > 0.0):
+            raise ValueError('update produced a non-finite or non-positive state; state kept')
+        return y, Pzz, nis, (x_new, P_new, K, capped, not_pd)
+
+    def _update_1(self, z: float, u):
+        """:meth:`_update_nm` for n = m = 1, line for line on Python floats."""
+        x, P = float(self._x[0]), float(self._P[0, 0])
+        s = math.sqrt(P)
+        X = self._x + self._xi * s                                   # Eq. (20)
+        Z = self._evaluate(self.hx, 'hx', X, u, 1)[:, 0].tolist()    # Eq. (21)
+        w = self._w1
+        zhat = sum(map(mul, w, Z))                                   # Eq. (22)
+        dz = [zi - zhat for zi in Z]
+        Pzz = sum(map(mul, w, map(mul, dz, dz))) + float(self._R[0, 0])  # Eq. (23)
+        Pxz = s * sum(map(mul, self._wxi1, dz))                      # Eq. (24)
+        y = z - zhat
+        K, nis = Pxz / Pzz, y * y / Pzz                              # Eq. (25), NIS
+        if self._refuses(nis):
+            return np.array([y]), np.array([[Pzz]]), nis, None
+        x_new = x + K * y                                            # Eq. (26)
+        P_new, capped, not_pd = self._posterior_1(P, Pxz, Pzz, K)    # Eq. (27) / CKF
+        if not (math.isfinite(x_new) and math.isfinite(P_new) and P_new > 0.0):
+            raise ValueError('update produced a non-finite or non-positive state; state kept')
+        return (np.array([y]), np.array([[Pzz]]), nis,
+                (np.array([x_new]), np.array([[P_new]]), np.array([[K]]), capped, not_pd))
 
     def __repr__(self) -> str:
         return f'{type(self).__name__}(x={self._x}, P={self._P.tolist()})'
@@ -472,13 +570,14 @@ class CKF(_CubatureFilter):
     def _sqrt(self, P):
         if P.shape[0] == 1:
             return np.sqrt(P)
-        try:
-            return np.linalg.cholesky(P)
-        except np.linalg.LinAlgError:
-            return _svd_sqrt(P)
+        L = _cholesky(P)
+        return L if L is not None else _svd_sqrt(P)
 
     def _posterior(self, P_pred, Pxz, Pzz, K):
         return P_pred - K @ Pxz.T, False, False
+
+    def _posterior_1(self, P_pred, Pxz, Pzz, K):
+        return P_pred - K * Pxz, False, False
 
 
 class RECKF(_CubatureFilter):
@@ -574,7 +673,7 @@ class RECKF(_CubatureFilter):
         if m == 1:
             measured = H.T @ (H / self._R[0, 0])         # H^T R^-1 H, exactly symmetric
         else:
-            measured = _symmetric(H.T @ np.linalg.solve(self._R, H))
+            measured = _symmetric(H.T @ _SOLVE(self._R, H))
         info = P_inv + measured
         theta, capped = self._theta, False
         if theta > 0.0 and self._cap is not None:
@@ -584,7 +683,24 @@ class RECKF(_CubatureFilter):
                 theta, capped = limit, True
         if theta > 0.0:
             bracket = info - theta * self._eye
-            if _is_pd(bracket):
+            if _smallest_eigenvalue(bracket) > 0.0:
                 return _inv(bracket), capped, False
             return _inv(info), capped, True
         return _inv(info), capped, False
+
+    def _posterior_1(self, P_pred, Pxz, Pzz, K):
+        P_inv = 1.0 / P_pred
+        H = Pxz * P_inv
+        measured = H * H / float(self._R[0, 0])
+        info = P_inv + measured
+        theta, capped = self._theta, False
+        if theta > 0.0 and self._cap is not None:
+            limit = self._cap * max(measured, 0.0)
+            if theta > limit:
+                theta, capped = limit, True
+        if theta > 0.0:
+            bracket = info - theta
+            if bracket > 0.0:
+                return 1.0 / bracket, capped, False
+            return 1.0 / info, capped, True
+        return 1.0 / info, capped, False
