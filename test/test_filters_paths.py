@@ -1,0 +1,165 @@
+"""One update path: vectorized models, per-point models and the n = 1 float branch agree.
+
+* ``vectorized=True``: fx(X, u), hx(X, u) get all k points as one (k, n) array
+  (k = 2n for CKF, 2^n + 1 for RECKF), are called once per step, and the
+  filter equals the per-point run (same model) to round-off, for n = 1..5;
+* a vectorized function returning a wrong shape or a non-finite value raises
+  ValueError and leaves the state as it was;
+* n = 1 runs on Python floats: with the float branch switched off
+  (``_floats = False``, the array code every other n runs) the results are
+  the same to round-off, gate and counters included.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from reckf_ros.filters import CKF, RECKF
+
+CLASSES = {'ckf': CKF, 'reckf': RECKF}
+
+
+def model(n, m, seed):
+    """Nonlinear f and h, per point and vectorized (the same arithmetic)."""
+    rng = np.random.default_rng(seed)
+    A = np.eye(n) * 0.95 + 0.05 * rng.standard_normal((n, n))
+    H = rng.standard_normal((m, n))
+
+    def fx(x, u):
+        return A @ x + 0.1 * np.sin(x) + (0.0 if u is None else 0.01 * u[0])
+
+    def hx(x, u):
+        return H @ np.tanh(0.5 * x) * 2.0 + 0.05 * (H @ x) ** 2
+
+    def fx_v(X, u):
+        return X @ A.T + 0.1 * np.sin(X) + (0.0 if u is None else 0.01 * u[0])
+
+    def hx_v(X, u):
+        return np.tanh(0.5 * X) @ H.T * 2.0 + 0.05 * (X @ H.T) ** 2
+
+    C = rng.standard_normal((n, n))
+    D = rng.standard_normal((m, m))
+    return dict(fx=fx, hx=hx, fx_v=fx_v, hx_v=hx_v, x0=rng.uniform(-1, 1, n),
+                P0=C @ C.T / n + 0.3 * np.eye(n), Q=0.01 * np.eye(n),
+                R=D @ D.T / m + 0.2 * np.eye(m),
+                zs=[rng.uniform(-2, 2, m) for _ in range(40)],
+                us=[rng.uniform(-1, 1, 2) for _ in range(40)])
+
+
+def build(cls, mod, vectorized, **kw):
+    f, h = (mod['fx_v'], mod['hx_v']) if vectorized else (mod['fx'], mod['hx'])
+    return CLASSES[cls](f, h, mod['x0'], mod['P0'], mod['Q'], mod['R'],
+                        vectorized=vectorized, **kw)
+
+
+def run(f, mod):
+    out = []
+    for z, u in zip(mod['zs'], mod['us']):
+        f.predict(u)
+        applied = f.update(z, u)
+        out.append((f.x.copy(), f.P.copy(), f.y.copy(), f.S.copy(), f.nis, applied))
+    return out
+
+
+def assert_same_runs(a, b, rtol):
+    for k, (ra, rb) in enumerate(zip(a, b)):
+        for va, vb in zip(ra[:4], rb[:4]):
+            np.testing.assert_allclose(va, vb, rtol=rtol, atol=rtol * np.abs(vb).max(),
+                                       err_msg=f'step {k}')
+        assert ra[4] == pytest.approx(rb[4], rel=rtol, abs=rtol), k
+        assert ra[5] == rb[5], k
+
+
+@pytest.mark.parametrize('cls', CLASSES)
+@pytest.mark.parametrize('n', [1, 2, 3, 4, 5])
+@pytest.mark.parametrize('m', [1, 2])
+def test_vectorized_equals_per_point(cls, n, m):
+    mod = model(n, m, seed=10 * n + m)
+    kw = {'r': 30.0} if cls == 'reckf' else {}
+    assert_same_runs(run(build(cls, mod, True, **kw), mod),
+                     run(build(cls, mod, False, **kw), mod), rtol=1e-10)
+
+
+@pytest.mark.parametrize('cls', CLASSES)
+@pytest.mark.parametrize('n', [1, 2, 3, 5])
+def test_vectorized_functions_get_all_points_once(cls, n):
+    mod = model(n, 1, seed=n)
+    shapes = {'fx': [], 'hx': []}
+
+    def fx(X, u):
+        shapes['fx'].append(X.shape)
+        return mod['fx_v'](X, u)
+
+    def hx(X, u):
+        shapes['hx'].append(X.shape)
+        return mod['hx_v'](X, u)
+
+    f = CLASSES[cls](fx, hx, mod['x0'], mod['P0'], mod['Q'], mod['R'], vectorized=True)
+    k = 2 * n if cls == 'ckf' else 2 ** n + 1
+    for _ in range(3):
+        f.predict()
+        f.update(np.zeros(1))
+    assert shapes == {'fx': [(k, n)] * 3, 'hx': [(k, n)] * 3}
+
+
+BAD = {'row missing': lambda Y: Y[:-1], 'flat': lambda Y: Y.ravel(),
+       'transposed': lambda Y: Y.T, 'nan': lambda Y: np.where(Y == Y[1, 0], np.nan, Y),
+       'inf': lambda Y: Y + np.r_[0.0, np.inf, np.zeros(Y.shape[0] - 2)][:, None]}
+
+
+@pytest.mark.parametrize('which', ['fx', 'hx'])
+@pytest.mark.parametrize('bad', BAD)
+@pytest.mark.parametrize('cls', CLASSES)
+@pytest.mark.parametrize('n', [1, 2, 3])
+def test_vectorized_bad_output_raises_and_leaves_state(cls, n, bad, which):
+    k, dim = (2 * n if cls == 'ckf' else 2 ** n + 1), (n if which == 'fx' else 2)
+    if bad == 'transposed' and k == dim:
+        pytest.skip('(k, m) transposed has the same shape')
+    mod = model(n, 2, seed=3 * n)
+    armed = {'on': False}
+
+    def wrap(func):
+        def g(X, u):
+            Y = func(X, u)
+            return BAD[bad](Y) if armed['on'] else Y
+        return g
+
+    fx = wrap(mod['fx_v']) if which == 'fx' else mod['fx_v']
+    hx = wrap(mod['hx_v']) if which == 'hx' else mod['hx_v']
+    f = CLASSES[cls](fx, hx, mod['x0'], mod['P0'], mod['Q'], mod['R'], vectorized=True)
+    f.predict()
+    f.update(np.zeros(2))
+    snap = (f.x.copy(), f.P.copy(), f.y.copy(), f.nis)
+    armed['on'] = True
+    with pytest.raises(ValueError):
+        f.predict() if which == 'fx' else f.update(np.zeros(2))
+    assert np.array_equal(f.x, snap[0]) and np.array_equal(f.P, snap[1])
+    assert np.array_equal(f.y, snap[2]) and (f.nis == snap[3] or math.isnan(snap[3]))
+
+
+FLOAT_CASES = [('ckf', {}), ('ckf', {'gate': 1.0}), ('reckf', {}), ('reckf', {'r': 5.0}),
+               ('reckf', {'r': 1e-3}), ('reckf', {'r': 0.5, 'inflation_cap': 0.5}),
+               ('reckf', {'r': 5.0, 'gate': 1.0})]
+
+
+@pytest.mark.parametrize('vectorized', [False, True])
+@pytest.mark.parametrize('cls,kw', FLOAT_CASES,
+                         ids=[f'{c}-' + '-'.join(f'{k}{v:g}' for k, v in kw.items())
+                              for c, kw in FLOAT_CASES])
+@pytest.mark.parametrize('m', [1, 2])
+def test_n1_float_branch_equals_array_code(cls, m, kw, vectorized):
+    mod = model(1, m, seed=50 + m)
+    fast = build(cls, mod, vectorized, **kw)
+    slow = build(cls, mod, vectorized, **kw)
+    assert fast._floats
+    slow._floats = False
+    a, b = run(fast, mod), run(slow, mod)
+    assert_same_runs(a, b, rtol=1e-10)     # CKF's P - K S K^T cancels a few digits
+    counters = [(f.innovation_rejections, f.robust_capped, f.robust_not_pd) for f in (fast, slow)]
+    assert counters[0] == counters[1]
+    if 'gate' in kw:
+        assert 0 < counters[0][0] < len(mod['zs'])       # the gate acted, and not always
+    if kw.get('r') == 1e-3:
+        assert counters[0][2] == len(mod['zs'])
+    if 'inflation_cap' in kw and m == 1:
+        assert counters[0][1] > 0
