@@ -219,7 +219,8 @@ def machine() -> dict:
 
 
 CONFIGS = [('mass', 1), ('mass', 2), ('dot', 2), ('dot', 3), ('dot', 4), ('dot', 5)]
-VARIANTS = [('CKF', CKF, False), ('RECKF', RECKF, False), ('CKF', CKF, True), ('RECKF', RECKF, True)]
+VARIANTS = [('CKF', CKF, False), ('RECKF', RECKF, False),
+            ('CKF', CKF, True), ('RECKF', RECKF, True)]
 
 
 def run(steps: int = 20000, blocks: int = 40) -> dict:

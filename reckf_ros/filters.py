@@ -1,9 +1,11 @@
 r"""Cubature Kalman filters: the CKF baseline and the robust embedded CKF (RECKF).
 
-Pure numpy (no ROS). The notation follows the paper (Zhang, Yin, Wu, Sensors
-2022, 22, 10018) and filterpy: state ``x`` (n,), covariance ``P`` (n, n),
-process noise ``Q``, measurement noise ``R`` (m, m), measurement ``z``,
-innovation ``y``, its covariance ``S`` (the paper's :math:`P_{zz}`), gain ``K``
+Pure numpy and the standard library (no ROS); the fixed API is the one in
+``shared/spec/interface.md`` ("The filter core"). The notation follows the
+paper (Zhang, Yin, Wu, Sensors 2022, 22, 10018) and filterpy: state ``x``
+(n,), covariance ``P`` (n, n), process noise ``Q``, measurement noise ``R``
+(m, m), measurement ``z``, innovation ``y``, its covariance ``S`` (the
+paper's :math:`P_{zz}`), normalised innovation squared ``nis``, gain ``K``
 (the paper's :math:`W`).
 
 The model is Eq. (8):
@@ -11,19 +13,36 @@ The model is Eq. (8):
 .. math::
     x_{k+1} = f(x_k, u_k) + w_k, \qquad z_{k+1} = h(x_{k+1}, u_{k+1}) + v_{k+1}
 
-with ``fx(x, u) -> (n,)`` and ``hx(x, u) -> (m,)`` called once per point.
+with ``fx(x, u) -> (n,)`` and ``hx(x, u) -> (m,)`` called once per point,
+or, with ``vectorized=True``, ``fx(X, u) -> (k, n)`` and ``hx(X, u) -> (k, m)``
+called once with all k points as the rows of ``X``.
 
-Both filters share the cubature time and measurement updates; they differ in
+Both filters share one time update and one measurement update
+(``_CubatureFilter.predict`` / ``update``) for every n and m; they differ in
 the point rule, the square root of ``P`` and the covariance update:
 
 ==========  =======================================  =========  ===================
 filter      rule                                     sqrt(P)    posterior P
 ==========  =======================================  =========  ===================
 ``CKF``     third-degree spherical-radial, 2n pts    Cholesky   P - K S K^T
-``RECKF``   embedded, 2^n + 1 points (spec, Eq. 11)  U sqrt(S)  Eq. (27), bound r
+``RECKF``   embedded, 2^n + 1 points (Eq. 11-12 as   U sqrt(S)  Eq. (27), bound r
+            ``shared/spec/interface.md`` corrects
+            them)
 ==========  =======================================  =========  ===================
 
-The point rule is injectable (``points=``), as in filterpy.
+Options beyond the spec: ``points=`` (an injectable :class:`PointRule`, as in
+filterpy), ``gate=`` (chi-square threshold on the NIS; ``update`` returns
+False when it refuses), ``vectorized=``, and RECKF's ``inflation_cap=``.
+Counters: ``innovation_rejections`` (updates the gate refused),
+``robust_capped`` (RECKF updates where the inflation cap clamped the robust
+term) and ``robust_not_pd`` (RECKF updates whose Eq. 27 bracket was not
+positive definite, so the r = inf posterior was taken).
+
+Speed: the rule's weighted products are precomputed, the small linear
+algebra calls numpy's LAPACK kernels without the ``np.linalg`` wrappers
+(:func:`_lapack_kernels`), and n = 1 runs the same lines on Python floats
+(predict for every m, update for m = 1); ``test/test_filters_paths.py``
+checks that branch against the array code.
 """
 from __future__ import annotations
 
@@ -81,7 +100,9 @@ class SphericalRadialRule(PointRule):
 
 
 class EmbeddedRule(PointRule):
-    r"""Embedded cubature rule (X.-C. Zhang 2014), as the spec corrects Eq. (11)-(12).
+    r"""Embedded cubature rule (X.-C. Zhang 2014).
+
+    Eq. (11)-(12) as ``shared/spec/interface.md`` ("Known slips") corrects them:
 
     .. math::
         \xi_0 = 0,\; w_0 = 1 - \frac{1}{2\rho}; \qquad
@@ -265,14 +286,19 @@ class _CubatureFilter:
     r"""Shared time and measurement update of the cubature filters (Eq. 13-26).
 
     Every state size n and measurement size m goes through the same
-    :meth:`predict` and :meth:`update`; where n = 1 or m = 1 a helper takes a
-    1x1 shortcut of the same formula (reciprocal for inverse, division for
-    solve). The subclasses choose the point rule, the square root of ``P`` and
-    the posterior covariance (:meth:`_posterior`).
+    :meth:`predict` and :meth:`update` (array code); the 1x1 cases of its
+    helpers are the same formula (reciprocal for inverse, division for solve,
+    no symmetrisation). Two small branches run the same lines on Python floats:
+    :meth:`_predict_1` (n = 1) and :meth:`_update_1` (n = m = 1), with the
+    subclass's :meth:`_posterior_1`; ``test/test_filters_paths.py`` checks
+    them against the array code. The subclasses choose the point rule, the
+    square root of ``P`` and the posterior covariance (:meth:`_posterior`).
 
-    Precomputed from the rule (shape (k, n), weights w): the weight column and
+    Precomputed from the rule (points :math:`\Xi` (k, n), weights w): the
+    weight column, its square root (for exactly symmetric weighted
+    covariances, :meth:`_weighted_cov`), :math:`\sum_i w_i \xi_i` and
     :math:`\Xi^T W` (n, k), so that :math:`P_{xz} = \sqrt{P}\,\Xi^T W (Z - \hat z)`
-    takes two small products (:math:`\chi_i - \hat x = \sqrt{P}\,\xi_i` exactly).
+    takes two small products (:math:`\chi_i - \hat x = \sqrt{P}\,\xi_i`).
     """
 
     def __init__(self, fx: Callable, hx: Callable, x0, P0, Q, R,
@@ -507,7 +533,11 @@ class _CubatureFilter:
         return self._gate is not None and not nis <= self._gate
 
     def _update_nm(self, z: np.ndarray, u):
-        """:meth:`update`'s equations: (y, S, nis, None if refused else (x, P, K, capped, not_pd))."""
+        """:meth:`update`'s equations.
+
+        Returns (y, S, nis, None) when the gate refuses, else
+        (y, S, nis, (x, P, K, capped, not_pd)).
+        """
         x, P = self._x, self._P
         root = self._sqrt(P)
         X = x + self._xi @ root.T                                    # Eq. (20)
@@ -529,7 +559,6 @@ class _CubatureFilter:
         x_new = x + K @ y                                            # Eq. (26)
         P_new, capped, not_pd = self._posterior(P, Pxz, Pzz, K)      # Eq. (27) / CKF
         P_new = _symmetric(P_new)
-        # a non-finite entry anywhere makes the sum non-finite
         if not (_finite(x_new) and _finite(P_new) and min(P_new.diagonal().tolist()) > 0.0):
             raise ValueError('update produced a non-finite or non-positive state; state kept')
         return y, Pzz, nis, (x_new, P_new, K, capped, not_pd)
@@ -604,8 +633,9 @@ class RECKF(_CubatureFilter):
     ``inflation_cap=``, ``gate=`` and ``vectorized=`` (see :class:`CKF`).
 
     Points: :class:`EmbeddedRule` with free parameter ``rho``; square root
-    :math:`U\sqrt{S}` of the SVD :math:`P = U S V^T` (Eq. 13-15, 19-20 as the
-    spec corrects them). Posterior covariance, Eq. (27):
+    :math:`U\sqrt{S}` of the SVD :math:`P = U S V^T` (Eq. 13-15, 19-20 as
+    ``shared/spec/interface.md`` corrects them; computed with ``eigh``, see
+    :func:`_svd_sqrt`). Posterior covariance, Eq. (27):
 
     .. math::
         P = \left(P^{-,-1} + P^{-,-1} P_{xz} R^{-1} P_{xz}^T P^{-,-1} - r^{-2} I_n\right)^{-1}

@@ -146,8 +146,16 @@ def test_final_front_axle_distance_within_5_cm(bag_run):
 
 @pytest.mark.slow
 def test_node_output_equals_offline_replay(bag_run):
-    """``evaluate``'s driver (reckf_ros.replay) predicts the nodes' output exactly."""
-    replay = pytest.importorskip('reckf_ros.replay')
+    """``evaluate``'s driver (reckf_ros.replay) predicts the nodes' output exactly.
+
+    No skip: if the driver cannot be imported the test fails and says why
+    (an import-or-skip would let the equality go unchecked without notice).
+    """
+    try:
+        from reckf_ros import replay
+    except ImportError as err:
+        pytest.fail(f'reckf_ros.replay (the offline driver of evaluate) cannot be imported '
+                    f'({err}): the node-versus-offline equality cannot be checked')
     r = bag_run
     result = replay.replay([(m.topic, m.t_ns, m.msg) for m in r.messages],
                            r.mass_params, r.cg_params)
