@@ -331,7 +331,9 @@ class _CubatureFilter:
         # D = sqrt(w) d, which numpy forms exactly symmetric (A^T A)
         self._sqrtw = np.sqrt(self._wcol) if (rule.weights >= 0.0).all() else None
         self._wxi = (rule.points * self._wcol).T       # (n, k): Xi^T W
-        wmean = rule.weights @ rule.points             # sum_i w_i xi_i: 0 for a symmetric rule
+        # sum_i w_i xi_i, exactly rounded (math.fsum): exactly 0 for a symmetric rule
+        wxi = rule.points * self._wcol
+        wmean = np.array([math.fsum(col) for col in wxi.T.tolist()])
         self._wmean = wmean if wmean.any() else None
         # n = 1 runs predict (and, with m = 1, update) on Python floats, line for
         # line the array code; False forces the array code (the tests compare both)

@@ -163,3 +163,37 @@ def test_n1_float_branch_equals_array_code(cls, m, kw, vectorized):
         assert counters[0][2] == len(mod['zs'])
     if 'inflation_cap' in kw and m == 1:
         assert counters[0][1] > 0
+
+
+@pytest.mark.parametrize('cls', CLASSES)
+@pytest.mark.parametrize('n', [1, 2, 3, 5])
+@pytest.mark.parametrize('vectorized', [False, True])
+def test_identity_f_predict_keeps_x_exactly_and_P_symmetric(cls, n, vectorized):
+    """A random-walk state: x- = x bit for bit (the mean is summed as
+    x + sum w (chi* - chi)), P- = P + Q to round-off and exactly symmetric."""
+    mod = model(n, 1, seed=70 + n)
+    f = CLASSES[cls](lambda x, u: x, mod['hx_v'] if vectorized else mod['hx'], mod['x0'],
+                     mod['P0'], mod['Q'], mod['R'], vectorized=vectorized)
+    for z in mod['zs'][:10]:
+        x, P = f.x.copy(), f.P.copy()
+        f.predict()
+        assert np.array_equal(f.x, x)
+        assert np.array_equal(f.P, f.P.T)
+        np.testing.assert_allclose(f.P, P + mod['Q'], rtol=1e-12, atol=1e-14)
+        f.update(z)
+
+
+@pytest.mark.parametrize('cls', CLASSES)
+@pytest.mark.parametrize('n,m', [(1, 2), (2, 1), (3, 2), (5, 1)])
+def test_lapack_kernels_equal_numpy_linalg(cls, n, m, monkeypatch):
+    """The filters call numpy's LAPACK gufuncs directly (filters._lapack_kernels);
+    with the public np.linalg functions in their place the runs are the same."""
+    import reckf_ros.filters as F
+    mod = model(n, m, seed=90 + n + m)
+    kw = {'r': 30.0} if cls == 'reckf' else {}
+    fast = run(build(cls, mod, True, **kw), mod)
+    for name, public in (('_EIGH', np.linalg.eigh), ('_EIGVALSH', np.linalg.eigvalsh),
+                         ('_INV', np.linalg.inv), ('_SOLVE', np.linalg.solve),
+                         ('_CHOLESKY', np.linalg.cholesky)):
+        monkeypatch.setattr(F, name, public)
+    assert_same_runs(fast, run(build(cls, mod, True, **kw), mod), rtol=1e-10)
