@@ -95,7 +95,7 @@ def test_vectorized_functions_get_all_points_once(cls, n):
         return mod['hx_v'](X, u)
 
     f = CLASSES[cls](fx, hx, mod['x0'], mod['P0'], mod['Q'], mod['R'], vectorized=True)
-    k = 2 * n if cls == 'ckf' else 2 ** n + 1
+    k = _points(cls, n)
     for _ in range(3):
         f.predict()
         f.update(np.zeros(1))
@@ -107,14 +107,19 @@ BAD = {'row missing': lambda Y: Y[:-1], 'flat': lambda Y: Y.ravel(),
        'inf': lambda Y: Y + np.r_[0.0, np.inf, np.zeros(Y.shape[0] - 2)][:, None]}
 
 
-@pytest.mark.parametrize('which', ['fx', 'hx'])
-@pytest.mark.parametrize('bad', BAD)
-@pytest.mark.parametrize('cls', CLASSES)
-@pytest.mark.parametrize('n', [1, 2, 3])
+def _points(cls, n):
+    return 2 * n if cls == 'ckf' else 2 ** n + 1
+
+
+# every case but a transposed square output (CKF, n = 1, hx with m = 2: (2, 2))
+BAD_CASES = [(cls, n, bad, which) for cls in CLASSES for n in (1, 2, 3) for bad in BAD
+             for which in ('fx', 'hx')
+             if not (bad == 'transposed' and _points(cls, n) == (n if which == 'fx' else 2))]
+
+
+@pytest.mark.parametrize('cls,n,bad,which', BAD_CASES,
+                         ids=['-'.join(map(str, c)).replace(' ', '_') for c in BAD_CASES])
 def test_vectorized_bad_output_raises_and_leaves_state(cls, n, bad, which):
-    k, dim = (2 * n if cls == 'ckf' else 2 ** n + 1), (n if which == 'fx' else 2)
-    if bad == 'transposed' and k == dim:
-        pytest.skip('(k, m) transposed has the same shape')
     mod = model(n, 2, seed=3 * n)
     armed = {'on': False}
 
