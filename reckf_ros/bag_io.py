@@ -32,7 +32,11 @@ BAG_TOPICS = {
     '/velocity': 'geometry_msgs/msg/TwistStamped',
     '/ground_truth/mass': 'std_msgs/msg/Float64',
     '/ground_truth/front_axle_distance': 'std_msgs/msg/Float64',
+    '/ground_truth/cg_height': 'std_msgs/msg/Float64',
 }
+#: ground-truth topics (a samples dict without one, as older callers build, omits it)
+TRUTH_TOPICS = ('ground_truth/mass', 'ground_truth/front_axle_distance',
+                'ground_truth/cg_height')
 FRAME_ID = 'base_link'
 STORAGES = ('sqlite3', 'mcap')
 BAG_VERSION = 9
@@ -74,15 +78,22 @@ class _Builder:
         sec, nsec = divmod(int(t_ns), 1_000_000_000)
         return self.Header(stamp=self.Time(sec=sec, nanosec=nsec), frame_id=frame)
 
-    def imu(self, t_ns, ax, ay, az):
+    def imu(self, t_ns, ax, ay, az, gyro=None, gyro_var=None):
+        """Without ``gyro`` the angular velocity is marked absent (covariance[0] = -1);
+        with it (rad/s, x y z) its covariance is diag(gyro_var)."""
         unknown = np.zeros(9, dtype=np.float64)
         absent = unknown.copy()
         absent[0] = -1.0          # REP-145/Imu.msg: field not provided
+        if gyro is None:
+            w, w_cov = self.Vec3(x=0.0, y=0.0, z=0.0), absent.copy()
+        else:
+            w = self.Vec3(x=float(gyro[0]), y=float(gyro[1]), z=float(gyro[2]))
+            w_cov = np.diag(np.full(3, float(gyro_var))).ravel()
         return self.Imu(header=self.header(t_ns),
                         orientation=self.Quat(x=0.0, y=0.0, z=0.0, w=1.0),
                         orientation_covariance=absent,
-                        angular_velocity=self.Vec3(x=0.0, y=0.0, z=0.0),
-                        angular_velocity_covariance=absent.copy(),
+                        angular_velocity=w,
+                        angular_velocity_covariance=w_cov,
                         linear_acceleration=self.Vec3(x=float(ax), y=float(ay), z=float(az)),
                         linear_acceleration_covariance=unknown)   # all zero: unknown
 
@@ -111,8 +122,10 @@ def build_messages(samples: dict, joints=DEFAULT_WHEEL_JOINTS) -> list[tuple[str
         rows.append((int(t_ns), order[topic], topic, msg))
 
     s = samples['imu']
+    gyro = s.get('gyro')
     for i, t in enumerate(s['t_ns']):
-        add('/imu', t, b.imu(t, s['ax'][i], s['ay'][i], s['az'][i]))
+        add('/imu', t, b.imu(t, s['ax'][i], s['ay'][i], s['az'][i],
+                             None if gyro is None else gyro[i], s.get('gyro_var')))
     s = samples['wheel_torque']
     for i, t in enumerate(s['t_ns']):
         add('/wheel_torque', t, b.joint_state(t, effort=s['effort'][i]))
@@ -122,7 +135,7 @@ def build_messages(samples: dict, joints=DEFAULT_WHEEL_JOINTS) -> list[tuple[str
     s = samples['velocity']
     for i, t in enumerate(s['t_ns']):
         add('/velocity', t, b.twist(t, s['vx'][i]))
-    for name in ('ground_truth/mass', 'ground_truth/front_axle_distance'):
+    for name in (n for n in TRUTH_TOPICS if n in samples):
         s = samples[name]
         for i, t in enumerate(s['t_ns']):
             add('/' + name, t, b.float64(s['data'][i]))
@@ -141,8 +154,9 @@ def write_bag(path, samples: dict, storage: str = 'sqlite3',
     plugin = StoragePlugin.SQLITE3 if storage == 'sqlite3' else StoragePlugin.MCAP
     messages = build_messages(samples, joints)
     with Writer(path, version=version, storage_plugin=plugin) as writer:
+        present = {topic for topic, _, _ in messages}
         conns = {topic: writer.add_connection(topic, msgtype, typestore=ts)
-                 for topic, msgtype in BAG_TOPICS.items()}
+                 for topic, msgtype in BAG_TOPICS.items() if topic in present}
         for topic, t_ns, msg in messages:
             writer.write(conns[topic], t_ns, ts.serialize_cdr(msg, BAG_TOPICS[topic]))
     return path

@@ -23,6 +23,7 @@ SPEC_TOPICS = {   # interface.md: input topics plus ground truth
     '/velocity': 'geometry_msgs/msg/TwistStamped',
     '/ground_truth/mass': 'std_msgs/msg/Float64',
     '/ground_truth/front_axle_distance': 'std_msgs/msg/Float64',
+    '/ground_truth/cg_height': 'std_msgs/msg/Float64',
 }
 
 
@@ -30,7 +31,8 @@ def _storage_files(bag: Path):
     return sorted(p for p in bag.iterdir() if p.suffix in ('.db3', '.mcap'))
 
 
-def _check_layout(bag: Path, truth_mass: float, truth_a: float, imu_hz=100.0):
+def _check_layout(bag: Path, truth_mass: float, truth_a: float, imu_hz=100.0,
+                  truth_h: float | None = None):
     assert (bag / 'metadata.yaml').is_file() and (bag / 'params.yaml').is_file()
     assert len(_storage_files(bag)) == 1
     assert topic_types(bag) == SPEC_TOPICS
@@ -60,9 +62,11 @@ def _check_layout(bag: Path, truth_mass: float, truth_a: float, imu_hz=100.0):
             assert msg.data == truth_mass
         elif topic == '/ground_truth/front_axle_distance':
             assert msg.data == truth_a
+        elif topic == '/ground_truth/cg_height' and truth_h is not None:
+            assert msg.data == truth_h
     rates = {'/imu': imu_hz, '/wheel_torque': 100.0, '/wheel_speed': 100.0,
              '/velocity': 50.0, '/ground_truth/mass': 10.0,
-             '/ground_truth/front_axle_distance': 10.0}
+             '/ground_truth/front_axle_distance': 10.0, '/ground_truth/cg_height': 10.0}
     for topic, hz in rates.items():
         d = np.diff(np.asarray(stamps[topic], dtype=np.int64))
         assert np.all(d == int(round(1e9 / hz))), topic
@@ -74,7 +78,8 @@ def _check_layout(bag: Path, truth_mass: float, truth_a: float, imu_hz=100.0):
 def test_fixture_layout_and_topics(name):
     bag = BAGS / name
     sc = scenarios.get(name)
-    stamps = _check_layout(bag, sc.vehicle.mass, sc.vehicle.front_axle_distance)
+    stamps = _check_layout(bag, sc.vehicle.mass, sc.vehicle.front_axle_distance,
+                           truth_h=sc.vehicle.cg_height)
     imu = np.asarray(stamps['/imu'])
     wheel = np.asarray(stamps['/wheel_speed'])
     off = (wheel[0] - imu[0]) / 1e6

@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 12000000000
-    message_count: 4444
+    message_count: 4565
     path: acceleration.db3
     starting_time:
       nanoseconds_since_epoch: 1700000000000000000
-  message_count: 4444
+  message_count: 4565
   relative_file_paths:
   - acceleration.db3
   ros_distro: rosbags
@@ -62,6 +62,14 @@ rosbag2_bagfile_information:
   - message_count: 121
     topic_metadata:
       name: /ground_truth/front_axle_distance
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: std_msgs/msg/Float64
+      type_description_hash: 
+        RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
+  - message_count: 121
+    topic_metadata:
+      name: /ground_truth/cg_height
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64

@@ -2,17 +2,21 @@
 
 No ROS imports. ``vehicle`` (dynamics, integrator), ``tyre`` (slip, Pacejka),
 ``sensors`` (noisy sampling onto the bag topics), ``scenarios`` (the named
-runs). :func:`run` simulates a scenario and samples its sensors.
+runs); for the mixed drive ``drive`` (7-state model, load change),
+``driver`` (phases), ``road`` (grade by distance), ``body`` (suspension
+pitch, IMU kinematics) and ``effects`` (the switchable real-sensor effects). :func:`run` simulates a scenario and samples its sensors.
 """
 from __future__ import annotations
 
+from reckf_ros.sim.drive import LoadChange, simulate_drive
 from reckf_ros.sim.scenarios import DEFAULT_SEED, SCENARIOS, Scenario, get
 from reckf_ros.sim.sensors import SensorConfig, sample
 from reckf_ros.sim.vehicle import (Manoeuvre, Powertrain, Truth, VehicleParams,
                                    simulate)
 
 __all__ = ['DEFAULT_SEED', 'SCENARIOS', 'Scenario', 'get', 'SensorConfig', 'sample',
-           'Manoeuvre', 'Powertrain', 'Truth', 'VehicleParams', 'simulate', 'run']
+           'Manoeuvre', 'Powertrain', 'Truth', 'VehicleParams', 'simulate', 'run',
+           'LoadChange', 'simulate_drive']
 
 
 def run(scenario: Scenario | str, seed: int = DEFAULT_SEED, duration: float | None = None,
@@ -20,9 +24,13 @@ def run(scenario: Scenario | str, seed: int = DEFAULT_SEED, duration: float | No
     """(truth, samples) of one scenario: integrate, then sample the sensors."""
     if isinstance(scenario, str):
         scenario = get(scenario)
-    truth = simulate(scenario.vehicle, scenario.powertrain, scenario.manoeuvre,
-                     v0=scenario.v0,
-                     duration=scenario.duration if duration is None else duration,
-                     grade=scenario.grade, stop_speed=scenario.stop_speed,
-                     substeps=substeps)
-    return truth, sample(truth, scenario.sensors, seed)
+    limit = scenario.duration if duration is None else duration
+    if scenario.plan is not None:
+        truth = simulate_drive(scenario.true_vehicle, scenario.powertrain, scenario.plan,
+                               scenario.road_profile, v0=scenario.v0, duration=limit,
+                               load=scenario.load, substeps=substeps)
+    else:
+        truth = simulate(scenario.true_vehicle, scenario.powertrain, scenario.manoeuvre,
+                         v0=scenario.v0, duration=limit, grade=scenario.grade,
+                         stop_speed=scenario.stop_speed, substeps=substeps)
+    return truth, sample(truth, scenario.sensor_config, seed)

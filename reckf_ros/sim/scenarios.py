@@ -21,6 +21,19 @@ Variants (acceleration manoeuvre unless stated):
 ``grade``      5 % uphill (theta = atan 0.05): the accelerometer reads
                g sin(theta) ~ 0.49 m/s^2 on top of dv/dt.
 ``noisy_imu``  accelerometer noise sigma 0.5 m/s^2 and a 0.05 m/s^2 bias.
+``pitch``      the ``pitch`` effect: IMU on the sprung body, 1.5 deg/g.
+
+``drive`` (:data:`DRIVE_PLAN`, :data:`DRIVE_ROAD`): ~145 s of mixed driving
+with every effect of :mod:`reckf_ros.sim.effects` on: coasting, throttle at
+15-60 %, cruising, friction braking at 700-2200 N m and motor (regenerative)
+braking, a stop of 12 s during which 250 kg of cargo is put in over the rear
+axle (0.8 m high: a 1270 -> 1520 kg, 1.015 -> 1.327 m, h 0.55 -> 0.591 m),
+then driving on; the grade follows the distance between -6 % and +6 % (level
+where it stops). ``deceleration_pitch`` and ``deceleration_bias``: the
+deceleration test with the ``pitch`` or the ``bias`` effect alone.
+
+Any scenario takes other effects (``Scenario.with_effects``; ``simulate
+--with / --without / --effects``); ``grade`` needs the drive's road.
 
 Every scenario's accelerometer noise is larger than the 0.10 m/s^2 the
 params file tells the filter (the paper's 'unknown measurement noise').
@@ -31,6 +44,10 @@ import math
 
 from dataclasses import dataclass, field, replace
 
+from reckf_ros.sim import effects as fx
+from reckf_ros.sim.drive import LoadChange
+from reckf_ros.sim.driver import DrivePlan, Phase
+from reckf_ros.sim.road import GradeProfile
 from reckf_ros.sim.sensors import SensorConfig
 from reckf_ros.sim.vehicle import Manoeuvre, Powertrain, VehicleParams
 
@@ -49,9 +66,41 @@ class Scenario:
     grade: float = 0.0                         # rise/run, uphill positive
     stop_speed: float | None = None            # m/s: end the run below this speed
     sensors: SensorConfig = field(default_factory=SensorConfig)
+    effects: frozenset = frozenset()           # names of reckf_ros.sim.effects
+    gyro: bool = False                         # IMU carries angular velocity
+    plan: DrivePlan | None = None              # a phased drive (then manoeuvre unused)
+    road: GradeProfile | None = None           # grade along the distance (drive)
+    load: LoadChange | None = None             # cargo put in at the stop (drive)
+
+    def __post_init__(self):
+        unknown = set(self.effects) - fx.ALL
+        if unknown:
+            raise ValueError(f'unknown effects {sorted(unknown)}')
+        if 'grade' in self.effects and self.road is None:
+            raise ValueError(f'the grade effect needs a road profile; scenario '
+                             f'{self.name!r} has none (its grade is constant: '
+                             f'{self.grade:g})')
 
     def with_(self, **kw) -> 'Scenario':
         return replace(self, **kw)
+
+    def with_effects(self, effects) -> 'Scenario':
+        return replace(self, effects=frozenset(effects))
+
+    @property
+    def true_vehicle(self) -> VehicleParams:
+        """The simulated vehicle (``vehicle`` is the nominal one params.yaml states)."""
+        return fx.true_vehicle(self.vehicle, self.effects)
+
+    @property
+    def sensor_config(self) -> SensorConfig:
+        return fx.sensors(self.sensors, self.effects, self.gyro)
+
+    @property
+    def road_profile(self) -> GradeProfile:
+        if self.road is not None and 'grade' in self.effects:
+            return self.road
+        return GradeProfile()
 
     def summary(self) -> str:
         v, man = self.vehicle, self.manoeuvre
@@ -66,10 +115,16 @@ class Scenario:
             parts.append(f'grade={self.grade:.0%}')
         if self.stop_speed is not None:
             parts.append(f'stop below {self.stop_speed:g} m/s')
-        s = self.sensors
+        if self.plan is not None:
+            parts.append(f'{len(self.plan.phases)} phases')
+        if self.load is not None:
+            parts.append(f'+{self.load.mass:g} kg at the stop')
+        s = self.sensor_config
         parts.append(f'imu sigma={s.imu_noise:g} bias={s.imu_bias:g} m/s^2')
-        if s.imu_pitch_gradient:
-            parts.append(f'imu pitch {math.degrees(s.imu_pitch_gradient) * 9.81:g} deg/g')
+        if s.pitch is not None:
+            parts.append(f'imu pitch {math.degrees(s.pitch.pitch_gradient) * 9.81:g} deg/g')
+        if self.effects:
+            parts.append('effects: ' + ','.join(sorted(self.effects)))
         return ', '.join(parts)
 
 
@@ -109,8 +164,59 @@ register(Scenario(
 register(Scenario(
     'pitch',
     "acceleration manoeuvre, IMU on the body with 1.5 deg/g of pitch (squat)",
-    v0=1.0 / 3.6, duration=12.0, manoeuvre=_ACCEL,
-    sensors=SensorConfig(imu_pitch_gradient=math.radians(1.5) / 9.81)))
+    v0=1.0 / 3.6, duration=12.0, manoeuvre=_ACCEL, effects=frozenset({'pitch'})))
+register(Scenario(
+    'deceleration_pitch',
+    "deceleration test, IMU on the body with 1.5 deg/g of pitch (dive)",
+    v0=80.0 / 3.6, duration=8.0, manoeuvre=_BRAKE, stop_speed=2.5,
+    effects=frozenset({'pitch'})))
+register(Scenario(
+    'deceleration_bias',
+    "deceleration test, accelerometer bias 0.05 m/s^2",
+    v0=80.0 / 3.6, duration=8.0, manoeuvre=_BRAKE, stop_speed=2.5,
+    effects=frozenset({'bias'})))
+
+# The mixed drive. Levels: throttle as the pedal fraction (40 % ~ 1.45 m/s^2
+# at 1270 kg), brakes as total torque (1000 N m ~ 2.5 m/s^2 at 1270 kg).
+KMH = 1.0 / 3.6
+DRIVE_PLAN = DrivePlan(phases=(
+    Phase('cruise', 6.0),                                   # 43 km/h
+    Phase('coast', 4.0),
+    Phase('throttle', 15.0, 0.25, until=65 * KMH),
+    Phase('cruise', 8.0),
+    Phase('brake', 8.0, 700.0, until=35 * KMH),
+    Phase('throttle', 15.0, 0.55, until=80 * KMH),
+    Phase('cruise', 8.0),
+    Phase('coast', 4.0),
+    Phase('regen', 8.0, -600.0, until=45 * KMH),
+    Phase('throttle', 12.0, 0.15, until=55 * KMH),
+    Phase('cruise', 6.0),
+    Phase('stop', 15.0, 1300.0, hold=12.0),                 # load change in the hold
+    Phase('throttle', 15.0, 0.40, until=50 * KMH),
+    Phase('cruise', 6.0),
+    Phase('throttle', 15.0, 0.60, until=85 * KMH),
+    Phase('cruise', 6.0),
+    Phase('coast', 4.0),
+    Phase('brake', 8.0, 2200.0, until=35 * KMH),
+    Phase('throttle', 12.0, 0.20, until=50 * KMH),
+    Phase('cruise', 6.0),
+    Phase('brake', 8.0, 1000.0, until=20 * KMH),
+    Phase('throttle', 12.0, 0.30, until=50 * KMH),
+    Phase('coast', 4.0),
+))
+#: grade (rise/run) against distance (m); level around the stop
+DRIVE_ROAD = GradeProfile(knots=(
+    (0.0, 0.0), (80.0, 0.0), (200.0, 0.04), (350.0, 0.04), (500.0, -0.02),
+    (600.0, -0.02), (800.0, 0.06), (900.0, 0.06), (1080.0, 0.0),
+    (1260.0, 0.0), (1440.0, -0.06), (1560.0, -0.06), (1800.0, 0.02),
+    (1950.0, 0.02), (2050.0, 0.0)))
+
+register(Scenario(
+    'drive',
+    "mixed drive with every real-sensor effect: coast, accelerate, cruise, brake, "
+    "a 12 s stop with 250 kg loaded over the rear axle, grade -6 .. +6 %",
+    v0=12.0, duration=400.0, manoeuvre=Manoeuvre(), plan=DRIVE_PLAN, road=DRIVE_ROAD,
+    load=LoadChange(), effects=fx.ALL, gyro=True))
 
 #: scenarios committed as fixture bags under bags/<name>
 FIXTURES = ('acceleration', 'deceleration')

@@ -85,6 +85,14 @@ class VehicleParams:
     load_transfer_tau: float = 0.05            # s, suspension lag of the load transfer
     rolling_omega: float = 0.5                 # rad/s, tanh scale of the rolling moment
     v_eps: float = V_EPS                       # m/s, slip standstill guard
+    #: effective (kinematic) rolling radius in the slip, m; None: wheel_radius.
+    #: wheel_radius stays the lever of the tyre force (the two differ on a
+    #: real tyre: R_eff lies between the loaded and the unloaded radius)
+    rolling_radius: float | None = None
+
+    @property
+    def kinematic_radius(self) -> float:
+        return self.wheel_radius if self.rolling_radius is None else self.rolling_radius
 
     @property
     def rear_axle_distance(self) -> float:
@@ -195,6 +203,7 @@ class Model:
         self.theta = math.atan(grade)
         p = vehicle
         self.m, self.R, self.J = p.mass, p.wheel_radius, p.wheel_inertia
+        self.Rk = p.kinematic_radius          # slip radius (R: lever of the tyre force)
         self.L, self.h, self.g = p.wheelbase, p.cg_height, p.gravity
         self.f = p.rolling_resistance
         self.cda = 0.5 * p.air_density * p.drag_coefficient * p.frontal_area
@@ -239,7 +248,7 @@ class Model:
         return mu, self._D * np.cos(cphi) * self._C / (1.0 + phi * phi) * dphi * self._B
 
     def _slip(self, omega, v):
-        R, eps = self.R, self.p.v_eps
+        R, eps = self.Rk, self.p.v_eps
         wr = omega * R
         awr, av = np.abs(wr), abs(v)
         den = np.maximum(np.maximum(awr, av), eps)
@@ -310,22 +319,25 @@ class Model:
     def equilibrium(self, t: float, v: float, iterations: int = 60) -> np.ndarray:
         """Initial state at speed v: wheels in steady rolling (dw/dt = dv/dt / R),
         load transfer settled (dF = h sum F_x / L)."""
-        R = self.R
-        omega = np.full(4, v / R)
+        R, Rk = self.R, self.Rk
+        omega = np.full(4, v / Rk)
         dF = 0.0
-        y = np.array([v, *omega, dF])
+        y = self._state(v, omega, dF)
         for _ in range(iterations):
             dy, out = self.evaluate(t, y)
             fz = out['fz']
-            target_fx = (out['T'] - R * out['roll'] - self.J * dy[0] / R) / R
+            target_fx = (out['T'] - R * out['roll'] - self.J * dy[0] / Rk) / R
             s = np.where(self.front, self.tyres[0].inverse(target_fx / fz),
                          self.tyres[1].inverse(target_fx / fz))
             if abs(v) < 1e-9:
                 wr = s * self.p.v_eps
             else:
                 wr = np.where(s >= 0, v / np.maximum(1.0 - s, 1e-6), v * (1.0 + s))
-            y = np.array([v, *(wr / R), self.h * out['fx'].sum() / self.L])
+            y = self._state(v, wr / Rk, self.h * out['fx'].sum() / self.L)
         return y
+
+    def _state(self, v, omega, dF) -> np.ndarray:
+        return np.array([v, *omega, dF])
 
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
