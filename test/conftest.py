@@ -244,3 +244,61 @@ def segment(messages: list, start: float, end: float) -> list:
     """The messages logged in [start, end) seconds after the bag's first one."""
     t0 = messages[0].t
     return [m for m in messages if start <= m.t - t0 < end]
+
+
+# ------------------------------------------------------------------ simulated bags
+#: what a cached simulated bag depends on: the simulator, the writer, the table
+_SIM_SOURCES = ('reckf_ros/sim/*.py', 'reckf_ros/simulate.py', 'reckf_ros/bag_io.py',
+                'reckf_ros/parameters.py')
+
+
+def _sim_key(*args) -> str:
+    import hashlib
+    h = hashlib.sha256(repr(args).encode())
+    for pattern in _SIM_SOURCES:
+        for f in sorted(REPO.glob(pattern)):
+            h.update(f.name.encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+@pytest.fixture(scope='session')
+def sim_bag(request, tmp_path_factory):
+    """``sim_bag('drive')`` / ``sim_bag('drive', '--without', 'pitch')`` -> the
+    bag directory ``simulate --scenario NAME --out DIR [ARGS]`` writes.
+
+    The drive (15 MB, ~40 s to simulate) is not committed: it is made once
+    and kept in pytest's cache (``.pytest_cache/d/reckf_sim_bags``) under a
+    key of the arguments and the simulator's sources, so a second session
+    reuses it and any change of the simulator makes it anew.
+    """
+    from reckf_ros.simulate import main
+    try:
+        root = Path(request.config.cache.mkdir('reckf_sim_bags'))
+    except (AttributeError, ValueError):          # -p no:cacheprovider
+        root = tmp_path_factory.mktemp('reckf_sim_bags')
+    made = {}
+
+    def make(name: str, *args: str) -> Path:
+        key = (name,) + tuple(args)
+        if key not in made:
+            path = root / f'{name}-{_sim_key(*key)}' / name
+            if not (path / 'truth.yaml').exists():
+                import shutil
+                import tempfile
+                path.parent.parent.mkdir(parents=True, exist_ok=True)
+                tmp = Path(tempfile.mkdtemp(dir=root, prefix='.making-'))
+                assert main(['--scenario', name, '--out', str(tmp / name), *args]) == 0
+                try:
+                    tmp.rename(path.parent)           # atomic: a parallel maker may win
+                except OSError:
+                    shutil.rmtree(tmp, ignore_errors=True)
+            made[key] = path
+        return made[key]
+    return make
+
+
+@pytest.fixture(scope='session')
+def drive_bag(sim_bag) -> Path:
+    """The ``drive`` scenario's bag, every effect on (``simulate --scenario drive``)."""
+    return sim_bag('drive')
