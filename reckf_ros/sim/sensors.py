@@ -86,7 +86,7 @@ def sample(truth: Truth, cfg: SensorConfig = SensorConfig(), seed: int = 1) -> d
     # the first four streams are those of every earlier bag (spawn is by index)
     seqs = np.random.SeedSequence(seed).spawn(6)
     rng_imu, rng_ws, rng_tq, rng_v, rng_gyro = (np.random.default_rng(s) for s in seqs[:5])
-    out_imu, out_tq, out_ws = (np.random.default_rng(s) for s in seqs[5].spawn(3))
+    out_imu, out_tq, out_ws = seqs[5].spawn(3)
     g = truth.vehicle.gravity
     varying = 'theta' in truth.data           # the drive: road angle along the way
     out = {}
@@ -144,18 +144,23 @@ def sample(truth: Truth, cfg: SensorConfig = SensorConfig(), seed: int = 1) -> d
     return out
 
 
-def _spoil(entry: dict, key: str, width, sigma: float, cfg: SensorConfig, rng) -> None:
+def _spoil(entry: dict, key: str, width, sigma: float, cfg: SensorConfig,
+           seq: np.random.SeedSequence) -> None:
     """Heavy tails: add +-U(outlier_sigmas) * sigma to ``outlier_fraction`` of the
-    samples (one random channel of a ``width``-channel sample)."""
+    samples (one random channel of a ``width``-channel sample). One stream per
+    draw, one draw per sample: a shorter run spoils a prefix of the same samples."""
     values = entry[key]
     n = len(values)
-    hit = np.flatnonzero(rng.random(n) < cfg.outlier_fraction)
+    r_hit, r_size, r_sign, r_chan = (np.random.default_rng(s) for s in seq.spawn(4))
+    hit = r_hit.random(n) < cfg.outlier_fraction
     lo, hi = cfg.outlier_sigmas
-    size = rng.uniform(lo, hi, len(hit)) * sigma * rng.choice((-1.0, 1.0), len(hit))
+    size = r_size.uniform(lo, hi, n) * sigma * np.where(r_sign.random(n) < 0.5, -1.0, 1.0)
+    chan = r_chan.integers(0, width or 1, n)
     values = values.copy()
+    idx = np.flatnonzero(hit)
     if width is None:
-        values[hit] += size
+        values[idx] += size[idx]
     else:
-        values[hit, rng.integers(0, width, len(hit))] += size
+        values[idx, chan[idx]] += size[idx]
     entry[key] = values
-    entry['outliers'] = hit
+    entry['outliers'] = idx
