@@ -127,8 +127,8 @@ def test_committed_fixture_equals_a_fresh_simulate_run(name, fresh):
     assert len(committed) == len(regenerated)
     for a, b in zip(committed, regenerated):
         assert a == b                                    # topic, type, t, raw bytes
-    assert ((BAGS / name / 'params.yaml').read_text()
-            == (fresh[name] / 'params.yaml').read_text())
+    for f in ('params.yaml', 'truth.yaml'):
+        assert (BAGS / name / f).read_text() == (fresh[name] / f).read_text(), f
     meta = lambda p: yaml.safe_load((p / 'metadata.yaml').read_text())
     assert meta(BAGS / name) == meta(fresh[name])
 
