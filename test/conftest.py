@@ -252,14 +252,20 @@ _SIM_SOURCES = ('reckf_ros/sim/*.py', 'reckf_ros/simulate.py', 'reckf_ros/bag_io
                 'reckf_ros/parameters.py')
 
 
-def _sim_key(*args) -> str:
+def _sim_key() -> str:
+    """Hash of the simulator's sources."""
     import hashlib
-    h = hashlib.sha256(repr(args).encode())
+    h = hashlib.sha256()
     for pattern in _SIM_SOURCES:
         for f in sorted(REPO.glob(pattern)):
             h.update(f.name.encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]
+
+
+def _args_key(args) -> str:
+    import hashlib
+    return hashlib.sha256(repr(tuple(args)).encode()).hexdigest()[:8]
 
 
 @pytest.fixture(scope='session')
@@ -278,21 +284,25 @@ def sim_bag(request, tmp_path_factory):
     except (AttributeError, ValueError):          # -p no:cacheprovider
         root = tmp_path_factory.mktemp('reckf_sim_bags')
     made = {}
+    source = _sim_key()
 
     def make(name: str, *args: str) -> Path:
         key = (name,) + tuple(args)
         if key not in made:
-            path = root / f'{name}-{_sim_key(*key)}' / name
+            stem = f'{name}-{_args_key(args)}-'
+            path = root / (stem + source) / name
             if not (path / 'truth.yaml').exists():
                 import shutil
                 import tempfile
-                path.parent.parent.mkdir(parents=True, exist_ok=True)
                 tmp = Path(tempfile.mkdtemp(dir=root, prefix='.making-'))
                 assert main(['--scenario', name, '--out', str(tmp / name), *args]) == 0
                 try:
                     tmp.rename(path.parent)           # atomic: a parallel maker may win
                 except OSError:
                     shutil.rmtree(tmp, ignore_errors=True)
+                for old in root.glob(stem + '*'):     # the same bag by an older simulator
+                    if old != path.parent:
+                        shutil.rmtree(old, ignore_errors=True)
             made[key] = path
         return made[key]
     return make
