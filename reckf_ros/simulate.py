@@ -197,7 +197,17 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='simulate',
         description='Simulate a straight-line manoeuvre of the four in-wheel-motor EV '
-                    'and write a rosbag2 directory plus params.yaml.')
+                    'and write a rosbag2 directory plus params.yaml (the nominal vehicle) '
+                    'and truth.yaml (what the simulator really used).',
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog='effects (--effects / --with / --without; all on in the drive, none in the '
+               'paper\'s tests):\n'
+               + '\n'.join(f'  {k:10s} {v}' for k, v in fx.EFFECTS.items())
+               + '\n\nexamples:\n'
+                 '  simulate --scenario drive --out bags/drive\n'
+                 '  simulate --scenario drive --out /tmp/d --without pitch,settle\n'
+                 '  simulate --scenario drive --out /tmp/d --effects radius\n'
+                 '  simulate --scenario deceleration --out /tmp/d --with bias')
     p.add_argument('--scenario', help='scenario name (see --list)')
     p.add_argument('--out', help='bag directory to create')
     p.add_argument('--seed', type=int, default=DEFAULT_SEED,
