@@ -28,6 +28,9 @@ Pure numpy, no ROS. State ``y = [v, w_FL, w_FR, w_RL, w_RR, dF]``:
   loop F_x(F_z(F_x)). Each axle load is split equally left/right.
 
 Tyre forces: :class:`reckf_ros.sim.tyre.Pacejka` (slope C_xf / C_xr at s = 0).
+The slip uses the kinematic rolling radius R_eff (``VehicleParams.rolling_radius``,
+default R): s = (w R_eff - v) / max(|w R_eff|, |v|, v_eps), so a free-rolling
+wheel turns at v / R_eff; the wheel equation keeps the lever R.
 
 Integrator: fixed-step two-stage Rosenbrock method ROS2 (Verwer et al. 1999,
 gamma = 1 + 1/sqrt 2) in its non-autonomous form (the df/dt term of the
