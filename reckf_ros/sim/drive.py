@@ -27,9 +27,11 @@ vehicle at cargo fraction lambda:
 so the static axle loads become F_zf = m' g b'/L (the front is unchanged for
 cargo over the rear axle, x_c = L) and F_zr = m' g a'/L.
 
-Integrator: the ROS2 step of ``vehicle.py`` (7 states; the Jacobian's driver
-and road entries are the leading terms: ROS2 keeps its order 2 with any
-approximate Jacobian, Verwer et al. 1999).
+Integrator: the ROS2 step of ``vehicle.py`` (7 states, analytic Jacobian,
+the driver's and the road's terms included; only where the cruise torque
+is clipped at the motor limit is it one-sided. ROS2 keeps its order 2 with
+any approximate Jacobian anyway: the W terms cancel to O(dt^3), Verwer et
+al. 1999).
 """
 from __future__ import annotations
 
@@ -83,16 +85,21 @@ class DriveModel(Model):
         self.share = np.array([(L - a) / L / 2] * 2 + [a / L / 2] * 2)
 
     def cruise_torque(self, v, x, v_ref, kp):
-        """Per-wheel torque holding v_ref on the road here, and its dv derivative."""
+        """Per-wheel torque holding v_ref on the road here, and its v and x derivatives:
+        T = R/4 (drag + m g sin(theta) + f_roll m (g cos(theta) + v^2 kappa) + m k_p (v_ref - v))."""
         theta, kappa = self.road.theta_kappa(x)
-        g, m = self.g, self.m
-        force = (self.cda * v * abs(v) + m * g * math.sin(theta)
-                 + self.f * m * (g * math.cos(theta) + v * v * kappa) + m * kp * (v_ref - v))
-        dforce = 2.0 * self.cda * abs(v) + self.f * m * 2.0 * v * kappa - m * kp
-        return 0.25 * self.R * force, 0.25 * self.R * dforce
+        g, m, f = self.g, self.m, self.f
+        c, sn = math.cos(theta), math.sin(theta)
+        force = (self.cda * v * abs(v) + m * g * sn
+                 + f * m * (g * c + v * v * kappa) + m * kp * (v_ref - v))
+        dforce = 2.0 * self.cda * abs(v) + f * m * 2.0 * v * kappa - m * kp
+        dforce_dx = (m * g * (c - f * sn) * kappa
+                     + f * m * v * v * self.road.dkappa(x))
+        q = 0.25 * self.R
+        return q * force, q * dforce, q * dforce_dx
 
     def torque(self, t, omega, v=0.0, x=0.0):
-        T, _, thr, brk = self.driver.torque(t, omega, v, x)
+        T, _, _, thr, brk = self.driver.torque(t, omega, v, x)
         return T, thr, brk
 
     def evaluate(self, t, y, jacobian: bool = False):
@@ -107,7 +114,7 @@ class DriveModel(Model):
         fx = fz * mu
         th = np.tanh(omega / self.p.rolling_omega)
         roll = self.f * fz * th
-        T, dT_dv, thr, brk = self.driver.torque(t, omega, v, x)
+        T, dT_dv, dT_dx, thr, brk = self.driver.torque(t, omega, v, x)
         drag = self.cda * v * abs(v)
         sfx = fx.sum()
         dy = np.empty(7)
@@ -120,7 +127,7 @@ class DriveModel(Model):
         if not jacobian:
             return dy, out
         dfz_dv = m * 2.0 * v * kappa * self.share
-        dfz_dx = m * (-g * sn * kappa) * self.share           # d kappa/dx left out
+        dfz_dx = m * (-g * sn * kappa + v * v * self.road.dkappa(x)) * self.share
         dfx_dw = fz * dmu * ds_dw
         dfx_dv = fz * dmu * ds_dv + mu * dfz_dv
         dfx_dF = self.sign_dfz * mu
@@ -141,7 +148,7 @@ class DriveModel(Model):
         jac[1 + idx, 1 + idx] = (brk_dT - self.R * (dfx_dw + droll_dw)) / self.J
         jac[1:5, 0] = (dT_dv - self.R * (dfx_dv + droll_dv)) / self.J
         jac[1:5, 5] = -self.R * (dfx_dF + droll_dF) / self.J
-        jac[1:5, 6] = -self.R * (dfx_dx + droll_dx) / self.J
+        jac[1:5, 6] = (dT_dx - self.R * (dfx_dx + droll_dx)) / self.J
         k = self.h / (self.L * self.tau)
         jac[5, 0] = k * dfx_dv.sum()
         jac[5, 1:5] = k * dfx_dw

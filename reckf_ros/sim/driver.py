@@ -158,18 +158,19 @@ class Driver:
         return self._blend(t)
 
     def torque(self, t: float, omega, v: float, x: float):
-        """(T per wheel N m, dT/dv per wheel, throttle fraction, brake torque)."""
+        """(T per wheel N m, dT/dv and dT/dx per wheel, throttle fraction, brake torque)."""
         thr, wc, brk, regen = self._blend(t)
         pt = self.pt
         avail = np.minimum(pt.motor_peak_torque,
                            pt.motor_peak_power / np.maximum(np.abs(omega), 1e-6))
         T = thr * avail * self.driven - brk * self.brake_share * np.tanh(omega / pt.brake_omega)
         T = T + 0.25 * regen
-        dT_dv = np.zeros(4)
+        dT_dv = dT_dx = np.zeros(4)
         if wc > 0.0:
-            ff, dff = self.model.cruise_torque(v, x, self.v_ref, self.plan.cruise_gain)
-            lim = np.minimum(avail, pt.motor_peak_torque)
-            tc = np.clip(ff, -lim, lim)
+            ff, dff, dff_dx = self.model.cruise_torque(v, x, self.v_ref, self.plan.cruise_gain)
+            tc = np.clip(ff, -avail, avail)
             T = T + wc * tc
-            dT_dv = np.where(np.abs(ff) < lim, wc * dff, 0.0)
-        return T, dT_dv, thr, brk
+            free = np.abs(ff) < avail
+            dT_dv = np.where(free, wc * dff, 0.0)
+            dT_dx = np.where(free, wc * dff_dx, 0.0)
+        return T, dT_dv, dT_dx, thr, brk

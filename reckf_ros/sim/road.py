@@ -42,16 +42,18 @@ class GradeProfile:
         return all(g == 0.0 for _, g in self.knots)
 
     def _segment(self, s: float):
+        """(G, G', G'') at distance s."""
         kn = self.knots
         if s <= kn[0][0]:
-            return kn[0][1], 0.0
+            return kn[0][1], 0.0, 0.0
         for (s0, g0), (s1, g1) in zip(kn, kn[1:]):
             if s < s1:
-                u = (s - s0) / (s1 - s0)
-                grade = g0 + (g1 - g0) * 0.5 * (1.0 - math.cos(math.pi * u))
-                slope = (g1 - g0) * 0.5 * math.pi * math.sin(math.pi * u) / (s1 - s0)
-                return grade, slope
-        return kn[-1][1], 0.0
+                length = s1 - s0
+                w = math.pi / length
+                u = (s - s0) * w
+                dg = 0.5 * (g1 - g0)
+                return g0 + dg * (1.0 - math.cos(u)), dg * w * math.sin(u), dg * w * w * math.cos(u)
+        return kn[-1][1], 0.0, 0.0
 
     def grade(self, s: float) -> float:
         """Rise/run at distance s."""
@@ -59,8 +61,14 @@ class GradeProfile:
 
     def theta_kappa(self, s: float) -> tuple[float, float]:
         """(road angle theta = atan G, its distance derivative kappa = G'/(1 + G^2))."""
-        g, dg = self._segment(s)
+        g, dg, _ = self._segment(s)
         return math.atan(g), dg / (1.0 + g * g)
+
+    def dkappa(self, s: float) -> float:
+        """d kappa / ds = G''/(1 + G^2) - 2 G G'^2 / (1 + G^2)^2."""
+        g, dg, ddg = self._segment(s)
+        q = 1.0 + g * g
+        return ddg / q - 2.0 * g * dg * dg / (q * q)
 
     def grades(self, s) -> np.ndarray:
         return np.array([self.grade(float(x)) for x in np.asarray(s, dtype=float)])
