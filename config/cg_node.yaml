@@ -69,3 +69,7 @@ cg_node:
     wheel_accel_window: 5
     # diagnostics: converged once stddev is below this [m]; default 0.03
     converged_cg_stddev: 0.03
+    # standstill: speed (ground speed, else mean wheel speed x R) below this; no update while standing [m/s]; default 0.1
+    standstill_speed: 0.1
+    # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0
+    standstill_min_duration: 2.0

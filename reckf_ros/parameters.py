@@ -132,6 +132,13 @@ _TABLE = [
     _p('converged_cg_stddev', 0.03, 'm',
        'diagnostics: converged once stddev is below this', 0.0, 20.0,
        nodes=(CG,), low_open=True),
+    # --- mass engineer: standstill release, outliers, speed path --------
+    _p('standstill_speed', 0.1, 'm/s',
+       'standstill: speed (ground speed, else mean wheel speed x R) below this; '
+       'no update while standing', 0.0, 10.0),
+    _p('standstill_min_duration', 2.0, 's',
+       'a standstill at least this long raises the variance back to its initial '
+       'value on driving off (load may have changed); .inf disables', 0.0, math.inf),
 ]
 
 PARAMS: dict[str, ParamSpec] = {p.name: p for p in _TABLE}

@@ -131,3 +131,44 @@ class SpeedObserver:
         self.b += k1 * y
         self.P = [[(1 - k0) * p00, (1 - k0) * p01],
                   [(1 - k0) * p01, p11 - k1 * p01]]
+
+
+class StandstillDetector:
+    r"""A standstill of at least a minimum duration, and the moment of driving off.
+
+    The vehicle stands while :math:`|v| <` ``speed_threshold``; a standstill
+    counts once it has lasted ``min_duration`` seconds. :meth:`update`
+    returns ``True`` exactly once per counted standstill: at the first sample
+    with :math:`|v| \ge` ``speed_threshold`` after it (driving off), which is
+    when cargo or passengers may have changed. Times are stamps in seconds.
+    """
+
+    def __init__(self, speed_threshold: float, min_duration: float):
+        self.speed_threshold = speed_threshold
+        self.min_duration = min_duration
+        self.reset()
+
+    def reset(self) -> None:
+        self._since: float | None = None     # stamp the current standstill began
+        self._t: float | None = None
+        self.standing = False                # below the threshold now
+
+    @property
+    def standstill_duration(self) -> float:
+        """Seconds the current standstill has lasted (0 while moving)."""
+        if self._since is None or self._t is None:
+            return 0.0
+        return self._t - self._since
+
+    def update(self, t: float, speed: float) -> bool:
+        """One speed sample; ``True`` when this sample ends a counted standstill."""
+        self._t = t
+        if abs(speed) < self.speed_threshold:
+            if self._since is None:
+                self._since = t
+            self.standing = True
+            return False
+        released = self._since is not None and t - self._since >= self.min_duration
+        self._since = None
+        self.standing = False
+        return released

@@ -16,6 +16,16 @@ observer, input buffers) but keeps the estimate and its variance.
 
 The IMU's specific force is first freed of the body's own pitch when
 ``imu_pitch_gradient`` is set (:func:`~reckf_ros.models.road_specific_force`).
+
+Standstill release: cargo and passengers change while the vehicle stands.
+Each time step watches the speed (the ground speed when fresh, else the
+mean wheel speed times R); after a standstill (speed below
+``standstill_speed`` for at least ``standstill_min_duration``) the first
+moving sample calls :meth:`_Estimator._release_after_standstill`, which
+raises the state's variance back to its initial value, so that the estimate
+can move to a changed load within the first seconds of driving. No update is
+made while the vehicle stands (skip reason ``standstill``). Counted in the
+diagnostics (``standstill_releases``).
 """
 from __future__ import annotations
 
@@ -28,7 +38,7 @@ import numpy as np
 
 from .. import models, parameters
 from ..filters import CKF, RECKF
-from ..signals import CausalSlope
+from ..signals import CausalSlope, StandstillDetector
 
 _FILTER_KEYS = ('algorithm', 'cubature_rho')
 
@@ -68,6 +78,10 @@ class _Estimator:
         self._slope = CausalSlope(self.params['wheel_accel_window'], size=4)
         self._torque: Optional[np.ndarray] = None
         self._omega: Optional[np.ndarray] = None
+        self._ground_speed: Optional[float] = None
+        self.standstill = StandstillDetector(self.params['standstill_speed'],
+                                             self.params['standstill_min_duration'])
+        self.standstill_releases = 0
         self._init_filter(*self._initial_state())
 
     # ----------------------------------------------------------- filter
@@ -156,6 +170,8 @@ class _Estimator:
             self._q_dt = 0.0
         if new['wheel_accel_window'] != old['wheel_accel_window']:
             self._slope = CausalSlope(new['wheel_accel_window'], size=4)
+        self.standstill.speed_threshold = new['standstill_speed']
+        self.standstill.min_duration = new['standstill_min_duration']
         self._on_params_changed(old)
 
     def _on_params_changed(self, old: Mapping[str, Any]) -> None:
@@ -237,6 +253,49 @@ class _Estimator:
             return a_x
         return models.road_specific_force(a_x, p['imu_pitch_gradient'], p['gravity'])
 
+    # -------------------------------------------------------- standstill
+    #: state indices whose variance a standstill release raises (default: all)
+    _released_states: Optional[Sequence[int]] = None
+
+    def _note_ground_speed(self, t: float, v: float) -> None:
+        """Keep the latest ground speed (the caller stamps ``_stamps['velocity']``)."""
+        self._ground_speed = v
+
+    def _standstill_speed(self, t: float) -> Optional[float]:
+        """|v| for the standstill check: fresh ground speed, else mean wheel speed x R."""
+        age = self.params['max_input_age']
+        ts = self._stamps.get('velocity')
+        if ts is not None and t - ts <= age and self._ground_speed is not None:
+            return abs(self._ground_speed)
+        ts = self._stamps.get('wheel_speed')
+        if ts is not None and t - ts <= age and self._omega is not None:
+            o = self._omega
+            return abs(0.25 * (o[0] + o[1] + o[2] + o[3])) * self.params['wheel_radius']
+        return None
+
+    def _watch_standstill(self, t: float) -> None:
+        speed = self._standstill_speed(t)
+        if speed is not None and self.standstill.update(t, speed):
+            self.standstill_releases += 1
+            self._release_after_standstill()
+
+    def _release_after_standstill(self) -> None:
+        r"""Driving off after a standstill: let the estimate move again.
+
+        Each released state's variance is raised to at least its initial
+        value, :math:`P \leftarrow P + \mathrm{diag}(\max(0, P_{0,ii} - P_{ii}))`
+        (adding a non-negative diagonal keeps P positive definite; the
+        estimate itself is kept, so an unchanged load costs nothing but a
+        few updates of re-convergence).
+        """
+        P0 = self._initial_state()[1]
+        P = self.filter.P.copy()
+        idx = range(len(P)) if self._released_states is None else self._released_states
+        for i in idx:
+            P[i, i] += max(0.0, P0[i, i] - P[i, i])
+        self.filter.P = P
+
+    # -------------------------------------------------------------- time
     def _check_time(self, t: float) -> Optional[float]:
         """dt since the last IMU sample, or None when the time handling restarts."""
         last = self._last_imu_t
@@ -254,6 +313,8 @@ class _Estimator:
         self._slope.reset()
         self._stamps.clear()
         self._torque = self._omega = None
+        self._ground_speed = None
+        self.standstill.reset()
         if not keep_imu:
             self._last_imu_t = None
 
@@ -275,6 +336,9 @@ class _Estimator:
         why = self._stale(t, self._needed_inputs())
         if why:
             return None, why
+        self._watch_standstill(t)
+        if self.standstill.standing:
+            return None, 'standstill'
         forces = self._tyre_forces()
         return (forces, None) if forces is not None else (None, 'differentiator_warming_up')
 
@@ -302,6 +366,8 @@ class _Estimator:
             'resets': str(self.resets),
             'time_resets': str(self.time_resets),
             'robust_fallbacks': str(self.filter.robust_fallbacks),
+            'standstill': str(self.standstill.standing),
+            'standstill_releases': str(self.standstill_releases),
         }
         for reason, count in sorted(self.rejected.items()):
             values[f'rejected.{reason}'] = str(count)

@@ -1,0 +1,78 @@
+"""A synthetic drive for the mass tests: force schedule, load change, grade, sensor effects.
+
+Point-mass longitudinal dynamics (Eq. 3 with a grade),
+:math:`m \\dot v = F - \\tfrac12\\rho C_D A v^2 - m g f_{roll} - m g \\sin\\theta`,
+a body accelerometer reading
+:math:`f = \\dot v + g\\sin\\theta + b + g k a_{lag}` (pitch k rad per m/s^2,
+first-order suspension lag), wheel speeds v / R_true (no slip: the mass does not
+need it), torques F_i R + J dw/dt, the ground speed with white noise. Seeded.
+"""
+import math
+
+import numpy as np
+
+VEHICLE = dict(R=0.31, J=1.2, g=9.81, cd=0.30, area=2.2, rho=1.206, froll=0.012)
+
+
+def segments(*pieces):
+    """[(seconds, total force N), ...] -> a force function of t (piecewise constant)."""
+    edges = np.cumsum([p[0] for p in pieces])
+
+    def force(t):
+        i = int(np.searchsorted(edges, t, side='right'))
+        return pieces[min(i, len(pieces) - 1)][1]
+    return force, float(edges[-1])
+
+
+def drive(force, seconds, mass=1270.0, dt=0.01, seed=3, v0=0.0, grade=lambda x: 0.0,
+          bias=0.0, pitch=0.0, pitch_lag=0.15, accel_noise=0.1, speed_noise=0.02,
+          wheel_noise=0.002, radius_scale=1.0, speed_rate=2):
+    """Yields (t, torques[4], omegas[4], v_measured or None, a_x, true mass).
+
+    ``mass`` may be a function of t (a load change, at a stop). ``grade(x)``
+    is rise/run against distance. The ground speed comes every
+    ``speed_rate``-th sample (50 Hz at dt = 0.01).
+    """
+    p = VEHICLE
+    rng = np.random.default_rng(seed)
+    m_of = mass if callable(mass) else (lambda t: mass)
+    v, x, a_lag = v0, 0.0, 0.0
+    R_true = p['R'] * radius_scale
+    for k in range(int(round(seconds / dt))):
+        t = k * dt
+        m = m_of(t)
+        F = force(t)
+        theta = math.atan(grade(x))
+        drag = 0.5 * p['rho'] * p['cd'] * p['area'] * v * abs(v)
+        acc = (F - drag) / m - p['g'] * (p['froll'] if v > 0 else 0.0) - p['g'] * math.sin(theta)
+        if v <= 0.0 and acc < 0.0:       # standing: brakes hold, nothing moves
+            acc, F_used = 0.0, 0.0
+        else:
+            F_used = F
+        a_lag += (acc - a_lag) * dt / pitch_lag
+        f = acc + p['g'] * math.sin(theta) + bias + p['g'] * pitch * a_lag
+        omega = v / R_true
+        torques = np.full(4, F_used / 4 * p['R']) + p['J'] * acc / R_true
+        omegas = np.full(4, omega) + rng.normal(size=4) * wheel_noise
+        vm = v + rng.normal() * speed_noise if k % speed_rate == 0 else None
+        yield t, torques, omegas, vm, f + rng.normal() * accel_noise, m
+        v = max(0.0, v + acc * dt)
+        x += v * dt
+
+
+def run(est, samples, spikes=None):
+    """Feed an estimator; returns arrays t, estimate, true mass. ``spikes(k, a_x)``
+    may change the IMU value of sample k."""
+    out_t, out_m, out_true = [], [], []
+    for k, (t, torques, omegas, vm, a_x, m) in enumerate(samples):
+        est.add_wheel_torque(t, torques)
+        est.add_wheel_speed(t, omegas)
+        if vm is not None:
+            est.add_velocity(t, vm)
+        if spikes is not None:
+            a_x = spikes(k, a_x)
+        e = est.add_imu(t, a_x)
+        out_t.append(t)
+        out_m.append(e.value)
+        out_true.append(m)
+    return np.array(out_t), np.array(out_m), np.array(out_true)

@@ -1,0 +1,86 @@
+"""Standstill release: a load change at a stop is found within seconds of driving off."""
+import math
+
+import numpy as np
+import pytest
+
+from reckf_ros.estimators import CGEstimator, MassEstimator
+from reckf_ros.signals import StandstillDetector
+from mass_drive import drive, run, segments
+
+# accelerate, brake to a stop, stand (load +250 kg at t = 20 s), drive off at 27 s
+FORCE, SECONDS = segments((1, 0), (8, 2500), (6, -2500), (12, -500), (10, 2500), (10, 1500))
+T_LOAD, T_DRIVE_OFF = 20.0, 27.0
+
+
+def _mass(t):
+    return 1270.0 if t < T_LOAD else 1520.0
+
+
+def _run(**params):
+    est = MassEstimator({'initial_mass': 800.0, **params})
+    t, m, truth = run(est, drive(FORCE, SECONDS, mass=_mass))
+    return est, t, m, truth
+
+
+def test_new_mass_found_within_10_s_of_driving_off():
+    est, t, m, truth = _run()
+    after = (t >= T_DRIVE_OFF + 10.0)
+    assert np.all(np.abs(m[after] - truth[after]) < 0.02 * truth[after])
+    assert est.standstill_releases == 1
+    _, _, values = est.diagnostics()
+    assert values['standstill_releases'] == '1'
+
+
+def test_without_the_release_the_old_mass_sticks():
+    # the same drive with the release disabled: the test above would fail
+    _, t, m, truth = _run(standstill_min_duration=math.inf)
+    i = np.searchsorted(t, T_DRIVE_OFF + 10.0)
+    assert abs(m[i] - truth[i]) > 0.05 * truth[i]
+
+
+def test_no_update_while_standing():
+    est, t, m, _ = _run()
+    standing = (t > 19.2) & (t < T_DRIVE_OFF - 0.1)
+    assert np.ptp(m[standing]) == 0.0
+    assert est.skipped['standstill'] > 500
+
+
+def test_short_stop_does_not_release():
+    est, *_ = _run(standstill_min_duration=30.0)
+    assert est.standstill_releases == 0
+
+
+def test_release_raises_variance_to_initial_and_keeps_estimate():
+    est, *_ = _run(standstill_min_duration=math.inf)
+    x, sd = est.estimate, est.stddev
+    assert sd < 50.0
+    est._release_after_standstill()
+    assert est.estimate == x
+    assert est.stddev == pytest.approx(est.params['initial_mass_stddev'])
+
+
+def test_cg_estimator_shares_the_release():
+    est = CGEstimator()
+    est.filter.P = np.array([[1e-4]])
+    est._release_after_standstill()
+    assert est.stddev == pytest.approx(est.params['initial_front_axle_distance_stddev'])
+
+
+def test_detector_counts_one_standstill_of_minimum_length():
+    d = StandstillDetector(0.1, 2.0)
+    events = [d.update(0.1 * k, 0.0 if 10 <= k < 40 else 5.0) for k in range(60)]
+    assert events.count(True) == 1 and events.index(True) == 40
+    d.reset()
+    events = [d.update(0.1 * k, 0.0 if 10 <= k < 25 else 5.0) for k in range(60)]
+    assert not any(events)                 # 1.5 s < 2 s
+
+
+def test_standstill_from_wheel_speed_without_ground_speed():
+    est = MassEstimator()
+    for k in range(400):
+        t = 0.01 * k
+        est.add_wheel_torque(t, [0.0] * 4)
+        est.add_wheel_speed(t, [0.0] * 4 if k < 300 else [10.0] * 4)
+        est.add_imu(t, 0.0)
+    assert est.standstill_releases == 1
