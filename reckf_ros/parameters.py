@@ -139,6 +139,50 @@ _TABLE = [
     _p('standstill_min_duration', 2.0, 's',
        'a standstill at least this long raises the variance back to its initial '
        'value on driving off (load may have changed); .inf disables', 0.0, math.inf),
+    # --- cg engineer: CG height, tyre calibration learned online ----------
+    _p('cg_height_stddev', 0.1, 'm',
+       'sqrt(P0) of the CG height state (cg_height is its prior); 0 keeps h fixed',
+       0.0, 5.0, nodes=(CG,)),
+    _p('height_min_accel', 0.5, 'm/s^2',
+       'CG height estimated once the accepted CG updates include height_min_updates '
+       'with a_x above this and as many below minus this (load transfer both ways)',
+       0.0, 100.0, nodes=(CG,)),
+    _p('height_min_updates', 100, 'samples',
+       'see height_min_accel', 0, 1000000, nodes=(CG,)),
+    _p('cg_height_process_noise', 0.0005, 'm/sqrt(s)',
+       'random-walk intensity of the CG height h', 0.0, 10.0, nodes=(CG,)),
+    _p('radius_prior_stddev', 0.02, '',
+       'relative sqrt(P0) of the effective rolling radius learned per axle '
+       '(wheel_radius is its start value); 0 disables the learning', 0.0, 0.5, nodes=(CG,)),
+    _p('radius_process_noise', 1.0e-5, '1/sqrt(s)',
+       'relative random-walk intensity of the learned rolling radius', 0.0, 1.0, nodes=(CG,)),
+    _p('radius_min_speed', 3.0, 'm/s',
+       'rolling radius learned only above this ground speed', 0.0, 100.0, nodes=(CG,)),
+    _p('radius_max_force_ratio', 0.03, '',
+       'rolling radius learned only while |slip force / axle load| of the axle is '
+       'below this (free rolling: coasting, cruising)', 0.0, 1.0, nodes=(CG,), low_open=True),
+    _p('radius_band', 0.05, '',
+       'plausible band of the learned radius, relative to wheel_radius; outside: '
+       'WARN and wheel_radius is used', 0.0, 1.0, nodes=(CG,), low_open=True),
+    _p('stiffness_scale_stddev', 0.3, '',
+       'sqrt(P0) of the common slip-stiffness scale (slip_stiffness_front/rear are '
+       'its prior); 0 disables the learning', 0.0, 10.0, nodes=(CG,)),
+    _p('stiffness_scale_process_noise', 0.002, '1/sqrt(s)',
+       'random-walk intensity of the slip-stiffness scale', 0.0, 10.0, nodes=(CG,)),
+    _p('stiffness_max_slip_error', 0.1, '',
+       'slip-stiffness scale learned only where the ground-speed error is at most this '
+       'fraction of each axle slip (sigma_v / (v |s|)): the inversion 1/s is convex, '
+       'so noisy slips bias the loads high', 0.0, 10.0, nodes=(CG,), low_open=True),
+    _p('stiffness_max_slip', 0.015, '',
+       'slip-stiffness scale learned only where both axle slips are at most this '
+       '(the linear range, where a tyre curve\'s secant is its slope)', 0.0, 1.0,
+       nodes=(CG,), low_open=True),
+    _p('stiffness_scale_band', 2.0, '',
+       'plausible band of the slip-stiffness scale: [1/x, x]; outside: WARN and 1 is used',
+       1.0, 100.0, nodes=(CG,), low_open=True),
+    _p('calibration_gate', 16.0, '',
+       'tyre calibrators refuse a sample whose normalised innovation squared '
+       'exceeds this (chi-square, 1 dof)', 0.0, math.inf, nodes=(CG,), low_open=True),
 ]
 
 PARAMS: dict[str, ParamSpec] = {p.name: p for p in _TABLE}

@@ -1,37 +1,90 @@
-"""CG-to-front-axle distance from slip-based axle loads (no ROS imports)."""
+r"""CG position (a) and height (h) from slip-based axle loads (no ROS imports)."""
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import NamedTuple, Optional
 
 import numpy as np
 
 from .. import models, parameters
-from .base import Estimate, _Estimator
 from ..signals import SpeedObserver
+from .base import Estimate, _Estimator
+from .tyre import RollingRadius, SlipStiffnessScale, free_slip
+
+#: parameters whose change rebuilds the tyre calibrators (their learning restarts)
+_TYRE_KEYS = ('wheel_radius', 'radius_prior_stddev', 'radius_process_noise', 'radius_band',
+              'stiffness_scale_stddev', 'stiffness_scale_process_noise',
+              'stiffness_scale_band', 'calibration_gate')
+
+
+class AxleSample(NamedTuple):
+    """What one IMU sample gives per axle (f, r): wheel speed, force, slip."""
+
+    v: float              # fused ground speed at the IMU stamp, m/s
+    omega_f: float        # axle-mean wheel speeds carried to the IMU stamp, rad/s
+    omega_r: float
+    force_f: float        # axle forces from torque, Eq. (1)-(2), N
+    force_r: float
+    slip_f: float         # Eq. (7) with the learned rolling radius of the axle
+    slip_r: float
 
 
 class CGEstimator(_Estimator):
-    r"""CG-to-front-axle distance from slip-based axle loads (x = [a], z = [F_zf, F_zr]).
+    r"""CG distance to the front axle and CG height (x = [a, h], z = [F_zf, F_zr]).
 
-    'Measured' loads from the linear tyre, Eq. (6)-(7) inverted per axle:
+    The update of one IMU sample (:meth:`add_imu`) runs these named steps:
 
-    .. math::
-        \tilde F_{zi} = \frac{F_{xi}}{C_{xi} s_i}, \qquad
-        s_i = \frac{\bar\omega_i R - v}{\max(\bar\omega_i R, v)}, \qquad i = f, r
+    1. **observer** (:meth:`_observe`): the specific force freed of the body
+       pitch, and the ground speed fused with it
+       (:class:`~reckf_ros.signals.SpeedObserver`);
+    2. **time** (:meth:`_Estimator._check_time`): dt, or a restart on a
+       stamp that jumps;
+    3. **predict** (:meth:`_Estimator._predict_to`): the random walk of a and
+       h (and of the tyre calibrators), the stale-input and standstill checks,
+       the tyre forces of Eq. (1)-(2);
+    4. **axle sample** (:meth:`_axle_sample`): per axle, the wheel speeds
+       carried from their stamp to the IMU stamp with dω/dt (:meth:`_omega_at`)
+       and the slip of Eq. (7) with the learned rolling radius;
+    5. **rolling radius** (:meth:`_learn_radius`): where an axle rolls freely,
+       its effective radius is learned (:class:`~.tyre.RollingRadius`);
+    6. **gates** (:meth:`_gate`): no update below ``min_speed``, with a slip
+       outside [``min_slip``, ``max_slip``], an axle force below
+       ``min_axle_force``, or slip and force of opposite sign (a slip that a
+       radius or speed error produced, not the force);
+    7. **slip-stiffness scale** (:meth:`_learn_stiffness`): the two loads must
+       add up to the weight (:class:`~.tyre.SlipStiffnessScale`);
+    8. **load inversion** (:meth:`_invert_loads`): the 'measured' loads, Eq. (6)
+       inverted per axle with the rolling resistance,
 
-    with :math:`F_{xi}` the axle's tyre force from torque (Eq. 1-2) and v the
-    fused ground speed (:class:`~reckf_ros.signals.SpeedObserver`).
-    'Theoretical' loads, the filter's h, Eq. (4)-(5) corrected:
+       .. math::
+           \tilde F_{zi} = \frac{F_{xi}}{c\,C_{xi} s_i + f_{roll}}, \qquad
+           s_i = \frac{\bar\omega_i R_i - v}{\max(\bar\omega_i R_i, v)}, \qquad i = f, r
 
-    .. math::
-        F_{zf} = \frac{m (g (L - a) - h a_x)}{L}, \qquad F_{zr} = \frac{m (g a + h a_x)}{L}
+       (c the learned stiffness scale, :math:`R_i` the learned radius; the
+       lever of the force from torque stays ``wheel_radius``);
+    9. **adaptive R** (:meth:`_adaptive_R`): the measurement noise follows the
+       slip's precision,
+       :math:`R_i = \sigma_F^2 + (\partial\tilde F_{zi}/\partial s_i)^2 \sigma_{s_i}^2`,
+       :math:`\partial\tilde F_{zi}/\partial s_i = -\tilde F_{zi} c C_{xi} / (c C_{xi} s_i + f_{roll})`,
+       :math:`\sigma_{s_i} = \sigma_v / v` (a small slip, or an uncertain
+       speed, weighs less; a radius error is a bias common to all samples, which
+       a larger R would not average away, so it is learned instead);
+    10. **update** (:meth:`_Estimator._safe_update`) with the 'theoretical'
+        loads, the filter's h, Eq. (4)-(5) corrected:
 
-    with m the mass estimate. The measurement noise follows the slip's
-    precision: :math:`R_i = \sigma_F^2 + (\tilde F_{zi}\,\sigma_v / (v |s_i|))^2`
-    (a small slip, or an uncertain speed, weighs less). Gating: no update below
-    ``min_speed``, with :math:`|s_i|` outside [``min_slip``, ``max_slip``], an
-    axle force below ``min_axle_force``, or slip and force of opposite sign.
+        .. math::
+            F_{zf} = \frac{m (g (L - a) - h\,a_x)}{L}, \qquad
+            F_{zr} = \frac{m (g a + h\,a_x)}{L}
+
+        with m the mass estimate. Their difference carries a; its slope
+        against :math:`a_x` (the load transfer :math:`m h a_x / L`) carries h,
+        which is why h moves only once :math:`a_x` has varied (accelerating
+        and braking). ``cg_height`` is h's prior (``cg_height_stddev`` = 0
+        keeps it fixed: x = [a]).
+
+    After a standstill (:meth:`_Estimator._release_after_standstill`) the
+    variances of a and h are raised to their initial values: a load change at
+    a stop moves the CG. The interface is ``shared/spec/interface.md``.
     """
 
     node = parameters.CG
@@ -41,13 +94,43 @@ class CGEstimator(_Estimator):
 
     def __init__(self, params=None):
         self.mass: Optional[float] = None
+        self._height_active = False
+        self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
         super().__init__(params)
         self.speed = SpeedObserver(self.params['speed_noise_stddev'])
+        self._make_calibrators()
 
+    # ------------------------------------------------------------ filter
     def _initial_state(self):
         p = self.params
-        return (np.array([p['initial_front_axle_distance']]),
-                np.array([[p['initial_front_axle_distance_stddev'] ** 2]]))
+        a0, sa = p['initial_front_axle_distance'], p['initial_front_axle_distance_stddev']
+        return np.array([a0]), np.array([[sa * sa]])
+
+    def _activate_height(self) -> None:
+        r"""x = [a] -> [a, h]: h from its prior (``cg_height``, ``cg_height_stddev``).
+
+        Only once the accepted updates have seen the load transfer both ways
+        (at least ``height_min_updates`` each with :math:`a_x \ge`
+        ``height_min_accel`` and :math:`a_x \le -`\ ``height_min_accel``): with
+        one sign of :math:`a_x` only, a and h are known only in the combination
+        :math:`g a + h a_x`, and any model error would move both along it.
+        """
+        p = self.params
+        if self._height_active or not p['cg_height_stddev'] > 0.0:
+            return
+        self._height_active = True
+        x = np.array([float(self.filter.x[0]), p['cg_height']])
+        P = np.diag([float(self.filter.P[0, 0]), p['cg_height_stddev'] ** 2])
+        self._init_filter(x, P)
+
+    def _count_transfer(self, a_x: float) -> None:
+        lim = self.params['height_min_accel']
+        if a_x >= lim:
+            self._transfer_updates[0] += 1
+        elif a_x <= -lim:
+            self._transfer_updates[1] += 1
+        if min(self._transfer_updates) >= self.params['height_min_updates']:
+            self._activate_height()
 
     def _R(self, extra=(0.0, 0.0)):
         base = self.params['load_noise_stddev'] ** 2
@@ -55,23 +138,86 @@ class CGEstimator(_Estimator):
 
     def _models(self):
         p = self.params
+        L, g = p['wheelbase'], p['gravity']
 
         def fx(x, u):
             return x
 
-        def hx(x, u):
-            # u = [mass, a_x]
-            return np.array(models.axle_loads(u[0], x[0], u[1], p['wheelbase'],
-                                              p['cg_height'], p['gravity']))
-
+        if self._height_active:
+            def hx(x, u):
+                # u = [mass, a_x]
+                return np.array(models.axle_loads(u[0], x[0], u[1], L, x[1], g))
+        else:
+            def hx(x, u):
+                return np.array(models.axle_loads(u[0], x[0], u[1], L, p['cg_height'], g))
         return fx, hx
 
+    def _set_process_noise(self, dt, q):
+        # Q = diag(q_a^2, q_h^2) dt (random walks); re-set only when dt changes noticeably
+        if abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9):
+            self._q_dt = dt
+            qs = [q * q]
+            if self.filter.n == 2:
+                qs.append(self.params['cg_height_process_noise'] ** 2)
+            self.filter.Q = np.diag(qs) * dt
+
+    def _make_calibrators(self):
+        p = self.params
+        R0 = p['wheel_radius']
+        self.radius = tuple(RollingRadius(R0, p['radius_prior_stddev'],
+                                          p['radius_process_noise'], p['radius_band'],
+                                          p['calibration_gate']) for _ in range(2))
+        self.stiffness = SlipStiffnessScale(p['stiffness_scale_stddev'],
+                                            p['stiffness_scale_process_noise'],
+                                            p['stiffness_scale_band'], p['calibration_gate'])
+
+    def reset(self):
+        """Back to the initial a, h and variances; the tyre calibration starts again too."""
+        self._height_active = False
+        self._transfer_updates = [0, 0]
+        super().reset()
+        if hasattr(self, 'radius'):
+            self._make_calibrators()
+
+    # --------------------------------------------------------- estimates
     @property
     def rear_axle_distance(self) -> float:
         return self.params['wheelbase'] - self.estimate
 
+    @property
+    def height(self) -> float:
+        """CG height h above ground, m (the prior ``cg_height`` until a_x has varied)."""
+        return float(self.filter.x[1]) if self.filter.n == 2 else self.params['cg_height']
+
+    @property
+    def height_stddev(self) -> float:
+        return math.sqrt(float(self.filter.P[1, 1])) if self.filter.n == 2 else 0.0
+
+    @property
+    def rolling_radius(self) -> tuple[float, float]:
+        """Learned effective rolling radius (front, rear), m."""
+        return self.radius[0].value, self.radius[1].value
+
+    @property
+    def rolling_radius_stddev(self) -> tuple[float, float]:
+        return self.radius[0].stddev, self.radius[1].stddev
+
+    @property
+    def stiffness_scale(self) -> float:
+        """Learned common scale of ``slip_stiffness_front/rear``."""
+        return self.stiffness.value
+
+    @property
+    def stiffness_scale_stddev(self) -> float:
+        return self.stiffness.stddev
+
     def _on_params_changed(self, old):
         self.speed.speed_noise = self.params['speed_noise_stddev']
+        if self._height_active and not self.params['cg_height_stddev'] > 0.0:
+            self._height_active = False          # h fixed again at cg_height
+            self._init_filter(self.filter.x[:1].copy(), self.filter.P[:1, :1].copy())
+        if any(old[k] != self.params[k] for k in _TYRE_KEYS):
+            self._make_calibrators()
 
     def _restart_time(self, keep_imu=False):
         super()._restart_time(keep_imu)
@@ -81,15 +227,7 @@ class CGEstimator(_Estimator):
     def _needed_inputs(self):
         return ('wheel_torque', 'wheel_speed', 'velocity')
 
-    def _omega_at(self, t: float) -> np.ndarray:
-        """Wheel speeds carried from their stamp to the IMU stamp ``t`` with dw/dt.
-
-        A slip compares wheel speed with ground speed; both must be taken at
-        the same instant. 7 ms between the two at 4 m/s^2 is 2.8 cm/s, a
-        slip error of 0.002 at 15 m/s, a sixth of a braking slip.
-        """
-        return self._omega + self._wheel_accel() * (t - self._stamps['wheel_speed'])
-
+    # ------------------------------------------------------------ inputs
     def add_mass(self, t: float, m: float) -> bool:
         """The mass estimate, kg (from mass_node); zero, negative or non-finite is refused."""
         if not (math.isfinite(m) and m > 0.0):
@@ -108,57 +246,204 @@ class CGEstimator(_Estimator):
             self.speed.reset()
         self.speed.correct(t, v)
         self._stamps['velocity'] = t
+        self._note_ground_speed(t, v)
         return True
 
+    # ------------------------------------------------------- the update
     def add_imu(self, t: float, a_x: float) -> Optional[Estimate]:
-        """One IMU sample: predict, maybe update. ``None`` until a mass has arrived."""
+        """One IMU sample: the named steps of the class docstring. ``None`` until a mass."""
         if not (math.isfinite(a_x) and math.isfinite(t)):
             self.rejected['imu_non_finite'] += 1
             return self._emit(t, False, 'imu_non_finite') if self.mass else None
-        a_x = self._road_specific_force(a_x)
+        a_x = self._observe(t, a_x)
         dt = self._check_time(t)
-        self.speed.propagate(t, a_x)
         if self.mass is None:
             return None
         if dt is None:
             return self._emit(t, False, 'time_restart')
+        for calibrator in (*self.radius, self.stiffness):
+            calibrator.predict(dt)
         forces, why = self._predict_to(t, dt, self.params['cg_process_noise'])
         if why:
             return self._emit(t, False, why)
+        sample = self._axle_sample(t, forces)
+        if sample is None:
+            return self._emit(t, False, 'low_speed')
+        self._learn_radius(sample, a_x)
+        why = self._gate(sample)
+        if why:
+            return self._emit(t, False, why, slip_front=sample.slip_f, slip_rear=sample.slip_r)
+        self._learn_stiffness(sample)
+        loads = self._invert_loads(sample)
+        self.filter.R = self._adaptive_R(sample, loads)
+        ok = self._safe_update(list(loads), [self.mass, a_x])
+        if ok:
+            self._count_transfer(a_x)
+        return self._emit(t, ok, None if ok else 'filter_failure',
+                          load_front=loads[0], load_rear=loads[1], slip_front=sample.slip_f,
+                          slip_rear=sample.slip_r, speed=sample.v)
+
+    def _observe(self, t: float, a_x: float) -> float:
+        """Step 1: the road specific force; the speed observer advanced to ``t``."""
+        a_x = self._road_specific_force(a_x)
+        self.speed.propagate(t, a_x)
+        return a_x
+
+    def _omega_at(self, t: float) -> np.ndarray:
+        """Wheel speeds carried from their stamp to the IMU stamp ``t`` with dw/dt.
+
+        A slip compares wheel speed with ground speed; both must be taken at
+        the same instant. 7 ms between the two at 4 m/s^2 is 2.8 cm/s, a
+        slip error of 0.002 at 15 m/s, a sixth of a braking slip.
+        """
+        return self._omega + self._wheel_accel() * (t - self._stamps['wheel_speed'])
+
+    def _axle_sample(self, t: float, forces) -> Optional[AxleSample]:
+        """Step 4: axle speeds at the IMU stamp, forces, slips; ``None`` below ``min_speed``."""
         p = self.params
         v = self.speed.v
         if not v >= p['min_speed']:
-            return self._emit(t, False, 'low_speed')
-        R = p['wheel_radius']
+            return None
         f_fl, f_fr, f_rl, f_rr = forces.tolist()
-        front, rear = f_fl + f_fr, f_rl + f_rr
         w_fl, w_fr, w_rl, w_rr = self._omega_at(t).tolist()
-        s_f = models.slip_ratio(0.5 * (w_fl + w_fr), v, R, p['min_speed'])
-        s_r = models.slip_ratio(0.5 * (w_rl + w_rr), v, R, p['min_speed'])
-        for force, slip in ((front, s_f), (rear, s_r)):
-            if not abs(slip) >= p['min_slip']:
-                return self._emit(t, False, 'small_slip', slip_front=s_f, slip_rear=s_r)
-            if abs(slip) > p['max_slip']:
-                return self._emit(t, False, 'slip_beyond_linear_range',
-                                  slip_front=s_f, slip_rear=s_r)
-            if abs(force) < p['min_axle_force']:
-                return self._emit(t, False, 'small_axle_force')
-            if force * slip <= 0.0:
-                return self._emit(t, False, 'slip_force_sign_mismatch')
+        w_f, w_r = 0.5 * (w_fl + w_fr), 0.5 * (w_rl + w_rr)
+        s_f = models.slip_ratio(w_f, v, self.radius[0].used, p['min_speed'])
+        s_r = models.slip_ratio(w_r, v, self.radius[1].used, p['min_speed'])
+        return AxleSample(v, w_f, w_r, f_fl + f_fr, f_rl + f_rr, s_f, s_r)
+
+    def _axle_loads_now(self, a_x: float):
+        """The model's axle loads at the current estimate (Eq. 4-5)."""
+        p = self.params
+        return models.axle_loads(self.mass, self.estimate, a_x, p['wheelbase'], self.height,
+                                 p['gravity'])
+
+    def _learn_radius(self, s: AxleSample, a_x: float) -> None:
+        """Step 5: where an axle rolls freely, learn its effective rolling radius.
+
+        Free rolling: speed at least ``radius_min_speed`` and the axle's slip
+        force (force from torque less the rolling resistance) at most
+        ``radius_max_force_ratio`` of its load. The slip there, predicted
+        from that force (:func:`~.tyre.free_slip`), is not zero.
+        """
+        p = self.params
+        if not s.v >= p['radius_min_speed']:
+            return
         f_roll = p['rolling_resistance']
-        load_f = models.normal_load_from_slip(front, s_f, p['slip_stiffness_front'], f_roll)
-        load_r = models.normal_load_from_slip(rear, s_r, p['slip_stiffness_rear'], f_roll)
-        slip_sd = self.speed.speed_stddev / v
-        self.filter.R = self._R(((load_f * slip_sd / s_f) ** 2, (load_r * slip_sd / s_r) ** 2))
-        ok = self._safe_update([load_f, load_r], [self.mass, a_x])
-        return self._emit(t, ok, None if ok else 'filter_failure',
-                          load_front=load_f, load_rear=load_r, slip_front=s_f,
-                          slip_rear=s_r, speed=v)
+        c = self.stiffness.used
+        var_v = p['speed_noise_stddev'] ** 2
+        loads = self._axle_loads_now(a_x)
+        for radius, force, omega, load, C in (
+                (self.radius[0], s.force_f, s.omega_f, loads[0], p['slip_stiffness_front']),
+                (self.radius[1], s.force_r, s.omega_r, loads[1], p['slip_stiffness_rear'])):
+            if not load > 0.0:
+                continue
+            ratio = force / load - f_roll
+            if abs(ratio) > p['radius_max_force_ratio']:
+                continue
+            slip = free_slip(ratio, c * C)
+            # the predicted free-rolling slip is uncertain by about half itself
+            # (stiffness, rolling resistance): in speed, v * 0.5 |slip|
+            radius.update(s.v, omega, slip, var_v + (0.5 * slip * s.v) ** 2)
+
+    def _gate(self, s: AxleSample) -> Optional[str]:
+        """Step 6: the reason this sample carries no load information, or ``None``."""
+        p = self.params
+        for force, slip in ((s.force_f, s.slip_f), (s.force_r, s.slip_r)):
+            if not abs(slip) >= p['min_slip']:
+                return 'small_slip'
+            if abs(slip) > p['max_slip']:
+                return 'slip_beyond_linear_range'
+            if abs(force) < p['min_axle_force']:
+                return 'small_axle_force'
+            if force * slip <= 0.0:
+                return 'slip_force_sign_mismatch'
+        return None
+
+    def _slip_variances(self, s: AxleSample) -> tuple[float, float]:
+        """Variance of each axle's slip: ground speed and learned radius."""
+        sv = self.speed.speed_stddev / s.v
+        return tuple(sv * sv + (r.stddev / r.used) ** 2 if r.in_band else sv * sv
+                     for r in self.radius)
+
+    def _learn_stiffness(self, s: AxleSample) -> None:
+        """Step 7: the common slip-stiffness scale from the sum of the two loads."""
+        p = self.params
+        # Jensen: E[1/(C s)] > 1/(C E[s]); only precise slips (the radius error is
+        # a bias, not noise: it is in R, via the slip variances)
+        lim = p['stiffness_max_slip_error'] * s.v / self.speed.speed_stddev
+        if not (abs(s.slip_f) * lim >= 1.0 and abs(s.slip_r) * lim >= 1.0):
+            return
+        hi = p['stiffness_max_slip']
+        if abs(s.slip_f) > hi or abs(s.slip_r) > hi:
+            return                   # where the tyre's secant leaves its slope
+        g = p['gravity']
+        b = self.speed.b                  # g sin(theta) (+ accelerometer offset)
+        cos_theta = math.sqrt(max(0.0, 1.0 - (b / g) ** 2))
+        self.stiffness.update(self.mass * g * cos_theta, (s.force_f, s.force_r),
+                              (s.slip_f, s.slip_r),
+                              (p['slip_stiffness_front'], p['slip_stiffness_rear']),
+                              p['rolling_resistance'], self._slip_variances(s),
+                              2.0 * p['load_noise_stddev'] ** 2)
+
+    def _stiffnesses(self) -> tuple[float, float]:
+        c = self.stiffness.used
+        return c * self.params['slip_stiffness_front'], c * self.params['slip_stiffness_rear']
+
+    def _invert_loads(self, s: AxleSample) -> tuple[float, float]:
+        """Step 8: Eq. (6) inverted per axle, with the rolling resistance."""
+        f_roll = self.params['rolling_resistance']
+        C_f, C_r = self._stiffnesses()
+        return (models.normal_load_from_slip(s.force_f, s.slip_f, C_f, f_roll),
+                models.normal_load_from_slip(s.force_r, s.slip_r, C_r, f_roll))
+
+    def _adaptive_R(self, s: AxleSample, loads) -> np.ndarray:
+        """Step 9: R from the slip's precision (see the class docstring)."""
+        f_roll = self.params['rolling_resistance']
+        C_f, C_r = self._stiffnesses()
+        sv = self.speed.speed_stddev / s.v
+        var_f = var_r = sv * sv          # the radius error is a bias common to all samples
+        d_f = loads[0] * C_f / (C_f * s.slip_f + f_roll)
+        d_r = loads[1] * C_r / (C_r * s.slip_r + f_roll)
+        return self._R((d_f * d_f * var_f, d_r * d_r * var_r))
+
+    # ------------------------------------------------------- diagnostics
+    def _emit(self, t, updated, skipped, **extra):
+        est = super()._emit(t, updated, skipped, **extra)
+        est.extra['height'] = self.height
+        return est
+
+    def calibration_warnings(self) -> list[str]:
+        """Learned tyre values outside their plausible band (then not used)."""
+        out = []
+        for name, r in zip(('front', 'rear'), self.radius):
+            if not r.in_band:
+                out.append(f'learned {name} rolling radius {r.value:.4f} m is outside '
+                           f'+-{100 * r.band:g} % of wheel_radius; wheel_radius used')
+        st = self.stiffness
+        if not st.in_band:
+            out.append(f'learned slip-stiffness scale {st.value:.3f} is outside '
+                       f'[1/{st.band:g}, {st.band:g}]; configured stiffnesses used')
+        return out
 
     def diagnostics(self, now=None):
         level, msg, values = super().diagnostics(now)
         values['rear_axle_distance'] = f'{self.rear_axle_distance:.6g}'
         values['mass_used'] = f'{self.mass:.6g}' if self.mass else 'none'
+        values['height'] = f'{self.height:.6g}'
+        values['height_stddev'] = f'{self.height_stddev:.6g}'
+        for name, r in zip(('front', 'rear'), self.radius):
+            values[f'rolling_radius_{name}'] = f'{r.value:.6g}'
+            values[f'rolling_radius_{name}_stddev'] = f'{r.stddev:.3g}'
+            values[f'rolling_radius_{name}_updates'] = str(r.updates)
+        values['stiffness_scale'] = f'{self.stiffness.value:.6g}'
+        values['stiffness_scale_stddev'] = f'{self.stiffness.stddev:.3g}'
+        values['stiffness_scale_updates'] = str(self.stiffness.updates)
+        values['calibration_rejections'] = str(
+            sum(c.rejections for c in (*self.radius, self.stiffness)))
+        warnings = self.calibration_warnings()
         if self.mass is None and level == 'OK':
             level, msg = 'WARN', 'no mass received yet'
+        if warnings and level != 'ERROR':
+            level = 'WARN'
+            msg = '; '.join(warnings) if msg in ('converged', '') else msg + '; ' + '; '.join(warnings)
         return level, msg, values

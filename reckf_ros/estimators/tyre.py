@@ -1,0 +1,175 @@
+r"""Tyre calibration learned online: rolling radius per axle, slip-stiffness scale.
+
+Two small scalar Kalman filters that feed the CG estimator
+(:class:`~reckf_ros.estimators.cg.CGEstimator`). No ROS imports.
+
+Why: the CG estimate inverts the linear tyre, Eq. (6),
+:math:`\tilde F_z = F_x / (C_x s + f_{roll})`, at slips of 0.005-0.02, so a
+1 % error of the effective rolling radius (a 0.01 slip error) or a 20 % error
+of :math:`C_x` moves the 'measured' loads by tens of per cent. Both are what
+tread wear, pressure, temperature and load change on a real car (Carlson &
+Gerdes, IEEE TCST 13(6), 2005), so the configured values are priors here.
+
+:class:`RollingRadius`
+    The effective rolling radius :math:`R_e` of one axle, from the wheel speed
+    against the fused ground speed where the tyre carries little force
+    (coasting, cruising). Its slip there is not zero: the free-rolling tyre
+    still transmits the rolling resistance and the wheel's own inertia, and
+    its slip is predicted from the slip force,
+    :math:`s_0 = (F_x / F_z - f_{roll}) / C_x` (``free_slip``), rather than
+    assumed 0. Measurement :math:`z = v`, model
+    :math:`h(R_e) = \omega R_e\,g(s_0)` with
+    :math:`g(s) = 1 - s` (driving, Eq. 7 with :math:`\omega R \ge v`) or
+    :math:`1/(1+s)` (braking): linear in :math:`R_e`, so the scalar Kalman
+    filter is exact. Errors-in-variables: a least-squares slope of v on
+    :math:`\omega` is biased when both are noisy (Carlson & Gerdes); the bias
+    is the regressor's noise variance over its mean square,
+    :math:`\sigma_{\omega R}^2 / (\omega R)^2`, here
+    :math:`(1.6\,\mathrm{mm/s} / 10\,\mathrm{m/s})^2 \approx 3\cdot10^{-8}`
+    (the axle mean of two wheel speeds is far cleaner than the ground
+    speed), so the filter treats :math:`\omega` as exact and puts the noise
+    on v.
+:class:`SlipStiffnessScale`
+    A common scale c of both axles' slip stiffness (the front/rear ratio stays
+    as configured). With the mass known the two 'measured' loads must add up
+    to the weight:
+
+    .. math::
+        z = m g \cos\theta, \qquad
+        h(c) = \frac{F_{xf}}{c\,C_{xf} s_f + f_{roll}} + \frac{F_{xr}}{c\,C_{xr} s_r + f_{roll}}
+
+    (the axle loads of Eq. 4-5 always add up to :math:`m g\cos\theta`, whatever
+    a and h). Nonlinear in c: an extended Kalman step with
+    :math:`H = -\sum_i F_{xi} C_{xi} s_i / (c C_{xi} s_i + f_{roll})^2`.
+
+Each refuses an update whose normalised innovation squared exceeds ``gate``
+(a chi-square test with one degree of freedom; a wheel-speed or IMU outlier),
+counted in ``rejections``. A learned value outside its plausible band
+(``in_band``) is not used by the CG estimator, which falls back to the
+configured value and reports WARN.
+"""
+from __future__ import annotations
+
+import math
+
+
+def free_slip(slip_force_ratio: float, stiffness: float) -> float:
+    r"""Slip of a tyre transmitting :math:`F_x / F_z` = ``slip_force_ratio``, linear tyre.
+
+    .. math:: s_0 = \frac{F_x / F_z}{C_x}
+
+    The caller passes the slip force, i.e. the force from torque less the
+    rolling resistance, :math:`F_x/F_z - f_{roll}` (:func:`models.normal_load_from_slip`).
+    """
+    return slip_force_ratio / stiffness
+
+
+def speed_factor(slip: float) -> float:
+    r""":math:`v / (\omega R)` at slip s, Eq. (7): :math:`1 - s` (s >= 0), :math:`1/(1+s)` (s < 0)."""
+    return 1.0 - slip if slip >= 0.0 else 1.0 / (1.0 + slip)
+
+
+class RollingRadius:
+    """Effective rolling radius of one axle (m), a random walk learned from free rolling."""
+
+    def __init__(self, nominal: float, rel_stddev: float, rel_process_noise: float,
+                 band: float, gate: float):
+        self.nominal = float(nominal)
+        self.band = band
+        self.gate = gate
+        self.q = (rel_process_noise * nominal) ** 2          # m^2 / s
+        self.value = self.nominal
+        self.P = (rel_stddev * nominal) ** 2
+        self.updates = 0
+        self.rejections = 0
+
+    @property
+    def stddev(self) -> float:
+        return math.sqrt(self.P)
+
+    @property
+    def in_band(self) -> bool:
+        return abs(self.value / self.nominal - 1.0) <= self.band
+
+    @property
+    def used(self) -> float:
+        """The learned radius while inside its band, else the configured one."""
+        return self.value if self.in_band else self.nominal
+
+    def predict(self, dt: float) -> None:
+        if self.P > 0.0:
+            self.P += self.q * dt
+
+    def update(self, v: float, omega: float, slip: float, speed_var: float) -> bool:
+        """One free-rolling sample: ground speed v (variance ``speed_var``), axle-mean
+        wheel speed omega (rad/s), predicted slip ``slip``. True when applied."""
+        if not self.P > 0.0:
+            return False
+        H = omega * speed_factor(slip)
+        y = v - H * self.value
+        S = H * H * self.P + speed_var
+        if y * y > self.gate * S:
+            self.rejections += 1
+            return False
+        K = self.P * H / S
+        self.value += K * y
+        self.P *= 1.0 - K * H
+        self.updates += 1
+        return True
+
+
+class SlipStiffnessScale:
+    """Common scale c of the configured slip stiffnesses, from the sum of the axle loads."""
+
+    def __init__(self, stddev: float, process_noise: float, band: float, gate: float):
+        self.band = band
+        self.gate = gate
+        self.q = process_noise ** 2
+        self.value = 1.0
+        self.P = stddev ** 2
+        self.updates = 0
+        self.rejections = 0
+
+    @property
+    def stddev(self) -> float:
+        return math.sqrt(self.P)
+
+    @property
+    def in_band(self) -> bool:
+        return 1.0 / self.band <= self.value <= self.band
+
+    @property
+    def used(self) -> float:
+        """The learned scale while inside its band, else 1 (the configured stiffnesses)."""
+        return self.value if self.in_band else 1.0
+
+    def predict(self, dt: float) -> None:
+        if self.P > 0.0:
+            self.P += self.q * dt
+
+    def update(self, weight: float, forces, slips, stiffnesses, rolling_resistance: float,
+               slip_vars, weight_var: float) -> bool:
+        """One loaded sample: ``weight`` = m g cos(theta) (variance ``weight_var``),
+        axle forces from torque, slips and their variances, configured C_x. True when applied."""
+        if not self.P > 0.0:
+            return False
+        c, f = self.value, rolling_resistance
+        h = H = R = 0.0
+        for F, s, C, s_var in zip(forces, slips, stiffnesses, slip_vars):
+            den = c * C * s + f
+            if den * F <= 0.0:             # beyond the linear tyre's reach: no information
+                return False
+            h += F / den
+            H -= F * C * s / (den * den)
+            dF_ds = F * c * C / (den * den)
+            R += dF_ds * dF_ds * s_var
+        y = weight - h
+        S = H * H * self.P + R + weight_var
+        if y * y > self.gate * S:
+            self.rejections += 1
+            return False
+        K = self.P * H / S
+        self.value += K * y
+        self.P *= 1.0 - K * H
+        self.updates += 1
+        return True
