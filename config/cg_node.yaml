@@ -61,6 +61,12 @@ cg_node:
     min_axle_force: 300.0
     # ground-speed sensor noise assumed by the speed observer [m/s]; default 0.03
     speed_noise_stddev: 0.03
+    # accelerometer noise the speed observer assumes (as accel_noise_stddev; the true level may differ) [m/s^2]; default 0.1
+    speed_observer_accel_noise: 0.1
+    # speed observer: initial stddev of the accelerometer offset (bias + g sin grade) [m/s^2]; default 0.05
+    speed_observer_bias_stddev: 0.05
+    # speed observer: random-walk intensity of that offset [m/s^2/sqrt(s)]; default 0.01
+    speed_observer_bias_drift: 0.01
     # an input older than this (against the IMU stamp) is stale: no update [s]; default 0.1
     max_input_age: 0.1
     # a stamp gap larger than this (or any backwards step) restarts the time handling [s]; default 1.0
@@ -69,6 +75,8 @@ cg_node:
     wheel_accel_window: 5
     # diagnostics: converged once stddev is below this [m]; default 0.03
     converged_cg_stddev: 0.03
+    # diagnostics: converged only after at least this many accepted updates [updates]; default 20
+    converged_min_updates: 20
     # standstill: speed (ground speed, else mean wheel speed x R) below this; no update while standing [m/s]; default 0.1
     standstill_speed: 0.1
     # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0

@@ -61,6 +61,8 @@ mass_node:
     wheel_accel_window: 5
     # diagnostics: converged once stddev is below this [kg]; default 15.0
     converged_mass_stddev: 15.0
+    # diagnostics: converged only after at least this many accepted updates [updates]; default 20
+    converged_min_updates: 20
     # standstill: speed (ground speed, else mean wheel speed x R) below this; no update while standing [m/s]; default 0.1
     standstill_speed: 0.1
     # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0

@@ -1,8 +1,10 @@
 """The one table of every parameter the estimators take (no ROS imports).
 
-Every vehicle value is strictly positive: a real car has a wheel inertia, a
-drag coefficient, air and rolling resistance, and a zero there is a typo
-more often than an idealisation; such a value is refused.
+Every vehicle value is strictly positive, except ``drag_coefficient``,
+``frontal_area`` and ``rolling_resistance``, which may be 0 (a model or a
+rig without them; the spec allows it): a zero radius, inertia, air density,
+wheelbase or CG height is a typo more often than an idealisation, and is
+refused.
 
 The nodes declare exactly these (with description and range), ``evaluate
 --set`` overrides exactly these, ``simulate`` writes exactly these into a
@@ -57,10 +59,10 @@ _TABLE = [
        'rear-left, rear-right'),
     _p('wheel_radius', 0.31, 'm', 'effective rolling radius R', 0.05, 3.0, low_open=True),
     _p('wheel_inertia', 1.2, 'kg m^2', 'J: one wheel with its motor', 0.0, 100.0, low_open=True),
-    _p('drag_coefficient', 0.30, '', 'C_D', 0.0, 3.0, low_open=True),
-    _p('frontal_area', 2.2, 'm^2', 'A (Table 3)', 0.0, 50.0, low_open=True),
+    _p('drag_coefficient', 0.30, '', 'C_D', 0.0, 3.0),
+    _p('frontal_area', 2.2, 'm^2', 'A (Table 3)', 0.0, 50.0),
     _p('air_density', 1.206, 'kg/m^3', 'rho_air', 0.0, 5.0, low_open=True),
-    _p('rolling_resistance', 0.012, '', 'f_roll', 0.0, 0.5, low_open=True),
+    _p('rolling_resistance', 0.012, '', 'f_roll', 0.0, 0.5),
     _p('gravity', 9.81, 'm/s^2', 'g', 1.0, 30.0, low_open=True),
     _p('wheelbase', 2.91, 'm', 'L = a + b (Table 3)', 0.0, 20.0, low_open=True),
     _p('cg_height', 0.55, 'm', 'h: CG height above ground', 0.0, 5.0, low_open=True),
@@ -118,6 +120,14 @@ _TABLE = [
     _p('speed_noise_stddev', 0.03, 'm/s',
        'ground-speed sensor noise assumed by the speed observer',
        0.0, 100.0, nodes=(CG,), low_open=True),
+    _p('speed_observer_accel_noise', 0.10, 'm/s^2',
+       'accelerometer noise the speed observer assumes (as accel_noise_stddev; the '
+       'true level may differ)', 0.0, 100.0, nodes=(CG,), low_open=True),
+    _p('speed_observer_bias_stddev', 0.05, 'm/s^2',
+       'speed observer: initial stddev of the accelerometer offset (bias + g sin grade)',
+       0.0, 100.0, nodes=(CG,), low_open=True),
+    _p('speed_observer_bias_drift', 0.01, 'm/s^2/sqrt(s)',
+       'speed observer: random-walk intensity of that offset', 0.0, 100.0, nodes=(CG,)),
     _p('max_input_age', 0.1, 's',
        'an input older than this (against the IMU stamp) is stale: no update',
        0.0, 60.0, low_open=True),
@@ -132,6 +142,8 @@ _TABLE = [
     _p('converged_cg_stddev', 0.03, 'm',
        'diagnostics: converged once stddev is below this', 0.0, 20.0,
        nodes=(CG,), low_open=True),
+    _p('converged_min_updates', 20, 'updates',
+       'diagnostics: converged only after at least this many accepted updates', 0, 1000000),
     # --- mass engineer: standstill release, outliers, speed path --------
     _p('standstill_speed', 0.1, 'm/s',
        'standstill: speed (ground speed, else mean wheel speed x R) below this; '

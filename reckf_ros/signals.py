@@ -69,18 +69,36 @@ class SpeedObserver:
         v_{k+1} = v_k + (a_x - b_k)\,\Delta t, \qquad b_{k+1} = b_k + w_b, \qquad
         z = v + n_v
 
-    Process noise from the accelerometer noise :math:`\sigma_a` and the offset
-    drift :math:`\sigma_b`; measurement noise :math:`\sigma_v`. The slips of
+    Process noise from the accelerometer noise :math:`\sigma_a`
+    (``speed_observer_accel_noise``) and the offset drift :math:`\sigma_b`
+    (``speed_observer_bias_drift``); the offset starts at 0 with
+    ``speed_observer_bias_stddev``; measurement noise :math:`\sigma_v`
+    (``speed_noise_stddev``). The slips of
     Eq. (7) need the speed to a centimetre per second: fused, the speed's
     error is several times smaller than the raw topic's.
     """
 
-    def __init__(self, speed_noise: float, accel_noise: float = 0.15,
-                 bias_drift: float = 0.01):
+    def __init__(self, speed_noise: float, accel_noise: float, bias_drift: float,
+                 bias_stddev: float):
         self.speed_noise = speed_noise
         self.accel_noise = accel_noise
         self.bias_drift = bias_drift
+        self.bias_stddev = bias_stddev
         self.reset()
+
+    @classmethod
+    def from_params(cls, p) -> 'SpeedObserver':
+        """The observer with its tunables from a parameter dict (the one table)."""
+        obs = cls(p['speed_noise_stddev'], p['speed_observer_accel_noise'],
+                  p['speed_observer_bias_drift'], p['speed_observer_bias_stddev'])
+        return obs
+
+    def set_params(self, p) -> None:
+        """Take new tunables from a parameter dict; the state is kept."""
+        self.speed_noise = p['speed_noise_stddev']
+        self.accel_noise = p['speed_observer_accel_noise']
+        self.bias_drift = p['speed_observer_bias_drift']
+        self.bias_stddev = p['speed_observer_bias_stddev']
 
     def reset(self) -> None:
         self.v: float | None = None
@@ -120,7 +138,7 @@ class SpeedObserver:
         """
         if self.v is None:
             self.v, self.b, self._t = v, 0.0, t
-            self.P = [[self.speed_noise ** 2, 0.0], [0.0, 0.05 ** 2]]
+            self.P = [[self.speed_noise ** 2, 0.0], [0.0, self.bias_stddev ** 2]]
             return
         (p00, p01), (_, p11) = self.P
         s = p00 + self.speed_noise ** 2

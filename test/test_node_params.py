@@ -207,3 +207,46 @@ def test_config_file_matches_parameter_table(node):
     values = parameters.load_params_file(path, node)
     assert sorted(values) == sorted(parameters.names_for(node))
     assert parameters.resolve(node, values) == parameters.defaults(node)
+
+
+def _run_node(module, *args, timeout=30):
+    cmd = [sys.executable, '-m', f'reckf_ros.{module}', *args]
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout,
+                          cwd=Path(__file__).resolve().parents[1])
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+@pytest.mark.parametrize('args, words', [
+    (('-p', 'initial_mass=800'), ("'-p initial_mass=800'", 'NAME:=VALUE')),
+    (('--params-file', '/no/such/params.yaml'), ('not found', '/no/such/params.yaml')),
+])
+def test_malformed_ros_arguments_one_line_no_traceback(args, words):
+    rc, out, err = _run_node('mass_node', '--ros-args', *args)
+    assert rc == 2
+    text = (out + err).strip()
+    assert len(text.splitlines()) == 1 and 'Traceback' not in text, text
+    for word in words:
+        assert word in text, text
+
+
+@pytest.mark.parametrize('module, topics', [
+    ('mass_node', ('wheel_torque', 'wheel_speed', 'imu', 'velocity', 'mass')),
+    ('cg_node', ('mass', 'cg/front_axle_distance', 'imu')),
+])
+def test_help_prints_topics_and_parameters_and_exits(module, topics):
+    rc, out, err = _run_node(module, '--help', timeout=15)
+    assert rc == 0, err
+    from reckf_ros import parameters
+    for word in topics + tuple(parameters.names_for(module)):
+        assert word in out, word
+
+
+def test_zero_drag_and_rolling_resistance_accepted_by_the_node(ros):
+    from reckf_ros.mass_node import MassNode
+    from rclpy.parameter import Parameter
+    node = ros.node(MassNode, parameter_overrides=[
+        Parameter('drag_coefficient', value=0.0), Parameter('rolling_resistance', value=0.0),
+        Parameter('frontal_area', value=0.0)])
+    assert node.estimator.params['drag_coefficient'] == 0.0
+    assert node.estimator.params['rolling_resistance'] == 0.0

@@ -42,7 +42,7 @@ def test_refuses_a_window_below_two():
 
 def test_speed_observer_removes_accelerometer_offset_and_beats_raw_speed():
     rng = np.random.default_rng(5)
-    obs = SpeedObserver(speed_noise=0.02, accel_noise=0.15)
+    obs = SpeedObserver(speed_noise=0.02, accel_noise=0.15, bias_drift=0.01, bias_stddev=0.05)
     v, acc, offset = 10.0, 1.0, 0.2
     err, raw = [], []
     for k in range(3000):

@@ -126,7 +126,8 @@ class _Estimator:
 
     @property
     def converged(self) -> bool:
-        return self.updates >= 20 and self.stddev <= self.params[self._converged_key]
+        return (self.updates >= self.params['converged_min_updates']
+                and self.stddev <= self.params[self._converged_key])
 
     def reset(self) -> None:
         """Back to the initial value and variance (the ``~/reset`` service)."""

@@ -42,7 +42,7 @@ class CGEstimator(_Estimator):
     def __init__(self, params=None):
         self.mass: Optional[float] = None
         super().__init__(params)
-        self.speed = SpeedObserver(self.params['speed_noise_stddev'])
+        self.speed = SpeedObserver.from_params(self.params)
 
     def _initial_state(self):
         p = self.params
@@ -71,7 +71,7 @@ class CGEstimator(_Estimator):
         return self.params['wheelbase'] - self.estimate
 
     def _on_params_changed(self, old):
-        self.speed.speed_noise = self.params['speed_noise_stddev']
+        self.speed.set_params(self.params)
 
     def _restart_time(self, keep_imu=False):
         super()._restart_time(keep_imu)

@@ -6,7 +6,7 @@ from typing import Optional
 
 import numpy as np
 
-from .. import parameters
+from .. import models, parameters
 from .base import Estimate, _Estimator
 
 
@@ -48,9 +48,10 @@ class MassEstimator(_Estimator):
             return x
 
         def hx(x, u):
-            # u = [sum of tyre forces, ground speed]
-            drag = 0.5 * p['air_density'] * p['drag_coefficient'] * p['frontal_area'] * u[1] * abs(u[1])
-            return np.array([(u[0] - drag) / x[0] - p['gravity'] * p['rolling_resistance']])
+            # u = [sum of tyre forces, ground speed]; Eq. (3), models.py
+            return np.array([models.longitudinal_acceleration(
+                x[0], u[0], u[1], p['drag_coefficient'], p['frontal_area'],
+                p['air_density'], p['rolling_resistance'], p['gravity'])])
 
         return fx, hx
 
