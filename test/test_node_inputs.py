@@ -174,11 +174,12 @@ def test_standstill_gates_mass_then_recovers(ros, accel):
     node, driver = mass_node(ros, path)
     standstill(driver, messages[0].t - 1.5)
     assert node.estimator.updates == 0
-    assert node.estimator.skipped['low_excitation'] > 50
+    assert node.estimator.skipped['standstill'] > 50
     assert set(driver.estimates) == {800.0}      # one output per IMU, the start value
     assert sum(node.estimator.rejected.values()) == 0
     status, values = driver.diagnostic_status()
-    assert values['skipped.low_excitation'] == str(node.estimator.skipped['low_excitation'])
+    assert values['skipped.standstill'] == str(node.estimator.skipped['standstill'])
+    assert values['standstill'] == 'True'
     driver.play(segment(messages, 0.0, 0.8))
     assert node.estimator.updates > 20
     assert driver.estimates[-1] != 800.0
@@ -194,7 +195,7 @@ def test_cg_standstill_and_bad_mass(ros, accel):
     driver.send('mass', Float64(data=1270.0))
     standstill(driver, messages[0].t - 1.2, seconds=0.3)
     assert node.estimator.updates == 0
-    assert node.estimator.skipped['low_speed'] > 10
+    assert node.estimator.skipped['standstill'] > 10
     driver.play(segment(messages, 0.0, 1.5))
     updates = node.estimator.updates
     assert updates > 0
