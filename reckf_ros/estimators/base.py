@@ -366,7 +366,8 @@ class _Estimator:
             'algorithm': self.algorithm,
             'resets': str(self.resets),
             'time_resets': str(self.time_resets),
-            'robust_fallbacks': str(self.filter.robust_fallbacks),
+            'robust_capped': str(self.filter.robust_capped),
+            'robust_not_pd': str(self.filter.robust_not_pd),
             'standstill': str(self.standstill.standing),
             'standstill_releases': str(self.standstill_releases),
         }
