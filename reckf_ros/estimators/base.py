@@ -126,7 +126,8 @@ class _Estimator:
 
     @property
     def converged(self) -> bool:
-        return self.updates >= 20 and self.stddev <= self.params[self._converged_key]
+        return (self.updates >= self.params['converged_min_updates']
+                and self.stddev <= self.params[self._converged_key])
 
     def reset(self) -> None:
         """Back to the initial value and variance (the ``~/reset`` service)."""
@@ -365,7 +366,8 @@ class _Estimator:
             'algorithm': self.algorithm,
             'resets': str(self.resets),
             'time_resets': str(self.time_resets),
-            'robust_fallbacks': str(self.filter.robust_fallbacks),
+            'robust_capped': str(self.filter.robust_capped),
+            'robust_not_pd': str(self.filter.robust_not_pd),
             'standstill': str(self.standstill.standing),
             'standstill_releases': str(self.standstill_releases),
         }

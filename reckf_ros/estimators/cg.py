@@ -97,7 +97,7 @@ class CGEstimator(_Estimator):
         self._height_active = False
         self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
         super().__init__(params)
-        self.speed = SpeedObserver(self.params['speed_noise_stddev'])
+        self.speed = SpeedObserver.from_params(self.params)
         self._make_calibrators()
 
     # ------------------------------------------------------------ filter
@@ -212,7 +212,7 @@ class CGEstimator(_Estimator):
         return self.stiffness.stddev
 
     def _on_params_changed(self, old):
-        self.speed.speed_noise = self.params['speed_noise_stddev']
+        self.speed.set_params(self.params)
         if self._height_active and not self.params['cg_height_stddev'] > 0.0:
             self._height_active = False          # h fixed again at cg_height
             self._init_filter(self.filter.x[:1].copy(), self.filter.P[:1, :1].copy())
