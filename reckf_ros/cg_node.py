@@ -1,4 +1,4 @@
-"""``cg_node``: online estimate of the CG's distance to the front axle (a) and rear axle (b).
+"""``cg_node``: online estimate of the CG's distance to the front axle (a), rear axle (b), height (h).
 
 Subscribes (best effort, relative names, remappable):
 
@@ -8,9 +8,12 @@ Subscribes (best effort, relative names, remappable):
 * ``wheel_speed``  (sensor_msgs/JointState, ``velocity``, rad/s)
 * ``imu``          (sensor_msgs/Imu, ``linear_acceleration.x``, m/s^2) - drives the filter
 
-Publishes (reliable): ``cg/front_axle_distance`` and ``cg/rear_axle_distance``
-(std_msgs/Float64, m), one each per ``imu`` message once a mass has arrived;
-``/diagnostics`` at 1 Hz. Service ``~/reset``.
+Publishes (reliable): ``cg/front_axle_distance``, ``cg/rear_axle_distance`` and
+``cg/height`` (std_msgs/Float64, m), one each per ``imu`` message once a mass
+has arrived (the height is its prior ``cg_height`` until the load transfer has
+been seen both ways); ``/diagnostics`` at 1 Hz, with the learned tyre values
+(rolling radius per axle, slip-stiffness scale, each with its spread). Service
+``~/reset``.
 
 Thin shell around :class:`~reckf_ros.estimators.CGEstimator` and
 :class:`~reckf_ros.conversions.MessageFeeder`; see :mod:`reckf_ros.node_common`.
@@ -26,12 +29,13 @@ from .node_common import OUTPUT_QOS, EstimatorNode, run
 
 
 class CGNode(EstimatorNode):
-    """CG position from slip-based axle loads, given the mass estimate."""
+    """CG position and height from slip-based axle loads, given the mass estimate."""
 
     def __init__(self, **kwargs):
         super().__init__('cg_node', CGEstimator, **kwargs)
         self.front_pub = self.create_publisher(Float64, 'cg/front_axle_distance', OUTPUT_QOS)
         self.rear_pub = self.create_publisher(Float64, 'cg/rear_axle_distance', OUTPUT_QOS)
+        self.height_pub = self.create_publisher(Float64, 'cg/height', OUTPUT_QOS)
         self.subscribe(Float64, 'mass', self.mass_callback)
         self.subscribe(TwistStamped, 'velocity', self.velocity_callback)
         self.subscribe(JointState, 'wheel_torque', self.wheel_torque_callback)
@@ -60,6 +64,7 @@ class CGNode(EstimatorNode):
             return
         self.front_pub.publish(Float64(data=estimate.value))
         self.rear_pub.publish(Float64(data=self.estimator.rear_axle_distance))
+        self.height_pub.publish(Float64(data=self.estimator.height))
         self.note_estimate(estimate)
 
 

@@ -77,3 +77,19 @@ def test_learned_value_outside_its_band_warns_and_is_not_used():
                 'stiffness_scale', 'stiffness_scale_stddev', 'height', 'height_stddev'):
         assert key in values
     assert float(values['rolling_radius_front']) > 1.06 * V['R']
+
+
+def test_cg_follows_a_load_change_at_a_stop():
+    """Cargo behind the rear axle at a 5 s stop: a 1.015 -> 1.25 m, m 1270 -> 1520 kg.
+    After the standstill the variance of a is raised again, and a follows."""
+    t_stop = 30.0
+    pieces = MIXED[:4] + ((5.0, -1500.0), (6.0, -3000.0), (5.0, 0.0)) + MIXED[:4]
+    force, seconds = segments(*pieces)
+    t_on = sum(p[0] for p in pieces[:7])
+    step = (lambda before, after: (lambda t: before if t < t_on - 2.0 else after))
+    est = CGEstimator(PROTOCOL)
+    outs, truths = run(est, drive(force, seconds, a=step(1.015, 1.25), mass=step(1270.0, 1520.0)))
+    assert truths[int(t_on * 100) - 100]['v'] == 0.0            # it did stop
+    assert est.standstill_releases == 1
+    later = [o.value for o in outs if o.t > t_on + 10.0]
+    assert abs(later[0] - 1.25) < 0.03 and abs(est.estimate - 1.25) < 0.02

@@ -123,6 +123,21 @@ class CGEstimator(_Estimator):
         P = np.diag([float(self.filter.P[0, 0]), p['cg_height_stddev'] ** 2])
         self._init_filter(x, P)
 
+    def _release_after_standstill(self) -> None:
+        """Driving off after a stop: the variances of a (and h) back to their priors'.
+
+        A load change at a stop moves the CG (cargo, passengers); the estimates
+        themselves are kept. The tyre calibration is not released.
+        """
+        p = self.params
+        floor = [p['initial_front_axle_distance_stddev'] ** 2]
+        if self.filter.n == 2:
+            floor.append(p['cg_height_stddev'] ** 2)
+        P = self.filter.P.copy()
+        for i, v in enumerate(floor):
+            P[i, i] += max(0.0, v - P[i, i])
+        self.filter.P = P
+
     def _count_transfer(self, a_x: float) -> None:
         lim = self.params['height_min_accel']
         if a_x >= lim:
