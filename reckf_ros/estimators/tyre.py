@@ -39,8 +39,9 @@ Gerdes, IEEE TCST 13(6), 2005), so the configured values are priors here.
         h(c) = \frac{F_{xf}}{c\,C_{xf} s_f + f_{roll}} + \frac{F_{xr}}{c\,C_{xr} s_r + f_{roll}}
 
     (the axle loads of Eq. 4-5 always add up to :math:`m g\cos\theta`, whatever
-    a and h). Nonlinear in c: an extended Kalman step with
-    :math:`H = -\sum_i F_{xi} C_{xi} s_i / (c C_{xi} s_i + f_{roll})^2`.
+    a and h). Each sample's c is solved for (h is monotone in c) and filtered,
+    its variance the sample's slip noise carried through
+    :math:`H = dh/dc = -\sum_i F_{xi} C_{xi} s_i / (c C_{xi} s_i + f_{roll})^2`.
 
 Each refuses an update whose normalised innovation squared exceeds ``gate``
 (a chi-square test with one degree of freedom; a wheel-speed or IMU outlier),
@@ -150,26 +151,77 @@ class SlipStiffnessScale:
     def update(self, weight: float, forces, slips, stiffnesses, rolling_resistance: float,
                slip_vars, weight_var: float) -> bool:
         """One loaded sample: ``weight`` = m g cos(theta) (variance ``weight_var``),
-        axle forces from torque, slips and their variances, configured C_x. True when applied."""
+        axle forces from torque, slips and their variances, configured C_x. True when applied.
+
+        The scale that makes this sample's loads add up to the weight is solved
+        for (:func:`solve_scale`; h(c) is monotone), and that value is the
+        measurement of a linear Kalman step, its variance the sample's noise
+        carried through :math:`1/H^2`. (An extended step on h(c) itself
+        overshoots: 1/(c C s + f) is strongly curved.)
+        """
         if not self.P > 0.0:
             return False
-        c, f = self.value, rolling_resistance
-        h = H = R = 0.0
+        c, H = solve_scale(weight, forces, slips, stiffnesses, rolling_resistance)
+        if c is None:
+            return False
+        f = rolling_resistance
+        R = weight_var
         for F, s, C, s_var in zip(forces, slips, stiffnesses, slip_vars):
             den = c * C * s + f
-            if den * F <= 0.0:             # beyond the linear tyre's reach: no information
-                return False
-            h += F / den
-            H -= F * C * s / (den * den)
             dF_ds = F * c * C / (den * den)
             R += dF_ds * dF_ds * s_var
-        y = weight - h
-        S = H * H * self.P + R + weight_var
+        var_c = R / (H * H)
+        y = c - self.value
+        S = self.P + var_c
         if y * y > self.gate * S:
             self.rejections += 1
             return False
-        K = self.P * H / S
+        K = self.P / S
         self.value += K * y
-        self.P *= 1.0 - K * H
+        self.P *= 1.0 - K
         self.updates += 1
         return True
+
+
+def solve_scale(weight: float, forces, slips, stiffnesses, rolling_resistance: float,
+                iterations: int = 30):
+    r"""(c, dh/dc) with :math:`\sum_i F_i / (c C_i s_i + f) = W`, or (None, None).
+
+    Each term falls monotonically, and is convex, in c where its denominator has
+    the sign of its force (:math:`c > c_{min}`), so Newton's method converges
+    (monotonically once left of the root); no root above :math:`c_{min}` (the
+    loads cannot add up to W with a linear tyre) gives None.
+    """
+    f = rolling_resistance
+    terms = list(zip(forces, slips, stiffnesses))
+    c_min = 0.0
+    for F, s, C in terms:
+        if F * s <= 0.0:
+            return None, None
+        if s < 0.0:                       # braking: den = c C s + f < 0 needs c > f / (C |s|)
+            c_min = max(c_min, f / (C * -s))
+
+    def h_and_slope(c):
+        h = H = 0.0
+        for F, s, C in terms:
+            den = c * C * s + f
+            h += F / den
+            H -= F * C * s / (den * den)
+        return h, H
+
+    c = max(1.0, 2.0 * c_min + 1e-9)
+    for _ in range(iterations):
+        h, H = h_and_slope(c)
+        c_new = c - (h - weight) / H
+        if c_new > 1e3:
+            return None, None
+        if c_new <= c_min:
+            c_new = 0.5 * (c + c_min)
+        if abs(c_new - c) < 1e-9 * c:
+            c = c_new
+            break
+        c = c_new
+    h, H = h_and_slope(c)
+    if not abs(h - weight) <= 1e-6 * abs(weight) or not H < 0.0:
+        return None, None
+    return c, H
