@@ -81,3 +81,13 @@ cg_node:
     standstill_speed: 0.1
     # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0
     standstill_min_duration: 2.0
+    # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
+    spike_threshold: 8.0
+    # weight of the newest sample in the spike check's running slope and scale; default 0.2
+    spike_smoothing: 0.2
+    # spike check: never flag a torque step smaller than this [N m]; default 5.0
+    torque_spike_floor: 5.0
+    # spike check: never flag a wheel-speed step smaller than this [rad/s]; default 0.02
+    wheel_speed_spike_floor: 0.02
+    # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
+    imu_spike_floor: 0.3

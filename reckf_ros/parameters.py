@@ -151,6 +151,18 @@ _TABLE = [
     _p('standstill_min_duration', 2.0, 's',
        'a standstill at least this long raises the variance back to its initial '
        'value on driving off (load may have changed); .inf disables', 0.0, math.inf),
+    _p('spike_threshold', 8.0, 'robust sigmas',
+       'raw torque, wheel-speed and IMU samples further than this from their local '
+       'linear prediction are spikes and replaced by it', 1.0, 1000.0),
+    _p('spike_smoothing', 0.2, '',
+       'weight of the newest sample in the spike check\'s running slope and scale',
+       0.0, 1.0, low_open=True),
+    _p('torque_spike_floor', 5.0, 'N m', 'spike check: never flag a torque step smaller than this',
+       0.0, 1.0e5),
+    _p('wheel_speed_spike_floor', 0.02, 'rad/s',
+       'spike check: never flag a wheel-speed step smaller than this', 0.0, 1.0e4),
+    _p('imu_spike_floor', 0.3, 'm/s^2',
+       'spike check: never flag an accelerometer step smaller than this', 0.0, 1.0e4),
 ]
 
 PARAMS: dict[str, ParamSpec] = {p.name: p for p in _TABLE}

@@ -190,3 +190,72 @@ class StandstillDetector:
         self._since = None
         self.standing = False
         return released
+
+
+class SpikeFilter:
+    r"""Isolated spikes in a sampled signal (per channel), caught against its recent history.
+
+    A local linear prediction from the accepted samples,
+    :math:`\hat y_k = y_{k-1} + \bar d_{k-1}` (:math:`\bar d`: exponentially
+    weighted mean of the accepted differences, weight ``alpha``), and a robust
+    scale :math:`s` of the prediction error (exponentially weighted mean of
+    :math:`|y_k - \hat y_k|`, each term clipped at :math:`3 s`, so a spike
+    barely moves it). A sample is a spike when
+
+    .. math:: |y_k - \hat y_k| > \max(c \cdot 1.25\, s, \; \text{floor})
+
+    (``threshold`` c in robust sigmas; 1.25 s is sigma for Gaussian noise).
+    A spike is replaced by the prediction; the sample after a replaced one is
+    always taken (never two in a row): on the old line (the flagged one was
+    a spike), as a new level when it agrees with the flagged one, else as a
+    new trend from it, so a genuine step or ramp costs
+    one sample and can never be locked out.
+    Works on vectors (the four wheels at once), channel by channel.
+    """
+
+    def __init__(self, threshold: float, floor: float, alpha: float = 0.2, size: int = 1):
+        self.threshold = threshold
+        self.floor = floor
+        self.alpha = alpha
+        self.size = size
+        self.spikes = 0                      # samples (channels) replaced
+        self.reset()
+
+    def reset(self) -> None:
+        self._y = None                       # last accepted value
+        self._d = np.zeros(self.size)        # mean difference
+        self._s = None                       # scale of the prediction error
+        self._pending = None                 # last flagged raw value (per channel, nan: none)
+        self._count = 0
+
+    def filter(self, y) -> tuple[np.ndarray, np.ndarray]:
+        """(cleaned values, mask of replaced channels) for one new sample."""
+        y = np.array(y, dtype=float).reshape(self.size)
+        if self._y is None:
+            self._y, self._s = y.copy(), np.zeros(self.size)
+            self._pending = np.full(self.size, np.nan)
+            return y, np.zeros(self.size, dtype=bool)
+        pred = self._y + self._d
+        err = np.abs(y - pred)
+        self._count += 1
+        warm = self._count > 5               # the scale needs a few samples first
+        bound = np.maximum(self.threshold * 1.25 * self._s, self.floor)
+        after = ~np.isnan(self._pending)     # the previous sample was flagged
+        spike = (err > bound) & warm & ~after
+        out = np.where(spike, pred, y)
+        a = self.alpha
+        # after a flagged sample this one is taken as it is: a new level
+        # (it agrees with the flagged one: no slope) or a new trend (slope
+        # from the flagged one); so a genuine change costs one sample
+        normal = err <= bound                # back on the old line: it was a spike
+        change = after & ~normal
+        level = np.abs(y - self._pending) <= bound
+        d_change = np.where(level, 0.0, y - self._pending)
+        self._d = np.where(change, d_change, (1 - a) * self._d + a * (out - self._y))
+        clipped = np.minimum(np.where(spike | change, 0.0, err), 3.0 * self._s + self.floor)
+        self._s = np.where(spike | change, self._s, (1 - a) * self._s + a * clipped)
+        self._pending = np.where(spike, y, np.nan)
+        self._y = out
+        n = int(spike.sum())
+        self.spikes += n
+        return out, spike

@@ -38,9 +38,12 @@ import numpy as np
 
 from .. import models, parameters
 from ..filters import CKF, RECKF
-from ..signals import CausalSlope, StandstillDetector
+from ..signals import CausalSlope, SpikeFilter, StandstillDetector
 
 _FILTER_KEYS = ('algorithm', 'cubature_rho')
+#: raw inputs checked for isolated spikes, with the parameter of their floor
+_SPIKE_FLOORS = {'wheel_torque': 'torque_spike_floor', 'wheel_speed': 'wheel_speed_spike_floor',
+                 'imu': 'imu_spike_floor'}
 
 
 @dataclass
@@ -82,6 +85,7 @@ class _Estimator:
         self.standstill = StandstillDetector(self.params['standstill_speed'],
                                              self.params['standstill_min_duration'])
         self.standstill_releases = 0
+        self._spikes = {name: self._spike_filter(name) for name in _SPIKE_FLOORS}
         self._init_filter(*self._initial_state())
 
     # ----------------------------------------------------------- filter
@@ -171,6 +175,7 @@ class _Estimator:
             self._q_dt = 0.0
         if new['wheel_accel_window'] != old['wheel_accel_window']:
             self._slope = CausalSlope(new['wheel_accel_window'], size=4)
+        self._spikes = {name: self._spike_filter(name) for name in _SPIKE_FLOORS}
         self.standstill.speed_threshold = new['standstill_speed']
         self.standstill.min_duration = new['standstill_min_duration']
         self._on_params_changed(old)
@@ -179,6 +184,20 @@ class _Estimator:
         pass
 
     # ------------------------------------------------------------ inputs
+    def _spike_filter(self, name: str) -> SpikeFilter:
+        p = self.params
+        return SpikeFilter(p['spike_threshold'], p[_SPIKE_FLOORS[name]],
+                           p['spike_smoothing'], size=1 if name == 'imu' else 4)
+
+    def _despike(self, name: str, values) -> np.ndarray:
+        """Raw sample with isolated spikes replaced (:class:`SpikeFilter`);
+        each replaced channel is counted as ``rejected.<name>_spike``."""
+        out, mask = self._spikes[name].filter(values)
+        n = int(mask.sum())
+        if n:
+            self.rejected[f'{name}_spike'] += n
+        return out
+
     def reject(self, reason: str) -> None:
         """Count an input refused before it reached the estimator (e.g. by a node)."""
         self.rejected[reason] += 1
@@ -198,7 +217,7 @@ class _Estimator:
         if a is None or not math.isfinite(t):
             self.rejected['wheel_torque_non_finite'] += 1
             return False
-        self._torque = a
+        self._torque = self._despike('wheel_torque', a)
         self._stamps['wheel_torque'] = t
         return True
 
@@ -211,6 +230,7 @@ class _Estimator:
         last = self._stamps.get('wheel_speed')
         if last is not None and (t < last or t - last > self.params['max_time_jump']):
             self._slope.reset()
+        a = self._despike('wheel_speed', a)
         self._omega = a
         self._stamps['wheel_speed'] = t
         self._slope.add(t, a)
@@ -248,8 +268,16 @@ class _Estimator:
     def _needed_inputs(self) -> Sequence[str]:
         return ('wheel_torque', 'wheel_speed')
 
+    #: replace IMU spikes before use (the CG's speed observer integrates a_x);
+    #: the mass filter leaves them to its innovation gate instead
+    _despike_imu = True
+
     def _road_specific_force(self, a_x: float) -> float:
+        """The IMU's specific force: despiked (when ``_despike_imu``), pitch removed
+        (when ``imu_pitch_gradient`` is set)."""
         p = self.params
+        if self._despike_imu:
+            a_x = float(self._despike('imu', (a_x,))[0])
         if not p['imu_pitch_gradient']:
             return a_x
         return models.road_specific_force(a_x, p['imu_pitch_gradient'], p['gravity'])
@@ -316,6 +344,8 @@ class _Estimator:
         self._torque = self._omega = None
         self._ground_speed = None
         self.standstill.reset()
+        for f in self._spikes.values():
+            f.reset()
         if not keep_imu:
             self._last_imu_t = None
 

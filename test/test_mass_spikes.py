@@ -1,0 +1,69 @@
+"""Raw-input spike check (signals.SpikeFilter) and its use on torque and wheel speeds."""
+import numpy as np
+import pytest
+
+from reckf_ros.estimators import CGEstimator, MassEstimator
+from reckf_ros.signals import SpikeFilter
+
+
+def _signal(seed=1):
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, 20.0, 0.01)
+    clean = np.where(t < 5, 0.0, np.minimum((t - 5) * 530.0, 160.0)) + np.where(t > 12, -300.0, 0.0)
+    clean = clean + rng.normal(size=t.size)
+    hit = rng.random(t.size) < 0.01
+    spiky = clean + hit * rng.choice([-1.0, 1.0], t.size) * rng.uniform(20.0, 100.0, t.size)
+    return clean, spiky, hit
+
+
+def _run(f, values):
+    out, flags = zip(*(f.filter([v]) for v in values))
+    return np.array(out)[:, 0], np.array(flags)[:, 0]
+
+
+def test_spikes_replaced_ramps_and_steps_pass():
+    clean, spiky, hit = _signal()
+    out, flags = _run(SpikeFilter(8.0, 2.0), spiky)
+    assert (flags & hit).sum() >= 0.85 * hit.sum()
+    assert (flags & ~hit).sum() <= 3            # the ramp start and the step: one sample each
+    big = hit & (np.abs(spiky - clean) > 30.0)
+    big[:10] = False                            # the scale warms up over 5 samples
+    assert np.abs(out - clean)[big].max() < 10.0
+    # a step or a ramp is followed after one sample: never locked out
+    assert np.abs(out - clean)[1210:].max() < 10.0
+
+
+def test_clean_signal_untouched():
+    clean, _, _ = _signal(seed=2)
+    out, flags = _run(SpikeFilter(8.0, 2.0), clean)
+    assert flags.sum() <= 2 and np.abs(out - clean).max() < 400.0
+
+
+def test_never_two_in_a_row():
+    f = SpikeFilter(8.0, 0.1)
+    for k in range(20):
+        f.filter([0.0])
+    assert f.filter([50.0])[1][0]
+    assert not f.filter([50.0])[1][0]     # a new level, taken
+
+
+@pytest.mark.parametrize('cls', [MassEstimator, CGEstimator])
+def test_wheel_spikes_counted_and_replaced(cls):
+    est = cls()
+    rng = np.random.default_rng(4)
+    for k in range(200):
+        t = 0.01 * k
+        tq = np.full(4, 150.0) + rng.normal(size=4)
+        w = np.full(4, 30.0 + 0.05 * k) + rng.normal(size=4) * 0.005
+        if k in (50, 120):
+            tq[1] += 80.0
+            w[2] += 0.4
+        est.add_wheel_torque(t, tq)
+        est.add_wheel_speed(t, w)
+        if k in (50, 120):
+            assert abs(est._torque[1] - 150.0) < 10.0
+            assert abs(est._omega[2] - (30.0 + 0.05 * k)) < 0.05
+    assert est.rejected['wheel_torque_spike'] == 2
+    assert est.rejected['wheel_speed_spike'] == 2
+    _, _, values = est.diagnostics()
+    assert values['rejected.wheel_speed_spike'] == '2'
