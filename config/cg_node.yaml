@@ -59,7 +59,7 @@ cg_node:
     min_speed: 0.5
     # gating: tyre force magnitude of both axles at least this [N]; default 300.0
     min_axle_force: 300.0
-    # ground-speed sensor noise assumed by the speed observer [m/s]; default 0.03
+    # ground-speed sensor noise assumed by the speed observers (CG slips; mass: pitch gain) [m/s]; default 0.03
     speed_noise_stddev: 0.03
     # accelerometer noise the speed observer assumes (as accel_noise_stddev; the true level may differ) [m/s^2]; default 0.1
     speed_observer_accel_noise: 0.1

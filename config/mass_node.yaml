@@ -53,20 +53,44 @@ mass_node:
     accel_noise_stddev: 0.1
     # gating: no mass update while the sum of tyre forces is smaller in magnitude [N]; default 400.0
     min_tyre_force: 400.0
+    # ground-speed sensor noise assumed by the speed observers (CG slips; mass: pitch gain) [m/s]; default 0.03
+    speed_noise_stddev: 0.03
     # an input older than this (against the IMU stamp) is stale: no update [s]; default 0.1
     max_input_age: 0.1
     # a stamp gap larger than this (or any backwards step) restarts the time handling [s]; default 1.0
     max_time_jump: 1.0
     # causal least-squares slope window for dw/dt (>= 2) [samples]; default 5
     wheel_accel_window: 5
-    # diagnostics: converged once stddev is below this [kg]; default 15.0
-    converged_mass_stddev: 15.0
+    # diagnostics: converged once stddev is below this [kg]; default 25.0
+    converged_mass_stddev: 25.0
     # diagnostics: converged only after at least this many accepted updates [updates]; default 20
     converged_min_updates: 20
     # standstill: speed (ground speed, else mean wheel speed x R) below this; no update while standing [m/s]; default 0.1
     standstill_speed: 0.1
     # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0
     standstill_min_duration: 2.0
+    # mass filter: initial stddev of the accelerometer offset d (bias, f_roll and drag errors); 0 pins it [m/s^2]; default 0.02
+    offset_stddev: 0.02
+    # mass filter: below min_tyre_force, update (the offset d) only above this speed (coasting at speed); .inf: never [m/s]; default 5.0
+    coast_min_speed: 5.0
+    # random-walk intensity of d [m/s^2/sqrt(s)]; default 0.002
+    offset_process_noise: 0.002
+    # kinematic observer: initial stddev of the offset g sin(grade) + bias [m/s^2]; default 0.3
+    kinematic_offset_stddev: 0.3
+    # kinematic observer: random walk of that offset per metre driven (grade changes) [m/s^2/sqrt(m)]; default 0.001
+    grade_change: 0.001
+    # kinematic observer: initial stddev of the pitch gain kappa = g k (1.5 deg/g: 0.026); default 0.05
+    pitch_gain_stddev: 0.05
+    # random walk of the pitch gain [1/sqrt(s)]; default 0.0
+    pitch_gain_drift: 0.0
+    # time constant of the body pitch behind the tyre force (suspension) [s]; default 0.1
+    pitch_lag: 0.1
+    # chi-square threshold on the normalised innovation (times its running median scale); .inf disables; default 16.0
+    innovation_gate: 16.0
+    # after this many gate refusals in a row the next update is applied ungated [updates]; default 25
+    gate_max_refusals: 25
+    # step of the running NIS-median tracker of the gate; default 0.01
+    gate_scale_rate: 0.01
     # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
     spike_threshold: 8.0
     # weight of the newest sample in the spike check's running slope and scale; default 0.2

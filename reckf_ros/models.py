@@ -32,20 +32,37 @@ def drag_force(v: float, drag_coefficient: float, frontal_area: float,
     return 0.5 * air_density * drag_coefficient * frontal_area * v * abs(v)
 
 
-def longitudinal_acceleration(m: float, total_tyre_force: float, v: float,
-                              drag_coefficient: float, frontal_area: float,
-                              air_density: float, rolling_resistance: float,
-                              gravity: float) -> float:
-    r"""Longitudinal dynamics, Eq. (3), solved for :math:`a_x`; the mass filter's h.
+def longitudinal_acceleration(m, total_tyre_force, v, drag_coefficient: float,
+                              frontal_area: float, air_density: float,
+                              rolling_resistance: float, gravity: float):
+    r"""Longitudinal dynamics, Eq. (3), solved for :math:`a_x`.
 
     .. math:: a_x = \frac{F_{xf} + F_{xr} - \tfrac12 C_D \rho A v_x^2}{m} - g f_{roll}
 
     With :math:`a_x` the accelerometer's specific force this also holds on a
     grade: the :math:`g\sin\theta` the accelerometer reads is the grade force
-    per unit mass, so the grade cancels.
+    per unit mass, so the grade cancels. Written once, through
+    :func:`longitudinal_acceleration_inverse_mass` (the mass filter's h).
+    """
+    return longitudinal_acceleration_inverse_mass(
+        1.0 / np.asarray(m, dtype=float) if np.ndim(m) else 1.0 / m, total_tyre_force, v,
+        drag_coefficient, frontal_area, air_density, rolling_resistance, gravity)
+
+
+def longitudinal_acceleration_inverse_mass(inverse_mass, total_tyre_force, v,
+                                           drag_coefficient: float, frontal_area: float,
+                                           air_density: float, rolling_resistance: float,
+                                           gravity: float):
+    r"""Eq. (3) in the inverse mass :math:`\mu = 1/m`: linear in :math:`\mu`.
+
+    .. math:: a_x = \mu\,(F_{xf} + F_{xr} - \tfrac12 C_D \rho A v_x^2) - g f_{roll}
+
+    The mass filter's h (:class:`~reckf_ros.estimators.MassEstimator`): in
+    :math:`\mu` the measurement is linear, so a broad prior on the mass
+    (any plausible load) costs the cubature rule nothing. Works elementwise.
     """
     drag = drag_force(v, drag_coefficient, frontal_area, air_density)
-    return (total_tyre_force - drag) / m - gravity * rolling_resistance
+    return (total_tyre_force - drag) * inverse_mass - gravity * rolling_resistance
 
 
 def axle_loads(m: float, a: float, a_x: float, wheelbase: float, cg_height: float,

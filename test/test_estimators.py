@@ -16,7 +16,10 @@ def test_mass_converges_from_800_kg(algorithm):
     est = MassEstimator({**PROTOCOL_M, 'algorithm': algorithm})
     last, _ = feed(mass_est=est, seconds=8.0)
     assert abs(last.value - TRUTH['m']) < 0.01 * TRUTH['m']
-    assert last.stddev < 10.0
+    # one constant force: the mass is known only up to the offset's prior,
+    # m sigma_d / a = 1270 x 0.02 / 1.4 = 18 kg, and the stddev says so
+    expected = TRUTH['m'] * est.params['offset_stddev'] / 1.4
+    assert 0.8 * expected < last.stddev < 1.2 * expected
     assert est.converged
     assert est.updates > 700
 
@@ -37,11 +40,15 @@ def test_dual_chain_mass_into_cg():
 
 
 def test_coasting_is_gated_out():
-    est = MassEstimator(PROTOCOL_M)
-    last, _ = feed(mass_est=est, force=0.0, seconds=3.0)
+    # below coast_min_speed (or with it at inf) coasting makes no update
+    est = MassEstimator({**PROTOCOL_M, 'coast_min_speed': float('inf')})
+    last, _ = feed(mass_est=est, force=0.0, seconds=3.0, v0=20.0)
     assert est.updates == 0
     assert est.skipped['low_excitation'] > 250
     assert last.value == 800.0 and not last.updated
+    est = MassEstimator(PROTOCOL_M)
+    feed(mass_est=est, force=0.0, seconds=3.0, v0=4.0)
+    assert est.updates == 0
 
 
 def test_cg_none_before_mass_and_bad_mass_refused():
@@ -113,7 +120,7 @@ def test_tuning_change_reaches_the_filter():
     est = MassEstimator(PROTOCOL_M)
     est.set_params({'accel_noise_stddev': 0.5, 'robust_bound': 80.0})
     assert est.filter.R[0, 0] == pytest.approx(0.25)
-    assert est.filter.r == 80.0
+    assert est.filter.r * est._m_ref == pytest.approx(80.0)   # r in mu units
 
 
 def test_reset_returns_to_initial_value():

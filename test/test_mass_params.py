@@ -38,14 +38,16 @@ def test_mass_filter_h_is_the_model_function(monkeypatch):
     """The filter's measurement function calls models.longitudinal_acceleration
     (no inline copy): replaced there, the filter's h changes with it."""
     est = MassEstimator({'drag_coefficient': 0.35, 'rolling_resistance': 0.015})
-    x = np.array([1270.0] + [0.0] * (est.filter.n - 1))
+    X = np.array([[est._m_ref / 1270.0, 0.0], [est._m_ref / 900.0, 0.05]])   # [mu, d]
     p = est.params
-    expected = models.longitudinal_acceleration(
-        1270.0, 2000.0, 12.0, p['drag_coefficient'], p['frontal_area'], p['air_density'],
-        p['rolling_resistance'], p['gravity'])
-    assert est.filter.hx(x, [2000.0, 12.0])[0] == pytest.approx(expected, rel=1e-12)
-    monkeypatch.setattr(models, 'longitudinal_acceleration', lambda *a, **k: 42.0)
-    assert est.filter.hx(x, [2000.0, 12.0])[0] == 42.0
+    for row, (m, d) in zip(X, ((1270.0, 0.0), (900.0, 0.05))):
+        expected = models.longitudinal_acceleration(
+            m, 2000.0, 12.0, p['drag_coefficient'], p['frontal_area'], p['air_density'],
+            p['rolling_resistance'], p['gravity']) + d
+        assert est.filter.hx(row[None, :], [2000.0, 12.0])[0, 0] == pytest.approx(expected)
+    monkeypatch.setattr(models, 'longitudinal_acceleration_inverse_mass',
+                        lambda *a, **k: np.full(2, 42.0))
+    assert est.filter.hx(X, [2000.0, 12.0])[:, 0].tolist() == [42.0, 42.0 + 0.05]
 
 
 def test_speed_observer_tunables_come_from_the_table():
@@ -60,7 +62,7 @@ def test_speed_observer_tunables_come_from_the_table():
 
 def test_convergence_rule_is_a_parameter():
     est = MassEstimator({'initial_mass': 800.0, 'converged_min_updates': 5000})
-    feed(mass_est=est, seconds=4.0)
+    feed(mass_est=est, seconds=8.0)
     assert est.stddev < est.params['converged_mass_stddev'] and not est.converged
     est.set_params({'converged_min_updates': 20})
     assert est.converged

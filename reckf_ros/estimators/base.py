@@ -79,6 +79,7 @@ class _Estimator:
         self._stamps: dict[str, float] = {}
         self._last_imu_t: Optional[float] = None
         self._slope = CausalSlope(self.params['wheel_accel_window'], size=4)
+        self._torque_slope = CausalSlope(self.params['wheel_accel_window'], size=4)
         self._torque: Optional[np.ndarray] = None
         self._omega: Optional[np.ndarray] = None
         self._ground_speed: Optional[float] = None
@@ -86,6 +87,9 @@ class _Estimator:
                                              self.params['standstill_min_duration'])
         self.standstill_releases = 0
         self._spikes = {name: self._spike_filter(name) for name in _SPIKE_FLOORS}
+        self._refusals = 0                   # innovation-gate refusals in a row
+        self.gate_reopened = 0               # updates applied past the gate after refusals
+        self._nis_median = 0.455             # running median of the NIS (chi2_1: 0.455)
         self._init_filter(*self._initial_state())
 
     # ----------------------------------------------------------- filter
@@ -99,22 +103,32 @@ class _Estimator:
     def _R(self) -> np.ndarray:
         raise NotImplementedError
 
+    #: fx(X, u) / hx(X, u) take all cubature points at once (core's vectorized=)
+    _vectorized = False
+
     def _init_filter(self, x0, P0) -> None:
         fx, hx = self._models()
         Q = np.zeros((len(x0), len(x0)))
         if self.params['algorithm'] == 'ckf':
-            self.filter = CKF(fx, hx, x0, P0, Q, self._R())
+            self.filter = CKF(fx, hx, x0, P0, Q, self._R(), vectorized=self._vectorized)
         else:
             self.filter = RECKF(fx, hx, x0, P0, Q, self._R(), rho=self.params['cubature_rho'],
-                                r=self.params[self._robust_key],
-                                inflation_cap=self.params['robust_inflation_cap'])
+                                r=self._robust_bound(),
+                                inflation_cap=self.params['robust_inflation_cap'],
+                                vectorized=self._vectorized)
         self._q_dt = 0.0
 
-    def _set_process_noise(self, dt: float, q: float) -> None:
-        # Q = q^2 dt (random walk); re-set only when dt changes noticeably
+    def _robust_bound(self) -> float:
+        """r of Eq. (27) in the filter's state units."""
+        return self.params[self._robust_key]
+
+    def _set_process_noise(self, dt: float, q) -> None:
+        # Q = diag(q^2) dt (random walks; q a number or one per state);
+        # re-set only when dt changes noticeably
         if abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9):
             self._q_dt = dt
-            self.filter.Q = np.eye(self.filter.n) * (q * q * dt)
+            qq = np.broadcast_to(np.asarray(q, dtype=float), (self.filter.n,))
+            self.filter.Q = np.diag(qq * qq * dt)
 
     @property
     def estimate(self) -> float:
@@ -170,11 +184,12 @@ class _Estimator:
         else:
             self.filter.R = self._R()
             if isinstance(self.filter, RECKF):
-                self.filter.r = new[self._robust_key]
+                self.filter.r = self._robust_bound()
                 self.filter.inflation_cap = new['robust_inflation_cap']
             self._q_dt = 0.0
         if new['wheel_accel_window'] != old['wheel_accel_window']:
             self._slope = CausalSlope(new['wheel_accel_window'], size=4)
+            self._torque_slope = CausalSlope(new['wheel_accel_window'], size=4)
         self._spikes = {name: self._spike_filter(name) for name in _SPIKE_FLOORS}
         self.standstill.speed_threshold = new['standstill_speed']
         self.standstill.min_duration = new['standstill_min_duration']
@@ -217,8 +232,12 @@ class _Estimator:
         if a is None or not math.isfinite(t):
             self.rejected['wheel_torque_non_finite'] += 1
             return False
+        last = self._stamps.get('wheel_torque')
+        if last is not None and (t < last or t - last > self.params['max_time_jump']):
+            self._torque_slope.reset()
         self._torque = self._despike('wheel_torque', a)
         self._stamps['wheel_torque'] = t
+        self._torque_slope.add(t, self._torque)
         return True
 
     def add_wheel_speed(self, t: float, omegas: Sequence[float]) -> bool:
@@ -239,12 +258,24 @@ class _Estimator:
     def _wheel_accel(self) -> Optional[np.ndarray]:
         return self._slope.value
 
-    def _tyre_forces(self) -> Optional[np.ndarray]:
+    def _torque_at(self, t: float) -> np.ndarray:
+        """Wheel torques carried from their stamp to the IMU stamp ``t`` with their
+        slope (a causal least-squares slope over ``wheel_accel_window``): the accelerometer answers to the force of
+        its own instant. During a pedal ramp of 530 N m/s per wheel a torque
+        7 ms old is 15 kN/s x 7 ms = 100 N short, 0.08 m/s^2 of the 1270 kg car,
+        which a filter with an offset state takes for one."""
+        slope = self._torque_slope.value
+        if slope is None:
+            return self._torque
+        return self._torque + slope * (t - self._stamps['wheel_torque'])
+
+    def _tyre_forces(self, t: Optional[float] = None) -> Optional[np.ndarray]:
         accel = self._wheel_accel()
         if accel is None or self._torque is None:
             return None
         p = self.params
-        return models.tyre_force(self._torque, accel, p['wheel_radius'], p['wheel_inertia'])
+        torque = self._torque if t is None else self._torque_at(t)
+        return models.tyre_force(torque, accel, p['wheel_radius'], p['wheel_inertia'])
 
     def _stale(self, t: float, names: Sequence[str]) -> Optional[str]:
         for name in names:
@@ -317,12 +348,16 @@ class _Estimator:
         estimate itself is kept, so an unchanged load costs nothing but a
         few updates of re-convergence).
         """
-        P0 = self._initial_state()[1]
+        target = self._released_variances()
         P = self.filter.P.copy()
         idx = range(len(P)) if self._released_states is None else self._released_states
         for i in idx:
-            P[i, i] += max(0.0, P0[i, i] - P[i, i])
+            P[i, i] += max(0.0, target[i] - P[i, i])
         self.filter.P = P
+
+    def _released_variances(self) -> np.ndarray:
+        """The variances a release raises to (default: the initial ones)."""
+        return np.diagonal(self._initial_state()[1])
 
     # -------------------------------------------------------------- time
     def _check_time(self, t: float) -> Optional[float]:
@@ -340,6 +375,7 @@ class _Estimator:
 
     def _restart_time(self, keep_imu: bool = False) -> None:
         self._slope.reset()
+        self._torque_slope.reset()
         self._stamps.clear()
         self._torque = self._omega = None
         self._ground_speed = None
@@ -370,7 +406,7 @@ class _Estimator:
         self._watch_standstill(t)
         if self.standstill.standing:
             return None, 'standstill'
-        forces = self._tyre_forces()
+        forces = self._tyre_forces(t)
         return (forces, None) if forces is not None else (None, 'differentiator_warming_up')
 
     def _safe_update(self, z, u) -> bool:
@@ -381,6 +417,44 @@ class _Estimator:
             return False
         self.updates += 1
         return True
+
+    def _gated_update(self, z, u) -> Optional[str]:
+        r"""One measurement update behind the filter's innovation gate.
+
+        The core refuses an update whose normalised innovation squared
+        :math:`\mathrm{NIS} = y^T S^{-1} y` exceeds ``f.gate``; here the gate
+        is ``innovation_gate`` times a running scale :math:`\hat s` of the NIS,
+        so a noise level other than the told R (the filters are not told the
+        true one) neither opens nor shuts it. :math:`\hat s` tracks the NIS
+        median (a quantile tracker, :math:`\hat q \leftarrow \hat q\,
+        e^{\pm\eta}`; :math:`\hat s = \hat q / 0.455`, the median of
+        :math:`\chi^2_1`), which the few outliers barely move. After
+        ``gate_max_refusals`` refusals in a row the next update is applied
+        without the gate (``gate_reopened``): a genuine change cannot be
+        locked out. Returns ``None`` when applied, else the skip reason.
+        """
+        p = self.params
+        gate = p['innovation_gate']
+        open_ = (not math.isfinite(gate)) or self._refusals >= p['gate_max_refusals']
+        self.filter.gate = None if open_ else gate * self._nis_median / 0.455
+        try:
+            applied = self.filter.update(z, u)
+        except (ValueError, np.linalg.LinAlgError, OverflowError):
+            self._hard_reset('filter_failure')
+            return 'filter_failure'
+        nis = self.filter.nis
+        if math.isfinite(nis):
+            eta = p['gate_scale_rate']
+            self._nis_median *= math.exp(eta if nis > self._nis_median else -eta)
+        if not applied:
+            self._refusals += 1
+            self.rejected['innovation_gate'] += 1
+            return 'innovation_gate'
+        if open_ and math.isfinite(gate):
+            self.gate_reopened += 1
+        self._refusals = 0
+        self.updates += 1
+        return None
 
     # ------------------------------------------------------- diagnostics
     def diagnostics(self, now: Optional[float] = None) -> tuple[str, str, dict]:
@@ -400,6 +474,7 @@ class _Estimator:
             'robust_not_pd': str(self.filter.robust_not_pd),
             'standstill': str(self.standstill.standing),
             'standstill_releases': str(self.standstill_releases),
+            'gate_reopened': str(self.gate_reopened),
         }
         for reason, count in sorted(self.rejected.items()):
             values[f'rejected.{reason}'] = str(count)

@@ -1,4 +1,4 @@
-"""Vehicle mass from the longitudinal dynamics (no ROS imports)."""
+r"""Vehicle mass from the longitudinal dynamics (no ROS imports)."""
 from __future__ import annotations
 
 import math
@@ -8,35 +8,100 @@ import numpy as np
 
 from .. import models, parameters
 from .base import Estimate, _Estimator
+from .kinematic import KinematicObserver
 
 
 class MassEstimator(_Estimator):
-    r"""Vehicle mass from the longitudinal dynamics (x = [m], z = [a_x]).
+    r"""Vehicle mass and an accelerometer offset (x = [mu, d], z = [f - kappa p]).
 
     .. math::
-        m_{k+1} = m_k + w_k, \qquad
-        a_x = \frac{\sum_i (T_i - J\dot\omega_i)/R - \tfrac12 \rho C_D A v^2}{m} - g f_{roll}
+        \mu_{k+1} = \mu_k + w_\mu, \quad d_{k+1} = d_k + w_d, \qquad
+        f - \kappa p = \frac{\mu}{m_{ref}} \Big(\sum_i (T_i - J\dot\omega_i)/R
+                       - \tfrac12 \rho C_D A v^2\Big) - g f_{roll} + d
 
-    (Eq. 1-3 corrected). :math:`\dot\omega` comes from a causal least-squares
-    slope (:class:`~reckf_ros.signals.CausalSlope`); v from the velocity topic
-    when it is fresh, else from the mean wheel speed times R (it only enters
-    the drag term). Gating: no update while :math:`|\sum F_x|` is below
-    ``min_tyre_force``: coasting carries almost no information about m.
+    (Eq. 1-3 corrected; h is
+    :func:`~reckf_ros.models.longitudinal_acceleration_inverse_mass` plus d).
+    The state is the scaled inverse mass :math:`\mu = m_{ref}/m`
+    (:math:`m_{ref}` = ``initial_mass``; the estimate is :math:`m_{ref}/\mu`,
+    its stddev :math:`m_{ref}\sigma_\mu/\mu^2`): h is linear in it, so the
+    prior can be as broad as the loads a car carries without a cubature point
+    at a negative mass. That matters for d: along the one direction constant-force
+    data leave open, the posterior sits where the priors put it, and a broad
+    mass prior leaves it to d's prior (d = 0, the paper's model). f is the accelerometer's specific force, which carries the
+    grade's :math:`g\sin\theta` itself (Eq. 3 holds on a grade). Two things a
+    real car adds to it, neither configured:
+
+    * an offset d (accelerometer bias, and the error of the configured
+      rolling resistance and drag: a real f_roll moves with tyres, road and
+      temperature). An offset is separable from m by changes of excitation
+      (coast, accelerate, brake: the slope of force against acceleration);
+      with a nearly constant force it is not, and d's prior
+      (``offset_stddev``) then keeps it near 0, so the mass behaves as
+      without it.
+    * the body's pitch, :math:`\kappa p` (squat and dive of a body-mounted
+      IMU): a gain on the accelerometer that no excitation separates from m
+      on this path (m would come out :math:`m/(1+\kappa)`). Its gain
+      :math:`\kappa` comes from the ground speed, which is not pitched
+      (:class:`~reckf_ros.estimators.kinematic.KinematicObserver`); without a
+      ``velocity`` topic :math:`\kappa` stays at 0.
+
+    :math:`\dot\omega` comes from a causal least-squares slope
+    (:class:`~reckf_ros.signals.CausalSlope`); v (drag) from the kinematic
+    observer, else the velocity topic, else the mean wheel speed times R.
+    Gating: no update while :math:`|\sum F_x|` is below ``min_tyre_force``
+    (coasting carries almost no information about m), or while the vehicle
+    stands; an update whose innovation fails the gate is refused (counted:
+    ``rejected.innovation_gate``). IMU spikes are left to that gate; the
+    kinematic observer gets the despiked specific force.
     """
 
     node = parameters.MASS
     state_name = 'mass'
     _robust_key = 'robust_bound'
     _converged_key = 'converged_mass_stddev'
+    _released_states = (0,)
+    _despike_imu = False
+    _vectorized = True
 
     def __init__(self, params=None):
         self._v: Optional[float] = None
         self.speed_source = 'none'
+        self._force_per_mass = 0.0
         super().__init__(params)
+        self.kinematics = self._kinematic_observer()
+
+    def _kinematic_observer(self) -> KinematicObserver:
+        p = self.params
+        return KinematicObserver(p['speed_noise_stddev'], p['accel_noise_stddev'],
+                                 p['kinematic_offset_stddev'], p['grade_change'],
+                                 p['pitch_gain_stddev'], p['pitch_gain_drift'], p['pitch_lag'])
 
     def _initial_state(self):
         p = self.params
-        return np.array([p['initial_mass']]), np.array([[p['initial_mass_stddev'] ** 2]])
+        if not hasattr(self, '_m_ref'):
+            self._m_ref = p['initial_mass']
+        mu0 = self._m_ref / p['initial_mass']
+        sd_mu = mu0 * p['initial_mass_stddev'] / p['initial_mass']
+        return np.array([mu0, 0.0]), np.diag([sd_mu ** 2, p['offset_stddev'] ** 2])
+
+    def _released_variances(self):
+        # initial_mass_stddev (kg) about the current estimate, in mu units
+        mu = float(self.filter.x[0])
+        sd_mu = mu * self.params['initial_mass_stddev'] / self.estimate
+        return np.array([sd_mu ** 2, self.params['offset_stddev'] ** 2])
+
+    def _robust_bound(self) -> float:
+        # r of Eq. (27) is given in kg; in mu units at the start value
+        return self.params['robust_bound'] / self._m_ref
+
+    @property
+    def estimate(self) -> float:
+        return self._m_ref / float(self.filter.x[0])
+
+    @property
+    def stddev(self) -> float:
+        mu = float(self.filter.x[0])
+        return self._m_ref * math.sqrt(float(self.filter.P[0, 0])) / (mu * mu)
 
     def _R(self):
         return np.array([[self.params['accel_noise_stddev'] ** 2]])
@@ -44,31 +109,59 @@ class MassEstimator(_Estimator):
     def _models(self):
         p = self.params
 
-        def fx(x, u):
-            return x
+        def fx(X, u):
+            return X
 
-        def hx(x, u):
-            # u = [sum of tyre forces, ground speed]; Eq. (3), models.py
-            return np.array([models.longitudinal_acceleration(
-                x[0], u[0], u[1], p['drag_coefficient'], p['frontal_area'],
-                p['air_density'], p['rolling_resistance'], p['gravity'])])
+        def hx(X, u):
+            # all points at once: X (k, 2) = [mu, d]; u = [sum of tyre forces, speed]
+            a = models.longitudinal_acceleration_inverse_mass(
+                X[:, 0] / self._m_ref, u[0], u[1], p['drag_coefficient'], p['frontal_area'],
+                p['air_density'], p['rolling_resistance'], p['gravity'])
+            return (a + X[:, 1])[:, None]
 
         return fx, hx
 
+    @property
+    def offset(self) -> float:
+        """d, m/s^2: accelerometer offset against the configured road load."""
+        return float(self.filter.x[1])
+
+    @property
+    def pitch_gain(self) -> float:
+        """kappa = g k of the body's pitch, from the kinematic observer."""
+        return self.kinematics.pitch_gain
+
+    def _on_params_changed(self, old):
+        kin = self._kinematic_observer()
+        kin.__dict__.update({k: v for k, v in self.kinematics.__dict__.items()
+                             if k in ('v', 'c', 'kappa', 'p', 'P', '_t', '_f', 'updates')})
+        self.kinematics = kin
+
+    def _restart_time(self, keep_imu=False):
+        super()._restart_time(keep_imu)
+        if hasattr(self, 'kinematics'):
+            self.kinematics.reset(keep_gain=True)
+
     def add_velocity(self, t: float, v: float) -> bool:
-        """Ground speed, m/s (optional for the mass: it enters only the drag)."""
+        """Ground speed, m/s: the kinematic observer's measurement (pitch gain), the drag."""
         if not (math.isfinite(v) and math.isfinite(t)):
             self.rejected['velocity_non_finite'] += 1
             return False
+        last = self._stamps.get('velocity')
+        if last is not None and (t < last or t - last > self.params['max_time_jump']):
+            self.kinematics.reset(keep_gain=True)
         self._v = v
         self._stamps['velocity'] = t
+        self._note_ground_speed(t, v)
+        self.kinematics.correct(t, v)
         return True
 
     def _speed(self, t: float) -> float:
         ts = self._stamps.get('velocity')
         if ts is not None and t - ts <= self.params['max_input_age']:
             self.speed_source = 'velocity'
-            return self._v
+            kin = self.kinematics.v
+            return kin if kin is not None else self._v
         self.speed_source = 'wheel_speed'
         return float(np.mean(self._omega)) * self.params['wheel_radius']
 
@@ -79,21 +172,38 @@ class MassEstimator(_Estimator):
             return self._emit(t, False, 'imu_non_finite')
         a_x = self._road_specific_force(a_x)
         dt = self._check_time(t)
+        clean = float(self._despike('imu', (a_x,))[0])
+        self.kinematics.propagate(t, clean, self._force_per_mass)
         if dt is None:
             return self._emit(t, False, 'time_restart')
-        forces, why = self._predict_to(t, dt, self.params['mass_process_noise'])
+        p = self.params
+        # the mass's random walk in mu units at the current estimate
+        q_mu = p['mass_process_noise'] * float(self.filter.x[0]) / self.estimate
+        forces, why = self._predict_to(t, dt, (q_mu, p['offset_process_noise']))
         if why:
+            if why == 'standstill':
+                self._force_per_mass = 0.0
             return self._emit(t, False, why)
         f_fl, f_fr, f_rl, f_rr = forces.tolist()
         axles = dict(force_front=f_fl + f_fr, force_rear=f_rl + f_rr)
         total = axles['force_front'] + axles['force_rear']
-        if abs(total) < self.params['min_tyre_force']:
-            return self._emit(t, False, 'low_excitation', force=total, **axles)
+        self._force_per_mass = total / self.estimate - p['gravity'] * p['rolling_resistance']
         v = self._speed(t)
-        ok = self._safe_update([a_x], [total, v])
-        return self._emit(t, ok, None if ok else 'filter_failure', force=total, speed=v, **axles)
+        if abs(total) < p['min_tyre_force'] and not abs(v) >= p['coast_min_speed']:
+            return self._emit(t, False, 'low_excitation', force=total, **axles)
+        kin = self.kinematics
+        pitch = kin.pitch_term() if kin.updates else 0.0
+        # the pitch gain's own uncertainty enters the measurement noise
+        r = p['accel_noise_stddev'] ** 2 + (kin.p * kin.p * kin.P[2][2] if kin.updates else 0.0)
+        self.filter.R = np.array([[r]])
+        why = self._gated_update([a_x - pitch], [total, v])
+        return self._emit(t, why is None, why, force=total, speed=v, pitch=pitch,
+                          offset=self.offset, **axles)
 
     def diagnostics(self, now=None):
         level, msg, values = super().diagnostics(now)
         values['speed_source'] = self.speed_source
+        values['offset'] = f'{self.offset:.4g}'
+        values['pitch_gain'] = f'{self.pitch_gain:.4g}'
+        values['grade_offset'] = f'{self.kinematics.c:.4g}'
         return level, msg, values

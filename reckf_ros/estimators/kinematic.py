@@ -1,0 +1,139 @@
+r"""Body pitch from the kinematics: accelerometer against ground speed (no ROS imports).
+
+A body-mounted accelerometer reads, along the vehicle's x axis,
+
+.. math::
+    f = \dot v + g\sin\theta_{road} + b + g\,\theta_{pitch}, \qquad
+    \theta_{pitch} \approx k\,p, \qquad
+    p = \mathrm{lag}_\tau\!\left(\frac{\sum F_x}{m}\right) - g f_{roll}
+
+(the suspension pitches with the longitudinal load transfer, which follows
+the tyre forces within the suspension's lag :math:`\tau`). On the
+accelerometer path a pitch gain :math:`\kappa = g k` is inseparable from the
+mass (Eq. 3 gives :math:`m/(1+\kappa)`); the ground speed is not pitched.
+The kinematic difference :math:`f - \dot v = c + \kappa p` splits into an
+offset :math:`c = g\sin\theta_{road} + b` that follows the distance driven
+(the grade) and a part that follows the tyre force within a fraction of a
+second (the pitch): a change of excitation separates them.
+
+:class:`KinematicObserver` is a linear Kalman filter on
+:math:`x = [v, c, \kappa]`, driven by f:
+
+.. math::
+    v_{k+1} = v_k + (f_k - c_k - \kappa_k p_k)\,\Delta t, \quad
+    c_{k+1} = c_k + w_c, \quad \kappa_{k+1} = \kappa_k + w_\kappa, \quad
+    z = v + n_v
+
+with :math:`\mathrm{var}(w_c) = q_g^2 |v| \Delta t` (the grade changes with
+distance, not time) and the ground speed z. Its :attr:`pitch_gain` gives
+the mass filter a pitch-free specific force, :math:`f - \kappa p`.
+"""
+from __future__ import annotations
+
+import math
+
+
+class KinematicObserver:
+    """Linear KF on [v, c, kappa] (speed, grade + bias offset, pitch gain)."""
+
+    def __init__(self, speed_noise: float, accel_noise: float, offset_stddev: float,
+                 grade_change: float, pitch_stddev: float, pitch_drift: float,
+                 pitch_lag: float):
+        self.speed_noise = speed_noise      # sigma_v of the ground speed, m/s
+        self.accel_noise = accel_noise      # sigma_a of f, m/s^2
+        self.offset_stddev = offset_stddev  # initial sigma of c, m/s^2
+        self.grade_change = grade_change    # q_g, m/s^2 per sqrt(m)
+        self.pitch_stddev = pitch_stddev    # initial sigma of kappa
+        self.pitch_drift = pitch_drift      # random walk of kappa, 1/sqrt(s)
+        self.pitch_lag = pitch_lag          # tau of the pitch regressor, s
+        self.updates = 0
+        self.reset()
+
+    def reset(self, keep_gain: bool = True) -> None:
+        kappa = getattr(self, 'kappa', 0.0) if keep_gain else 0.0
+        pk = getattr(self, 'P', None)
+        self.v: float | None = None
+        self.c = 0.0
+        self.kappa = kappa
+        self.p = 0.0                          # pitch regressor (lagged F/m), m/s^2
+        self._t: float | None = None
+        self._f = 0.0
+        s = self.pitch_stddev ** 2 if pk is None or not keep_gain else pk[2][2]
+        self.P = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, s]]
+
+    @property
+    def pitch_gain(self) -> float:
+        """kappa = g k: the accelerometer reads kappa p of the body's pitch."""
+        return self.kappa
+
+    @property
+    def applied_gain(self) -> float:
+        r"""The gain the mass filter applies: :math:`\hat\kappa` shrunk by its
+        significance, :math:`\hat\kappa \max(0, 1 - \sigma_\kappa^2/\hat\kappa^2)`
+        (positive-part James-Stein). A gain within its noise (no pitch, or
+        too few changes of excitation yet) is not applied: on the
+        deceleration fixture (no pitch) the raw gain, -0.0046 +- 0.0039,
+        costs 7.6 kg, shrunk 2 kg; a real 0.026 +- 0.004 keeps 98 %.
+        """
+        k, var = self.kappa, self.P[2][2]
+        if k * k <= var:
+            return 0.0
+        return k * (1.0 - var / (k * k))
+
+    def pitch_term(self) -> float:
+        """kappa p at the latest step, m/s^2 (remove from f), with the applied gain."""
+        return self.applied_gain * self.p
+
+    def propagate(self, t: float, f: float, force_per_mass: float) -> None:
+        """Advance to ``t`` with the specific force f and the tyre force per unit
+        mass (the pitch's driver) held since the last step."""
+        if self._t is None:
+            self._t, self._f = t, f
+            self.p = force_per_mass
+            return
+        dt = t - self._t
+        self._t = t
+        if not dt > 0.0:
+            return
+        a = dt / (self.pitch_lag + dt)            # first-order lag, backward Euler
+        self.p += a * (force_per_mass - self.p)
+        self._f = f
+        if self.v is None:
+            return
+        p = self.p
+        self.v += (f - self.c - self.kappa * p) * dt
+        # P <- F P F^T + Q, F = I + e_0 [0, -dt, -p dt] (only row 0 of F differs)
+        P = self.P
+        b, cc = -dt, -p * dt
+        r0 = [P[0][j] + b * P[1][j] + cc * P[2][j] for j in range(3)]
+        n00 = r0[0] + b * r0[1] + cc * r0[2]
+        n01, n02 = r0[1], r0[2]
+        n11, n12, n22 = P[1][1], P[1][2], P[2][2]
+        self.P = [[n00 + (self.accel_noise * dt) ** 2, n01, n02],
+                  [n01, n11 + self.grade_change ** 2 * abs(self.v) * dt, n12],
+                  [n02, n12, n22 + self.pitch_drift ** 2 * dt]]
+
+    def correct(self, t: float, v: float) -> None:
+        """Fuse a ground-speed sample stamped ``t`` (compared with the speed
+        extrapolated to its own stamp)."""
+        if self.v is None:
+            self.v = v
+            s = self.P[2][2]
+            self.P = [[self.speed_noise ** 2, 0.0, 0.0],
+                      [0.0, self.offset_stddev ** 2, 0.0], [0.0, 0.0, s]]
+            return
+        P = self.P
+        lead = t - self._t if self._t is not None else 0.0
+        y = v - (self.v + (self._f - self.c - self.kappa * self.p) * lead)
+        s = P[0][0] + self.speed_noise ** 2
+        k0, k1, k2 = P[0][0] / s, P[1][0] / s, P[2][0] / s
+        self.v += k0 * y
+        self.c += k1 * y
+        self.kappa += k2 * y
+        row = P[0]
+        k = (k0, k1, k2)
+        self.P = [[P[i][j] - k[i] * row[j] for j in range(3)] for i in range(3)]
+        self.updates += 1
+
+
+__all__ = ['KinematicObserver']
