@@ -126,7 +126,7 @@ _TABLE = [
     _p('speed_observer_bias_stddev', 0.05, 'm/s^2',
        'speed observer: initial stddev of the accelerometer offset (bias + g sin grade)',
        0.0, 100.0, nodes=(CG,), low_open=True),
-    _p('speed_observer_bias_drift', 0.01, 'm/s^2/sqrt(s)',
+    _p('speed_observer_bias_drift', 0.03, 'm/s^2/sqrt(s)',
        'speed observer: random-walk intensity of that offset', 0.0, 100.0, nodes=(CG,)),
     _p('max_input_age', 0.1, 's',
        'an input older than this (against the IMU stamp) is stale: no update',
@@ -231,6 +231,9 @@ _TABLE = [
        'slip-stiffness scale learned only where both axle slips are at most this '
        '(the linear range, where a tyre curve\'s secant is its slope)', 0.0, 1.0,
        nodes=(CG,), low_open=True),
+    _p('stiffness_min_steady', 0.5, 's',
+       'slip-stiffness scale learned only after the slips have stayed in its window '
+       'this long (not in the transient of a pedal ramp)', 0.0, 60.0, nodes=(CG,)),
     _p('stiffness_scale_band', 2.0, '',
        'plausible band of the slip-stiffness scale: [1/x, x]; outside: WARN and 1 is used',
        1.0, 100.0, nodes=(CG,), low_open=True),

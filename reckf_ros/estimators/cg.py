@@ -96,6 +96,7 @@ class CGEstimator(_Estimator):
         self.mass: Optional[float] = None
         self._height_active = False
         self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
+        self._stiffness_since: Optional[float] = None
         super().__init__(params)
         self.speed = SpeedObserver.from_params(self.params)
         self._make_calibrators()
@@ -236,6 +237,7 @@ class CGEstimator(_Estimator):
 
     def _restart_time(self, keep_imu=False):
         super()._restart_time(keep_imu)
+        self._stiffness_since = None
         if hasattr(self, 'speed'):
             self.speed.reset()
 
@@ -288,7 +290,7 @@ class CGEstimator(_Estimator):
         why = self._gate(sample)
         if why:
             return self._emit(t, False, why, slip_front=sample.slip_f, slip_rear=sample.slip_r)
-        self._learn_stiffness(sample)
+        self._learn_stiffness(t, sample)
         loads = self._invert_loads(sample)
         self.filter.R = self._adaptive_R(sample, loads)
         ok = self._safe_update(list(loads), [self.mass, a_x])
@@ -380,17 +382,21 @@ class CGEstimator(_Estimator):
         return tuple(sv * sv + (r.stddev / r.used) ** 2 if r.in_band else sv * sv
                      for r in self.radius)
 
-    def _learn_stiffness(self, s: AxleSample) -> None:
+    def _learn_stiffness(self, t: float, s: AxleSample) -> None:
         """Step 7: the common slip-stiffness scale from the sum of the two loads."""
         p = self.params
         # Jensen: E[1/(C s)] > 1/(C E[s]); only precise slips (the radius error is
         # a bias, not noise: it is in R, via the slip variances)
         lim = p['stiffness_max_slip_error'] * s.v / self.speed.speed_stddev
-        if not (abs(s.slip_f) * lim >= 1.0 and abs(s.slip_r) * lim >= 1.0):
+        hi = p['stiffness_max_slip']     # above: the tyre's secant leaves its slope
+        if not (abs(s.slip_f) * lim >= 1.0 and abs(s.slip_r) * lim >= 1.0
+                and abs(s.slip_f) <= hi and abs(s.slip_r) <= hi):
+            self._stiffness_since = None
             return
-        hi = p['stiffness_max_slip']
-        if abs(s.slip_f) > hi or abs(s.slip_r) > hi:
-            return                   # where the tyre's secant leaves its slope
+        if self._stiffness_since is None:
+            self._stiffness_since = t
+        if t - self._stiffness_since < p['stiffness_min_steady']:
+            return                       # a pedal ramp passes through the window
         g = p['gravity']
         b = self.speed.b                  # g sin(theta) (+ accelerometer offset)
         cos_theta = math.sqrt(max(0.0, 1.0 - (b / g) ** 2))
