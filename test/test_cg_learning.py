@@ -48,9 +48,10 @@ def test_slip_stiffness_scale_learned_from_the_weight():
     assert est.stiffness_scale == pytest.approx(1.25, rel=0.03)
     assert abs(est.estimate - truths[-1]['a']) < 0.01
     # with a 40/60 torque split the slips differ, and a wrong scale moves a
+    # (a converges first with the prior scale; it takes the second round to follow)
     off, _, _ = final({'stiffness_scale_stddev': 0.0}, stiffness_scale=1.25,
-                      front_share=lambda t: 0.4)
-    on, _, _ = final(stiffness_scale=1.25, front_share=lambda t: 0.4)
+                      front_share=lambda t: 0.4, pieces=MIXED * 2)
+    on, _, _ = final(stiffness_scale=1.25, front_share=lambda t: 0.4, pieces=MIXED * 2)
     assert abs(on.estimate - truths[-1]['a']) < 0.03 < 0.1 < abs(off.estimate - truths[-1]['a'])
 
 
