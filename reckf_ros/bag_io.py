@@ -8,7 +8,9 @@ topic order), nothing wall-clock or random goes into the files.
 
 Reading (used by evaluate, play_bag and the tests):
 
-* :func:`read_messages` -> ``(topic, msgtype, t_ns, msg)``, deserialized,
+* :func:`read_messages` -> ``(topic, msgtype, t_ns, msg)``, deserialized by rosbags,
+* :func:`read_decoded` -> the same, the spec's fixed types decoded straight
+  from their CDR bytes (:mod:`reckf_ros.cdr`; what evaluate and estimate read),
 * :func:`read_raw` -> ``(topic, msgtype, t_ns, cdr_bytes)``,
 * :func:`topic_types` -> ``{topic: msgtype}``,
 
@@ -220,6 +222,33 @@ def read_messages(bag_dir, topics: Iterable[str] | None = None
         _ensure_types(ts, conns)
         for conn, t_ns, raw in reader.messages(connections=conns):
             yield conn.topic, conn.msgtype, int(t_ns), ts.deserialize_cdr(raw, conn.msgtype)
+
+
+def read_decoded(bag_dir, topics: Iterable[str] | None = None
+                 ) -> Iterator[tuple[str, str, int, object]]:
+    """As :func:`read_messages`, the fixed types through :mod:`reckf_ros.cdr`.
+
+    A type without a straight decoder falls back to rosbags. Streams: one
+    message in memory at a time (rosbags reads the storage in pages/chunks).
+    """
+    from .cdr import decoder
+    ts = None
+    with _open(bag_dir) as reader:
+        conns = _selected(reader, topics)
+        if not conns:
+            return
+        decoders = {}
+        for c in conns:
+            fn = decoder(c.msgtype)
+            if fn is None:
+                if ts is None:
+                    ts = typestore()
+                    _ensure_types(ts, conns)
+                fn = (lambda raw, _t=c.msgtype: ts.deserialize_cdr(raw, _t))
+            decoders[c.id] = (c.topic, c.msgtype, fn)
+        for conn, t_ns, raw in reader.messages(connections=conns):
+            topic, msgtype, fn = decoders[conn.id]
+            yield topic, msgtype, t_ns, fn(raw)
 
 
 def stamp_ns(msg) -> int | None:

@@ -30,24 +30,43 @@ def stamp_seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+_JOINT_INDEX: dict = {}       # (names, joints) -> positions of the joints in names
+_JOINT_INDEX_MAX = 256        # distinct name lists remembered (a bag has one or two)
+
+
+def _joint_index(names, joints) -> tuple:
+    key = (tuple(names), tuple(joints))
+    idx = _JOINT_INDEX.get(key)
+    if idx is None:
+        names = key[0]
+        try:
+            idx = tuple(names.index(joint) for joint in key[1])
+        except ValueError:
+            missing = next(j for j in key[1] if j not in names)
+            raise InputError('joint_missing', f'joint {missing!r} not in JointState.name '
+                             f'{list(names)}') from None
+        if len(_JOINT_INDEX) >= _JOINT_INDEX_MAX:
+            _JOINT_INDEX.clear()
+        _JOINT_INDEX[key] = idx
+    return idx
+
+
 def joint_values(msg, joints: Sequence[str], field: str) -> list[float]:
-    """``msg.<field>[i]`` for each configured joint, found by name in ``msg.name``."""
-    names = list(msg.name)
+    """``msg.<field>[i]`` for each configured joint, found by name in ``msg.name``.
+
+    The first joint of that name counts (as ``list.index``); the positions are
+    remembered per list of names, since a bag repeats the same one.
+    """
+    names = msg.name
     values = getattr(msg, field)
     if len(values) < len(names):
         raise InputError(f'{field}_array_short',
                          f'JointState.{field} has {len(values)} entries for {len(names)} names')
-    out = []
-    for joint in joints:
-        try:
-            i = names.index(joint)
-        except ValueError:
-            raise InputError('joint_missing', f'joint {joint!r} not in JointState.name '
-                             f'{names}') from None
-        value = float(values[i])
-        if not math.isfinite(value):
-            raise InputError(f'{field}_non_finite', f'{field} of {joint!r} is {value}')
-        out.append(value)
+    out = [float(values[i]) for i in _joint_index(names, joints)]
+    if not math.isfinite(sum(out)):       # one check; the loop only to name the joint
+        for joint, value in zip(joints, out):
+            if not math.isfinite(value):
+                raise InputError(f'{field}_non_finite', f'{field} of {joint!r} is {value}')
     return out
 
 

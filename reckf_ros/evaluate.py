@@ -20,7 +20,11 @@ unless ``initial_front_axle_distance`` is also set.
 
 Output: the paper's Tables 4/5 (RMSE of m and a, CKF and RECKF) beside the
 paper's numbers when the bag directory is named after one of its tests
-(``acceleration``, ``deceleration``), then final error and settle time.
+(``acceleration``, ``deceleration``), then final error and settle time. A bag
+without ground truth (a real vehicle's log) is not an error: ``evaluate``
+says so and prints the final estimates unscored (``--json`` then holds
+``null`` scores and the ``cg_height_final_m``). ``estimate`` is the command
+made for such logs.
 """
 from __future__ import annotations
 
@@ -89,18 +93,20 @@ def parse_sets(items: Sequence[str]) -> dict[str, Any]:
 
 
 def build_params(params_file, sets: Optional[Mapping[str, Any]] = None,
-                 warn=None) -> tuple[dict, dict]:
+                 warn=None, protocol: bool = True) -> tuple[dict, dict]:
     """(mass_node params, cg_node params) under the evaluation protocol.
 
     ``sets`` are already-validated overrides (see :func:`parse_sets`). Keys
     of the file that are no estimator parameter are dropped (reported through
-    ``warn``); refused file values raise :class:`EvaluateError`.
+    ``warn``); refused file values raise :class:`EvaluateError`. With
+    ``protocol=False`` (``estimate``) the initial values are the file's own;
+    ``params_file=None`` is the defaults.
     """
     sets = dict(sets or {})
     out = []
     for node in parameters.BOTH:
         try:
-            raw = parameters.load_params_file(params_file, node)
+            raw = parameters.load_params_file(params_file, node) if params_file else {}
         except (OSError, ValueError) as err:
             raise EvaluateError(f'cannot read params file {params_file}: {err}') from None
         values = {}
@@ -110,10 +116,10 @@ def build_params(params_file, sets: Optional[Mapping[str, Any]] = None,
                     values[name] = value
             elif name not in _ROS_KEYS and warn:
                 warn(f'{params_file}: {node}: ignoring {name!r} (not an estimator parameter)')
-        if node == parameters.MASS:
+        if node == parameters.MASS and protocol:
             values['initial_mass'] = PROTOCOL_INITIAL_MASS
         values.update({k: v for k, v in sets.items() if node in parameters.PARAMS[k].nodes})
-        if node == parameters.CG and 'initial_front_axle_distance' not in sets:
+        if node == parameters.CG and protocol and 'initial_front_axle_distance' not in sets:
             try:
                 wheelbase = parameters.coerce('wheelbase', values.get(
                     'wheelbase', parameters.PARAMS['wheelbase'].default))
@@ -130,9 +136,13 @@ def build_params(params_file, sets: Optional[Mapping[str, Any]] = None,
 # -------------------------------------------------------------------- bags
 
 def bag_messages(bag, topics: Iterable[str] = TOPICS) -> Iterator[tuple]:
-    """``(topic, t_ns, msg)`` of a rosbag2 directory, in log-time order."""
-    from .bag_io import read_messages
-    for topic, _msgtype, t_ns, msg in read_messages(str(bag), topics=list(topics)):
+    """``(topic, t_ns, msg)`` of a rosbag2 directory, in log-time order.
+
+    The spec's fixed types are decoded straight from CDR
+    (:func:`reckf_ros.bag_io.read_decoded`, checked equal to rosbags).
+    """
+    from .bag_io import read_decoded
+    for topic, _msgtype, t_ns, msg in read_decoded(str(bag), topics=list(topics)):
         yield topic, t_ns, msg
 
 
@@ -189,19 +199,39 @@ def evaluate_bag(bag, params_file=None, algorithms: Sequence[str] = ('ckf', 'rec
     return results
 
 
-def check_truth(bag, results: Mapping) -> None:
+def missing_truth(results: Mapping) -> list[str]:
+    """The ground-truth topics (of the mass and a) the bag does not have."""
     from .replay import TRUTH_A, TRUTH_MASS
-    for res in results.values():
-        for topic in (TRUTH_MASS, TRUTH_A):
-            if res.truth[topic][0].size == 0:
-                raise EvaluateError(f'{bag}: no ground truth on {topic}; cannot score')
+    res = next(iter(results.values()))
+    return [t for t in (TRUTH_MASS, TRUTH_A) if res.truth[t][0].size == 0]
 
 
 def to_json(bag, scores: Mapping[str, Mapping[str, Any]]) -> dict:
-    """The spec's structure: ``{"bag": ..., "results": {alg: {6 keys}}}``."""
+    """The spec's structure: ``{"bag": ..., "results": {alg: {keys}}}``.
+
+    :data:`metrics.KEYS` always; the CG height's RMSE and final error when
+    the bag has ``ground_truth/cg_height``.
+    """
     order = [a for a in ('reckf', 'ckf') if a in scores]
+    keys = metrics.KEYS + metrics.HEIGHT_KEYS
     return {'bag': str(bag),
-            'results': {a: {k: scores[a][k] for k in metrics.KEYS} for a in order}}
+            'results': {a: {k: scores[a][k] for k in keys if k in scores[a]} for a in order}}
+
+
+def format_unscored(bag, results: Mapping, missing: Sequence[str]) -> str:
+    """The final estimates of each filter, for a bag without ground truth."""
+    lines = [f'{bag}: no ground truth ({", ".join(missing)}): the estimates, unscored']
+    for a in [a for a in ('ckf', 'reckf') if a in results]:
+        r = results[a]
+        m, c = r.mass, r.cg
+        mass = (f'{m.value[-1]:.2f} ± {m.stddev[-1]:.2f} kg' if len(m) else 'none')
+        front = (f'{c.value[-1]:.4f} ± {c.stddev[-1]:.4f} m' if len(c) else 'none')
+        height = f'{c.height[-1]:.4f} m' if len(c) else 'none'
+        lines.append(f'{a.upper()}: final mass {mass}, a {front}, h {height}; '
+                     f'{r.imu_samples} IMU samples; updates accepted: mass '
+                     f'{r.mass_estimator.updates}, a {r.cg_estimator.updates}; '
+                     f'inputs refused: {r.input_errors}')
+    return '\n'.join(lines)
 
 
 def _fmt(value, digits: int, signed: bool = False, none: str = 'never') -> str:
@@ -296,11 +326,22 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         results = evaluate_bag(args.bag, args.params, ALGORITHM_CHOICES[args.algorithm],
                                sets, record_inputs=bool(args.plots),
                                progress=sys.stderr.isatty(), warn=warn)
-        check_truth(args.bag, results)
     except EvaluateError as err:
         parser.error(str(err))          # exit code 2
     scores = {a: metrics.summarize(r) for a, r in results.items()}
-    print(format_table(args.bag, scores, results))
+    missing = missing_truth(results)
+    if len(missing) == 2:
+        print(format_unscored(args.bag, results, missing))
+    else:
+        print(format_table(args.bag, scores, results))
+        if missing:
+            print(f'no ground truth on {", ".join(missing)}: not scored (n/a)')
+    h_final = ', '.join(f'{a.upper()} {s["cg_height_final_m"]:.4f} m'
+                        for a, s in scores.items() if s['cg_height_final_m'] is not None)
+    if h_final:
+        h_rmse = ', '.join(f'{a.upper()} {s["cg_height_rmse_m"]:.4f} m'
+                           for a, s in scores.items() if s.get('cg_height_rmse_m') is not None)
+        print(f'CG height, final: {h_final}' + (f'; RMSE: {h_rmse}' if h_rmse else ''))
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as fh:
             json.dump(to_json(args.bag, scores), fh, indent=2)

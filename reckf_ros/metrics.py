@@ -23,10 +23,12 @@ import numpy as np
 MASS_REL_TOLERANCE = 0.02       # settle band for the mass: 2 % of the truth
 A_ABS_TOLERANCE = 0.05          # settle band for a: 0.05 m
 
-#: the JSON keys per algorithm, in the spec's order
+#: the JSON keys per algorithm, in the spec's order (always present)
 KEYS = ('mass_rmse_kg', 'mass_final_error_kg', 'mass_settle_time_s',
         'front_axle_distance_rmse_m', 'front_axle_distance_final_error_m',
-        'front_axle_distance_settle_time_s')
+        'front_axle_distance_settle_time_s', 'cg_height_final_m')
+#: added when the bag has ``ground_truth/cg_height``
+HEIGHT_KEYS = ('cg_height_rmse_m', 'cg_height_final_error_m')
 
 
 def _pair(estimate, truth):
@@ -80,20 +82,43 @@ def settle_time(t, estimate, truth, t0: float, *, abs_tol: Optional[float] = Non
     return max(0.0, round(float(t[first_in] - t0), 6))
 
 
+def _scored(result, topic: str) -> bool:
+    series = result.truth.get(topic)
+    return series is not None and len(series[0]) > 0
+
+
 def summarize(result) -> dict:
-    """The spec's six metrics of one :class:`~reckf_ros.replay.ReplayResult`."""
-    from .replay import TRUTH_A, TRUTH_MASS
+    """The spec's metrics of one :class:`~reckf_ros.replay.ReplayResult`.
+
+    The :data:`KEYS` always (``None`` where the bag has no truth to score
+    against: a bag without ground truth gives only ``cg_height_final_m``),
+    and the :data:`HEIGHT_KEYS` when it has ``ground_truth/cg_height``.
+    """
+    from .replay import TRUTH_A, TRUTH_H, TRUTH_MASS
     m, c = result.mass, result.cg
-    m_true = result.truth_at(TRUTH_MASS, m.t)
-    a_true = result.truth_at(TRUTH_A, c.t)
     t0 = result.t0 if result.t0 is not None else 0.0
-    return {
-        'mass_rmse_kg': rmse(m.value, m_true),
-        'mass_final_error_kg': final_error(m.value, m_true),
-        'mass_settle_time_s': settle_time(m.t, m.value, m_true, t0,
-                                          rel_tol=MASS_REL_TOLERANCE),
-        'front_axle_distance_rmse_m': rmse(c.value, a_true),
-        'front_axle_distance_final_error_m': final_error(c.value, a_true),
-        'front_axle_distance_settle_time_s': settle_time(c.t, c.value, a_true, t0,
-                                                         abs_tol=A_ABS_TOLERANCE),
-    }
+    out = dict.fromkeys(KEYS)
+    if _scored(result, TRUTH_MASS):
+        m_true = result.truth_at(TRUTH_MASS, m.t)
+        out.update(mass_rmse_kg=rmse(m.value, m_true),
+                   mass_final_error_kg=final_error(m.value, m_true),
+                   mass_settle_time_s=settle_time(m.t, m.value, m_true, t0,
+                                                  rel_tol=MASS_REL_TOLERANCE))
+    if _scored(result, TRUTH_A):
+        a_true = result.truth_at(TRUTH_A, c.t)
+        out.update(front_axle_distance_rmse_m=rmse(c.value, a_true),
+                   front_axle_distance_final_error_m=final_error(c.value, a_true),
+                   front_axle_distance_settle_time_s=settle_time(c.t, c.value, a_true, t0,
+                                                                 abs_tol=A_ABS_TOLERANCE))
+    out['cg_height_final_m'] = float(c.height[-1]) if len(c) else None
+    if _scored(result, TRUTH_H):
+        h_true = result.truth_at(TRUTH_H, c.t)
+        out['cg_height_rmse_m'] = rmse(c.height, h_true)
+        out['cg_height_final_error_m'] = final_error(c.height, h_true)
+    return out
+
+
+def has_truth(result) -> bool:
+    """Whether the run saw any ground truth of the mass or of a."""
+    from .replay import TRUTH_A, TRUTH_MASS
+    return _scored(result, TRUTH_MASS) or _scored(result, TRUTH_A)

@@ -12,8 +12,14 @@ feeds them ``(topic, t_ns, msg)`` tuples in log-time order:
 - on each ``/imu`` the mass feeder runs first; its estimate goes to the CG
   estimator (``add_mass``, as cg_node receives mass_node's output), then the
   CG feeder runs;
-- ``/ground_truth/mass`` and ``/ground_truth/front_axle_distance`` are
-  recorded, never shown to the estimators.
+- ``/ground_truth/mass``, ``/ground_truth/front_axle_distance`` and
+  ``/ground_truth/cg_height`` are recorded, never shown to the estimators.
+
+After each IMU sample the CG trace also records the CG estimator's
+``height`` (the estimator object's own property), and ``on_imu``, when
+given, receives ``(imu msg, mass Estimate or None, CG Estimate or None,
+height)``: ``estimate`` streams its outputs from there with
+``keep_traces=False``, so its memory does not grow with the bag.
 
 An input the adapter refuses (:class:`~reckf_ros.conversions.InputError`) is
 already counted by the estimator; the replay goes on. Any other exception
@@ -39,6 +45,8 @@ from .estimators import CGEstimator, MassEstimator
 
 TRUTH_MASS = '/ground_truth/mass'
 TRUTH_A = '/ground_truth/front_axle_distance'
+TRUTH_H = '/ground_truth/cg_height'
+TRUTHS = (TRUTH_MASS, TRUTH_A, TRUTH_H)
 
 #: topic -> the feeder inputs it drives (relative names get a leading slash)
 DEFAULT_ROUTES: dict[str, tuple[str, ...]] = {
@@ -50,7 +58,7 @@ DEFAULT_ROUTES: dict[str, tuple[str, ...]] = {
 }
 
 #: the topics a replay reads (for a bag reader's ``topics=`` filter)
-TOPICS = tuple(DEFAULT_ROUTES) + (TRUTH_MASS, TRUTH_A)
+TOPICS = tuple(DEFAULT_ROUTES) + TRUTHS
 
 
 class Trace:
@@ -59,7 +67,8 @@ class Trace:
     Columns after :meth:`finish` (numpy arrays of equal length N):
     ``t`` (s, the IMU stamp), ``value``, ``stddev``, ``updated`` (bool),
     ``skipped`` (object: reason or None), ``innovation`` (N, m; NaN where no
-    update), ``a_x`` (the IMU's specific force) and ``extra[key]`` (float,
+    update), ``a_x`` (the IMU's specific force), ``height`` (the CG
+    estimator's height for the CG trace, NaN for the mass) and ``extra[key]`` (float,
     NaN where the estimator did not report the key). Stored column-wise in
     ``array('d')`` while recording (about 8 bytes per number; a 1 h bag at
     100 Hz stays in tens of MB).
@@ -70,14 +79,15 @@ class Trace:
         self.n = 0
         self._nan_row = [math.nan] * m
         self._t, self._value, self._stddev = array('d'), array('d'), array('d')
-        self._a_x, self._innov = array('d'), array('d')
+        self._a_x, self._innov, self._height = array('d'), array('d'), array('d')
         self._updated = array('b')
         self._skipped: list = []
         self._extra: dict[str, array] = {}
         self.extra: dict[str, np.ndarray] = {}
         self._done = False
 
-    def add(self, est, a_x: float) -> None:
+    def add(self, est, a_x: float, height: float = math.nan) -> None:
+        self._height.append(height)
         self._t.append(est.t)
         self._value.append(est.value)
         self._stddev.append(est.stddev)
@@ -112,12 +122,13 @@ class Trace:
         self.value = np.frombuffer(self._value, dtype=float).copy()
         self.stddev = np.frombuffer(self._stddev, dtype=float).copy()
         self.a_x = np.frombuffer(self._a_x, dtype=float).copy()
+        self.height = np.frombuffer(self._height, dtype=float).copy()
         self.updated = np.frombuffer(self._updated, dtype=np.int8).astype(bool)
         self.skipped = np.empty(self.n, dtype=object)
         self.skipped[:] = self._skipped
         self.innovation = np.frombuffer(self._innov, dtype=float).copy().reshape(self.n, self.m)
         self.extra = {k: np.frombuffer(c, dtype=float).copy() for k, c in sorted(self._extra.items())}
-        self._t = self._value = self._stddev = self._a_x = self._innov = None
+        self._t = self._value = self._stddev = self._a_x = self._innov = self._height = None
         self._updated, self._skipped, self._extra = None, None, {}
         self._done = True
         return self
@@ -184,7 +195,7 @@ class Replay:
     def __init__(self, mass_params: Optional[Mapping[str, Any]] = None,
                  cg_params: Optional[Mapping[str, Any]] = None,
                  algorithm: Optional[str] = None, routes: Optional[Mapping] = None,
-                 record_inputs: bool = False):
+                 record_inputs: bool = False, keep_traces: bool = True, on_imu=None):
         mass_params = dict(mass_params or {})
         cg_params = dict(cg_params or {})
         if algorithm is not None:
@@ -196,8 +207,10 @@ class Replay:
         self.feeders = (self.mass_feeder, self.cg_feeder)
         self.routes = {_normalise(k): v for k, v in (routes or DEFAULT_ROUTES).items()}
         self.record_inputs = record_inputs
+        self.keep_traces = keep_traces
+        self.on_imu = on_imu
         self.mass_trace, self.cg_trace = Trace(1), Trace(2)
-        self.truth: dict[str, tuple[list, list]] = {TRUTH_MASS: ([], []), TRUTH_A: ([], [])}
+        self.truth: dict[str, tuple[list, list]] = {t: ([], []) for t in TRUTHS}
         self.inputs: dict[str, list] = {'velocity': [], 'wheel_torque': [], 'wheel_speed': []}
         self.joints = self.mass_estimator.params['wheel_joints']
         self.first_ns = self.last_ns = None
@@ -235,11 +248,17 @@ class Replay:
         self.imu_count += 1
         est = _guarded(self.mass_feeder, 'imu', msg, self.failures)
         if est is not None:
-            self.mass_trace.add(est, float(msg.linear_acceleration.x))
+            if self.keep_traces:
+                self.mass_trace.add(est, float(msg.linear_acceleration.x))
             self.cg_estimator.add_mass(est.t, est.value)
         cg_out = _guarded(self.cg_feeder, 'imu', msg, self.failures)
+        height = math.nan
         if cg_out is not None:
-            self.cg_trace.add(cg_out, float(msg.linear_acceleration.x))
+            height = self.cg_estimator.height
+            if self.keep_traces:
+                self.cg_trace.add(cg_out, float(msg.linear_acceleration.x), height)
+        if self.on_imu is not None:
+            self.on_imu(msg, est, cg_out, height)
 
     def finish(self) -> ReplayResult:
         """The traces as arrays, the truth, the counters."""

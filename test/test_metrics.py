@@ -97,4 +97,5 @@ def test_keys_are_the_specs():
     assert metrics.KEYS == (
         'mass_rmse_kg', 'mass_final_error_kg', 'mass_settle_time_s',
         'front_axle_distance_rmse_m', 'front_axle_distance_final_error_m',
-        'front_axle_distance_settle_time_s')
+        'front_axle_distance_settle_time_s', 'cg_height_final_m')
+    assert metrics.HEIGHT_KEYS == ('cg_height_rmse_m', 'cg_height_final_error_m')

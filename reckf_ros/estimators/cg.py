@@ -70,6 +70,19 @@ class CGEstimator(_Estimator):
     def rear_axle_distance(self) -> float:
         return self.params['wheelbase'] - self.estimate
 
+    # --- PLACEHOLDER (offline branch, issue 10): the cg branch's CGEstimator.height /
+    # height_stddev (the estimated CG height, issue 9) replace these two at merge. Until
+    # then the height is the configured prior `cg_height`, with no uncertainty reported.
+    @property
+    def height(self) -> float:
+        """CG height above ground, m (placeholder: the ``cg_height`` parameter)."""
+        return self.params['cg_height']
+
+    @property
+    def height_stddev(self) -> float:
+        """Standard deviation of :attr:`height`, m (placeholder: 0)."""
+        return 0.0
+
     def _on_params_changed(self, old):
         self.speed.speed_noise = self.params['speed_noise_stddev']
 
