@@ -40,7 +40,10 @@ setup(
         'ros': CORE + ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
         'core': CORE,
         'test': ['pytest>=7', 'hypothesis>=6', 'filterpy>=1.4', 'scipy>=1.10',
-                 'colcon-core', 'colcon-ros', 'colcon-python-setup-py', 'wheel'],
+                 'colcon-core', 'colcon-ros', 'colcon-python-setup-py', 'wheel',
+                 'distributed>=2024.1'],       # the fleet test starts a local cluster
+        # estimate --scheduler ADDRESS: bags on a running Dask distributed cluster
+        'fleet': ['distributed>=2024.1'],
     },
     zip_safe=True,
     maintainer='reckf_ros developers',
@@ -55,6 +58,7 @@ setup(
             'play_bag = reckf_ros.play_bag:main',
             'simulate = reckf_ros.simulate:main',
             'evaluate = reckf_ros.evaluate:main',
+            'estimate = reckf_ros.estimate:main',
         ],
     },
 )

@@ -27,7 +27,7 @@ def run_on_cluster(address: str, fn: Callable, jobs: Sequence, done: Callable[[i
                    timeout: float = 30.0) -> None:
     """``done(i, fn(jobs[i]))`` for every job, computed on the cluster at ``address``."""
     from distributed import Client, as_completed
-    with Client(address, timeout=timeout, set_as_default=False) as client:
+    with Client(address, timeout=timeout) as client:
         futures = client.map(fn, list(jobs), pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in as_completed(futures):

@@ -17,7 +17,7 @@ import pytest
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
 
 REPO = Path(__file__).resolve().parents[1]
-EXECUTABLES = ('mass_node', 'cg_node', 'play_bag', 'simulate', 'evaluate')
+EXECUTABLES = ('mass_node', 'cg_node', 'play_bag', 'simulate', 'evaluate', 'estimate')
 
 
 def colcon_command():
