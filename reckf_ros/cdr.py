@@ -186,13 +186,25 @@ def decode_twist_stamped(raw) -> TwistStamped:
     return TwistStamped(header, Twist(Vector3(v[0], v[1], v[2]), Vector3(v[3], v[4], v[5])))
 
 
-def decode_joint_state(raw) -> JointState:
-    e = _endian(raw)
-    header, pos = _header(raw, e)
+_NAMES_SEEN: dict = {}        # (endianness, bytes of the name list) -> (names, size)
+_NAMES_SEEN_MAX = 64
+
+
+def _names(raw, pos: int, e: str) -> tuple[list, int]:
+    """JointState.name at ``pos`` (4-aligned); (names, end).
+
+    A bag repeats one list of names in every message: the bytes of the last
+    lists decoded are remembered and matched in place (``startswith`` at the
+    offset, no copy), so a repeated list costs one comparison.
+    """
+    for (ce, block), (names, size) in _NAMES_SEEN.items():
+        # the block starts with the count: a match is the whole list (strings
+        # align to 4 and pos is 4-aligned, so the bytes do not depend on pos)
+        if ce == e and raw.startswith(block, pos):
+            return list(names), pos + size
     u32 = _U32[e]
-    pos = _align(pos, 4)
     (count,) = u32.unpack_from(raw, pos)
-    pos += 4
+    start, pos = pos, pos + 4
     if count > len(raw) - pos:
         raise CdrError(f'{count} joint names in {len(raw)} bytes')
     names = []
@@ -200,6 +212,19 @@ def decode_joint_state(raw) -> JointState:
         pos = _align(pos, 4)
         name, pos = _string(raw, pos, e)
         names.append(name)
+    if len(_NAMES_SEEN) >= _NAMES_SEEN_MAX:
+        _NAMES_SEEN.clear()
+    _NAMES_SEEN[(e, raw[start:pos])] = (tuple(names), pos - start)
+    return names, pos
+
+
+def decode_joint_state(raw) -> JointState:
+    if not isinstance(raw, bytes):
+        raw = bytes(raw)
+    e = _endian(raw)
+    header, pos = _header(raw, e)
+    u32 = _U32[e]
+    names, pos = _names(raw, _align(pos, 4), e)
     arrays = []
     for _ in range(3):                      # position, velocity, effort
         pos = _align(pos, 4)

@@ -413,7 +413,9 @@ def run_jobs(jobs: Sequence[BagJob], workers: int = 1, scheduler: Optional[str] 
     else:
         from concurrent.futures import ProcessPoolExecutor, as_completed
         import multiprocessing
-        ctx = multiprocessing.get_context('spawn' if sys.platform == 'darwin' else 'forkserver')
+        # fork on Linux: a worker starts with the imports done (spawn costs ~1 s
+        # of imports per worker on this machine); no thread runs yet here
+        ctx = multiprocessing.get_context('fork' if sys.platform.startswith('linux') else 'spawn')
         with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
             futures = {pool.submit(estimate_bag, job): i for i, job in enumerate(jobs)}
             for fut in as_completed(futures):
