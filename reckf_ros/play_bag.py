@@ -1,6 +1,6 @@
 """``play_bag BAG [--rate R] [--loop] [--clock]``: replay a rosbag2 directory without rosbag2.
 
-Extra options: ``--wait S`` (bound of the wait for subscribers, default 2),
+Extra options: ``--wait S`` (bound of the wait for subscribers, default 10),
 ``--expect TOPIC=N`` (wait until TOPIC has N matched subscriptions),
 ``--delay S`` (sleep before playing, as ``ros2 bag play --delay``).
 
@@ -11,14 +11,30 @@ with the recorded timing: message k goes out at wall time
 they are (``Publisher.publish(bytes)``), so nothing is re-encoded. With
 ``--clock``, ``/clock`` (rosgraph_msgs/Clock) carries the bag time, before
 each message and at least every 20 ms in between, for nodes run with
-``use_sim_time:=true``. ``--loop`` starts again at the end. Ctrl-C (SIGINT)
-stops cleanly, exit code 0.
+``use_sim_time:=true``. ``--loop`` starts again at the end.
 
-Publishers are RELIABLE, depth 100 (a reliable publisher serves reliable and
-best-effort subscribers alike). Before the first message the player waits,
-at most ``--wait`` seconds (default 2), until every topic that has
-subscribers in the graph is matched and the matches have settled (0.3 s), so
-the first messages are not lost to discovery.
+**Nothing lost at the start.** Before the first message the player waits,
+at most ``--wait`` seconds, until every subscription to the bag's topics
+that the graph shows has matched one of its publishers, and the graph has
+stopped changing (:data:`SETTLE` s without a new node, subscription or
+match, and at least :data:`MIN_DISCOVERY` s after start, the time discovery
+needs to find the participants already running). It logs the topics it
+waits for, and on timeout the ones still unmatched. With ``--expect`` it
+waits for those counts instead.
+
+**Nothing dropped by the publisher.** Publishers are RELIABLE (a reliable
+publisher serves reliable and best-effort subscribers alike), KEEP_LAST with
+a depth of :data:`HISTORY_S` s of that topic's recorded rate at the playback
+rate (at least 100): a reliable subscriber that lags for less than that
+loses nothing.
+
+**Ctrl-C** (SIGINT, or SIGTERM) stops it with exit code 0 every time. rclpy's
+own signal handler is not installed: it shuts the context down from another
+thread, so a ``publish`` already under way could fail with ``RCLError:
+publisher's context is invalid`` (the traceback and exit code 1 of a race
+with the signal). Here the signal only raises ``KeyboardInterrupt`` in the
+main thread between two Python instructions, never inside ``publish``; a
+context shut down by anything else ends the playback as a shutdown, too.
 
 Bags are read with the pure-Python ``rosbags`` library
 (:func:`reckf_ros.bag_io.read_raw` when present).
@@ -27,11 +43,16 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
 import time
 from pathlib import Path
 
 CLOCK_PERIOD = 0.02          # s of wall time between two /clock messages while waiting
+SETTLE = 0.5                 # s the graph must stay unchanged before playing
+MIN_DISCOVERY = 1.0          # s after start before an unchanged graph counts as complete
+HISTORY_S = 5.0              # s of a topic's traffic the publisher's history holds
+MIN_DEPTH = 100
 
 
 def read_raw(bag_dir):
@@ -66,8 +87,9 @@ def parse_args(argv=None):
     p.add_argument('--rate', type=float, default=1.0, help='playback speed factor (default 1)')
     p.add_argument('--loop', action='store_true', help='start again at the end')
     p.add_argument('--clock', action='store_true', help='publish /clock with the bag time')
-    p.add_argument('--wait', type=float, default=2.0,
-                   help='seconds to wait at most for subscribers to match (default 2)')
+    p.add_argument('--wait', type=float, default=10.0,
+                   help='seconds to wait at most for the graph\'s subscribers to match '
+                        '(default 10)')
     p.add_argument('--expect', action='append', default=[], metavar='TOPIC=N',
                    help='before playing, wait (at most --wait s) until TOPIC has N matched '
                         'subscriptions (repeatable); for scripts that know their graph')
@@ -94,13 +116,18 @@ class Player:
     """Publishers for a bag's topics, and the timed loop that feeds them."""
 
     def __init__(self, node, bag_dir, rate=1.0, clock=False):
-        from rclpy.qos import QoSProfile
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         self.node, self.bag_dir, self.rate = node, bag_dir, rate
         self.publishers = {}
-        qos = QoSProfile(depth=100)
+        self.depths = {}
+        rates = self.topic_rates()
         for topic, msgtype in self.topic_types().items():
+            depth = max(MIN_DEPTH, math.ceil(rates.get(topic, 0.0) * rate * HISTORY_S))
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                             reliability=ReliabilityPolicy.RELIABLE)
             try:
                 self.publishers[topic] = node.create_publisher(message_class(msgtype), topic, qos)
+                self.depths[topic] = depth
             except (ImportError, AttributeError, ValueError) as err:
                 node.get_logger().warning(
                     f'{topic}: type {msgtype} not available, skipped ({err})')
@@ -119,31 +146,78 @@ class Player:
             with Reader(Path(self.bag_dir)) as reader:
                 return {c.topic: c.msgtype for c in reader.connections}
 
-    def wait_for_subscribers(self, timeout: float, expect=None, settle: float = 0.3) -> bool:
+    def topic_rates(self) -> dict:
+        """Recorded messages per second of bag time, per topic."""
+        from rosbags.rosbag2 import Reader
+        with Reader(Path(self.bag_dir)) as reader:
+            seconds = max(reader.duration * 1e-9, 1e-3)
+            out: dict = {}
+            for c in reader.connections:
+                out[c.topic] = out.get(c.topic, 0.0) + c.msgcount / seconds
+        return out
+
+    def graph(self) -> tuple[dict, dict, frozenset]:
+        """({topic: subscriptions in the graph}, {topic: matched}, the graph's other nodes).
+
+        A node counts once its endpoints are known too (it has a publisher in
+        the graph: every node publishes ``/rosout``), so a node found without
+        its subscriptions yet keeps the graph 'changing'.
+        """
+        wanted = {t: self.node.count_subscribers(t) for t in self.publishers}
+        matched = {t: p.get_subscription_count() for t, p in self.publishers.items()}
+        me = (self.node.get_name(), self.node.get_namespace())
+        nodes = set()
+        for name, ns in self.node.get_node_names_and_namespaces():
+            if (name, ns) == me:
+                continue
+            try:
+                known = bool(self.node.get_publisher_names_and_types_by_node(name, ns))
+            except Exception:   # noqa: BLE001 - the node left the graph meanwhile
+                known = False
+            nodes.add((ns, name, known))
+        return wanted, matched, frozenset(nodes)
+
+    def wait_for_subscribers(self, timeout: float, expect=None, settle: float = SETTLE,
+                             min_discovery: float = MIN_DISCOVERY, log=None) -> bool:
         """Bounded wait before playing; True when the condition was met.
 
         With ``expect`` ({topic: n}): until each of those topics has n matched
-        subscriptions. Without: until every topic that has subscribers in the
-        graph is matched, and has stayed so (same counts) for ``settle`` s.
-        (The graph only shows the participants discovered so far; a script
-        that knows who listens should say so with ``expect``.)
+        subscriptions. Without: until every subscription the graph shows on
+        the bag's topics has matched, and the graph (nodes, their endpoints,
+        subscriptions, matches) has not changed for ``settle`` s, and
+        ``min_discovery`` s have passed since the start.
         """
-        deadline = time.monotonic() + timeout
-        stable_since, last = None, None
+        start = time.monotonic()
+        deadline = start + timeout
+        last, changed = None, start
+        announced = set()
         while True:
-            matched = {t: p.get_subscription_count() for t, p in self.publishers.items()}
+            now = time.monotonic()
             if expect:
-                if all(matched.get(t, 0) >= n for t, n in expect.items()):
+                matched = {t: p.get_subscription_count() for t, p in self.publishers.items()}
+                pending = {t: (matched.get(t, 0), n) for t, n in expect.items()
+                           if matched.get(t, 0) < n}
+                if not pending:
                     return True
             else:
-                wanted = {t: self.node.count_subscribers(t) for t in self.publishers}
-                ready = any(wanted.values()) and all(matched[t] >= n for t, n in wanted.items())
-                if not ready or matched != last:
-                    stable_since, last = (time.monotonic() if ready else None), matched
-                elif time.monotonic() - stable_since >= settle:
+                state = self.graph()
+                wanted, matched, nodes = state
+                if state != last:
+                    last, changed = state, now
+                pending = {t: (matched[t], n) for t, n in wanted.items() if matched[t] < n}
+                unknown = [n for n in nodes if not n[2]]
+                if (not pending and not unknown and now - changed >= settle
+                        and now - start >= min_discovery):
                     return True
-            if time.monotonic() >= deadline:
-                return False
+            if log and pending and set(pending) - announced:
+                announced |= set(pending)
+                log(f'waiting (at most {timeout:g} s) for the subscribers of '
+                    f'{", ".join(sorted(pending))} to match')
+            if now >= deadline:
+                if log and pending:
+                    log('not matched within {:g} s: {}; playing anyway'.format(timeout, ', '.join(
+                        f'{t} ({m} of {n})' for t, (m, n) in sorted(pending.items()))))
+                return not pending
             time.sleep(0.02)
 
     def publish_clock(self, t_ns: int) -> None:
@@ -178,36 +252,74 @@ class Player:
             self.published += 1
 
 
-def main(args=None):
+def _context_gone(node) -> bool:
+    try:
+        return not node.context.ok()
+    except Exception:   # noqa: BLE001 - an invalid context is gone
+        return True
+
+
+def play(node, player, opts) -> None:
+    """Wait for the graph, then play (and loop); returns at the end or on shutdown."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
-
-    from rclpy.utilities import remove_ros_args
-
-    argv = sys.argv if args is None else ['play_bag', *args]
-    opts = parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    node = rclpy.create_node('play_bag')
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    log = node.get_logger()
     try:
-        player = Player(node, opts.bag, rate=opts.rate, clock=opts.clock)
-        node.get_logger().info(f'playing {opts.bag} ({len(player.publishers)} topics) '
-                               f'at rate {opts.rate}{", looping" if opts.loop else ""}')
         unknown = sorted(set(opts.expect) - set(player.publishers))
         if unknown:
-            node.get_logger().warning(f'--expect: the bag has no topic {unknown}')
-        if not player.wait_for_subscribers(opts.wait, opts.expect) and opts.expect:
-            node.get_logger().warning(f'--expect not met within {opts.wait} s; playing anyway')
+            log.warning(f'--expect: the bag has no topic {unknown}')
+        if player.wait_for_subscribers(opts.wait, opts.expect, log=log.info):
+            log.info('subscribers matched: ' + (', '.join(
+                f'{t} ({p.get_subscription_count()})' for t, p in sorted(player.publishers.items())
+                if p.get_subscription_count()) or 'none in the graph'))
+        elif opts.expect:
+            log.warning(f'--expect not met within {opts.wait} s; playing anyway')
         while True:
             if opts.delay:
                 time.sleep(opts.delay)
             player.play_once()
-            if not opts.loop or not rclpy.ok():
+            if not opts.loop or not rclpy.ok(context=node.context):
                 break
-        node.get_logger().info(f'done: {player.published} messages')
-    except (KeyboardInterrupt, ExternalShutdownException):
+        log.info(f'done: {player.published} messages')
+    except _rclpy.RCLError:
+        # the context was shut down under us (e.g. by another handler): a shutdown
+        if not _context_gone(node):
+            raise
+    except ExternalShutdownException:
+        pass
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def main(args=None):
+    import signal
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.utilities import remove_ros_args
+
+    argv = sys.argv if args is None else ['play_bag', *args]
+    opts = parse_args(remove_ros_args(argv)[1:])
+    # Python's KeyboardInterrupt only (see the module docstring): no rclpy handler
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = None
+    try:
+        node = rclpy.create_node('play_bag')
+        player = Player(node, opts.bag, rate=opts.rate, clock=opts.clock)
+        node.get_logger().info(f'playing {opts.bag} ({len(player.publishers)} topics) '
+                               f'at rate {opts.rate}{", looping" if opts.loop else ""}')
+        play(node, player, opts)
+    except KeyboardInterrupt:
         pass
     finally:
-        node.destroy_node()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)     # a second Ctrl-C: no traceback
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
     return 0
 

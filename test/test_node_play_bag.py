@@ -73,16 +73,116 @@ def test_play_bag_feeds_mass_node_with_clock(ros, bag):
     assert clock == sorted(clock)
 
 
-def test_play_bag_loop_stops_cleanly_on_sigint(ros, bag):
+def test_play_bag_loses_nothing_at_the_start(ros, bag):
+    """Nodes first, then play_bag with no --expect (as a new user does): both nodes
+    get every IMU message from the first on, a reliable listener every message."""
+    from sensor_msgs.msg import Imu
+
+    from reckf_ros.cg_node import CGNode
+    from reckf_ros.mass_node import MassNode
+    path, messages = bag('deceleration')
+    mass = ros.node(MassNode, parameter_overrides=overrides(protocol_params(path, 'mass_node')))
+    cg = ros.node(CGNode, parameter_overrides=overrides(protocol_params(path, 'cg_node')))
+    _listener, got = listen(ros, {'imu': Imu})
+    imu = [m for m in messages if m.topic == 'imu']
+    proc = start_play_bag(path)                       # the default wait, nothing told
+    try:
+        finished = ros.spin_until(lambda: proc.poll() is not None, timeout=90.0)
+        ros.spin_until(lambda: len(got['imu']) >= len(imu), timeout=2.0)
+    finally:
+        rc, out = stop(proc)
+    assert finished and rc == 0, out
+    assert 'subscribers matched' in out and '/imu' in out, out
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in got['imu']]
+    assert stamps == [m.t_ns for m in imu], out                 # every one, the first included
+    assert mass.received['imu'] == len(imu), out
+    assert cg.received['imu'] == len(imu), out
+
+
+def test_play_bag_names_the_topics_whose_subscribers_never_match(ros, bag):
+    """A subscriber in the graph that cannot match (it wants TRANSIENT_LOCAL): the
+    wait ends at its bound and says which topic it waited for."""
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from sensor_msgs.msg import Imu
+
+    from reckf_ros.play_bag import Player
+    path, _messages = bag('deceleration')
+    other = ros.node(Node, 'latched_listener')
+    other.create_subscription(Imu, '/imu', lambda m: None,
+                              QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    player = Player(ros.node(Node, 'player'), path)
+    said = []
+    assert not player.wait_for_subscribers(1.5, log=said.append)
+    assert any('waiting' in s and '/imu' in s for s in said), said
+    assert any('not matched within 1.5 s: /imu (0 of 1)' in s for s in said), said
+
+
+def test_play_bag_publishers_are_reliable_with_seconds_of_history(ros, bag):
+    from rclpy.node import Node
+    from rclpy.qos import HistoryPolicy, ReliabilityPolicy
+
+    from reckf_ros import play_bag
+    path, _messages = bag('deceleration')
+    player = play_bag.Player(ros.node(Node, 'player'), path, rate=4.0)
+    for topic, pub in player.publishers.items():
+        assert pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE, topic
+        assert pub.qos_profile.history == HistoryPolicy.KEEP_LAST, topic
+    # the IMU at 100 Hz, played 4x: 5 s of it
+    assert player.publishers['/imu'].qos_profile.depth >= 100 * 4 * play_bag.HISTORY_S
+
+
+def test_a_context_shut_down_under_play_is_a_shutdown_not_a_crash(bag):
+    """What rclpy's own SIGINT handler does from its thread: the context goes invalid
+    while the player publishes. play() returns quietly instead of raising RCLError."""
+    import argparse
+
+    import rclpy
+    from rclpy.context import Context
+
+    from reckf_ros import play_bag
+    path, _messages = bag('deceleration')
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('player', context=ctx)
+    try:
+        player = play_bag.Player(node, path, rate=1000.0)
+        rclpy.shutdown(context=ctx)
+        opts = argparse.Namespace(expect={'/imu': 0}, wait=0.0, delay=0.0, loop=True)
+        play_bag.play(node, player, opts)
+        assert player.published == 0
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('rate', [2.0, 50.0], ids=['timed', 'flat_out'])
+def test_play_bag_loop_stops_cleanly_on_sigint(ros, bag, rate):
+    """Ctrl-C while looping exits 0 with no traceback, whether the player mostly
+    sleeps (rate 2) or mostly publishes (rate 50: the SIGINT lands in publish)."""
     from sensor_msgs.msg import Imu
     path, _messages = bag('deceleration')
     _listener, got = listen(ros, {'imu': Imu})
-    proc = start_play_bag(path, '--loop', '--rate', 2.0, '--wait', 0.5)   # plain wait
+    proc = start_play_bag(path, '--loop', '--rate', rate)
     try:
-        assert ros.spin_until(lambda: len(got['imu']) >= 20, timeout=30.0), 'no imu played'
+        assert ros.spin_until(lambda: len(got['imu']) >= 20, timeout=60.0), 'no imu played'
     finally:
         rc, out = stop(proc)
     assert rc == 0, out
+    assert 'Traceback' not in out and 'RCLError' not in out, out
+
+
+def test_play_bag_stops_cleanly_on_sigint_while_waiting(bag):
+    path, _messages = bag('deceleration')
+    proc = start_play_bag(path, '--expect', '/imu=3', '--wait', '60')
+    try:
+        for line in proc.stdout:                   # bounded: the process logs at start
+            if 'playing' in line:
+                break
+    finally:
+        rc, out = stop(proc)
+    assert rc == 0, out
+    assert 'Traceback' not in out, out
 
 
 def test_play_bag_options_checked(tmp_path, bag):
