@@ -167,6 +167,9 @@ def _estimate_figure(results: Mapping, which: str, t0: float, title: str, unit: 
     return fig
 
 
+FIGURES = ('speed', 'acceleration', 'tyre_forces', 'mass', 'front_axle_distance')
+
+
 def write_figures(results: Mapping, out_dir, name: str = 'bag',
                   test_label: Optional[str] = None) -> list[Path]:
     """Write the five PNGs for ``results`` (``{algorithm: ReplayResult}``); their paths.
@@ -175,9 +178,17 @@ def write_figures(results: Mapping, out_dir, name: str = 'bag',
     input figures (speed, acceleration, tyre forces); without inputs those
     figures show what the traces carry.
     """
-    from .replay import TRUTH_A, TRUTH_MASS
+    if not results:
+        raise ValueError('no results to plot')
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    figs = make_figures(results, name, test_label)
+    return [_save(figs[key], out / f'{name}_{key}.png') for key in FIGURES]
+
+
+def make_figures(results: Mapping, name: str = 'bag', test_label: Optional[str] = None) -> dict:
+    """The five figures (matplotlib ``Figure``, keys :data:`FIGURES`), not yet saved."""
+    from .replay import TRUTH_A, TRUTH_MASS
     if not results:
         raise ValueError('no results to plot')
     first = results['reckf'] if 'reckf' in results else next(iter(results.values()))
@@ -189,7 +200,7 @@ def write_figures(results: Mapping, out_dir, name: str = 'bag',
     figs = {
         'speed': 'Fig. 4 / 9', 'acceleration': 'Fig. 5 / 10', 'tyre_forces': 'Fig. 6 / 11',
         'mass': 'Fig. 7 / 12', 'front_axle_distance': 'Fig. 8 / 13'}
-    paths = []
+    made = {}
     inputs = first.inputs or {}
 
     # speed
@@ -214,7 +225,7 @@ def write_figures(results: Mapping, out_dir, name: str = 'bag',
                  f'(velocity topic); dashed: mean wheel speed × R per axle',
                  fontsize=10, loc='left')
     _label_ends(ax, items, min_gap=0.07)
-    paths.append(_save(fig, out / f'{name}_speed.png'))
+    made['speed'] = fig
 
     # acceleration
     fig, (ax,) = _figure()
@@ -233,7 +244,7 @@ def write_figures(results: Mapping, out_dir, name: str = 'bag',
     ax.set_xlim(0.0, max(t_end - t0, 1e-3))
     ax.set_title(f'{label}: longitudinal acceleration, accelerometer (cf. paper '
                  f'{figs["acceleration"]})', fontsize=10, loc='left')
-    paths.append(_save(fig, out / f'{name}_acceleration.png'))
+    made['acceleration'] = fig
 
     # tyre forces per axle
     fig, (ax,) = _figure()
@@ -263,14 +274,14 @@ def write_figures(results: Mapping, out_dir, name: str = 'bag',
     ax.set_title(f'{label}: tyre forces per axle, (T − J·dω/dt)/R from the wheel topics '
                  f'(cf. paper {figs["tyre_forces"]})', fontsize=10, loc='left')
     _label_ends(ax, items, min_gap=0.07)
-    paths.append(_save(fig, out / f'{name}_tyre_forces.png'))
+    made['tyre_forces'] = fig
 
     # mass
     fig = _estimate_figure(
         results, 'mass', t0,
         f'{label}: estimated mass, both filters vs truth (cf. paper {figs["mass"]})',
         'mass [kg]', TRUTH_MASS, 1.0, ['innovation a_x − ẑ'], '[m/s²]', 1.0, 20.0)
-    paths.append(_save(fig, out / f'{name}_mass.png'))
+    made['mass'] = fig
 
     # a
     fig = _estimate_figure(
@@ -278,5 +289,5 @@ def write_figures(results: Mapping, out_dir, name: str = 'bag',
         f'{label}: CG to front axle a, both filters vs truth (cf. paper '
         f'{figs["front_axle_distance"]})',
         'a [m]', TRUTH_A, 1.0, ['front load innov.', 'rear load innov.'], '[kN]', 1e-3, 0.05)
-    paths.append(_save(fig, out / f'{name}_front_axle_distance.png'))
-    return paths
+    made['front_axle_distance'] = fig
+    return made
