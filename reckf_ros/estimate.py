@@ -51,6 +51,7 @@ import os
 import shutil
 import sys
 import time
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Optional, Sequence
@@ -179,16 +180,38 @@ class OutputBag:
 
     def write_rows(self, rows) -> None:
         """Rows of (t_ns, mass or None, a or None, b, h): one message per value, in time order."""
-        write = self.writer.write
         conns = self._float_conns
         enc = cdr.encode_float64
+        out = []
         for t_ns, mass, a, b, h in rows:
             if mass is not None:
-                write(conns[0], t_ns, enc(mass))
+                out.append((conns[0], t_ns, enc(mass)))
             if a is not None:
-                write(conns[1], t_ns, enc(a))
-                write(conns[2], t_ns, enc(b))
-                write(conns[3], t_ns, enc(h))
+                out += ((conns[1], t_ns, enc(a)), (conns[2], t_ns, enc(b)),
+                        (conns[3], t_ns, enc(h)))
+        if not self._write_many_sqlite(out):
+            write = self.writer.write
+            for conn, t_ns, data in out:
+                write(conn, t_ns, data)
+
+    _SQL = 'INSERT INTO messages (topic_id, timestamp, data) VALUES(?, ?, ?)'
+
+    def _write_many_sqlite(self, out) -> bool:
+        """One ``executemany`` for a chunk (sqlite3 storage), with the bookkeeping
+        ``Writer.write`` does per message (counts, first and last stamp); False
+        when the rosbags writer does not have the attributes this relies on."""
+        w = self.writer
+        cursor = getattr(w.storage, 'cursor', None)
+        if (not out or cursor is None or type(w.storage).__name__ != 'Sqlite3Writer'
+                or not hasattr(w, 'counts') or not hasattr(w, 'min_timestamp')
+                or getattr(w.compression_mode, 'name', 'NONE') == 'MESSAGE'):
+            return False
+        cursor.executemany(self._SQL, [(c.id, t, d) for c, t, d in out])
+        for conn_id, n in Counter(c.id for c, _t, _d in out).items():
+            w.counts[conn_id] += n
+        w.min_timestamp = min(w.min_timestamp, out[0][1])
+        w.max_timestamp = max(w.max_timestamp, out[-1][1])
+        return True
 
     def write_diagnostics(self, t_ns: int, statuses) -> None:
         t = self.ts.types

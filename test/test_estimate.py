@@ -86,6 +86,12 @@ def test_estimate_equals_evaluate_exactly(tmp_path, fixture, storage):
     result = out / fixture.name
     meta = yaml.safe_load((result / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['storage_identifier'] == storage
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in meta['topics_with_message_count']}
+    assert counts['/mass'] == counts['/cg/height'] == n
+    assert meta['message_count'] == sum(counts.values())
+    assert meta['starting_time']['nanoseconds_since_epoch'] == min(
+        t for _tp, _ty, t, _r in read_raw(fixture, ['/imu']))
     topics = output_topics(result)
     imu_ns = [t_ns for topic, _ty, t_ns, _m in read_raw(fixture, ['/imu'])]
     for topic, values in (('/mass', ref.mass.value), ('/cg/front_axle_distance', ref.cg.value),
