@@ -13,7 +13,8 @@ velocity 50 Hz, truth 10 Hz; written once, cached in ``--bag-dir``):
    --workers 1`` end to end in a fresh subprocess (interpreter start and
    imports included), wall time and peak RSS. Reported: the medians and the
    ratio of the medians, and the best of each.
-2. **where the time goes**, in this process, on the same bag: reading the
+2. **where the time goes**, in this process's CPU time (``process_time``:
+   less sensitive to other sessions' load than wall time), on the same bag: reading the
    raw bytes; reading + straight decoding (``bag_io.read_decoded``); the
    replay (feeders + both estimators) over the decoded messages in memory;
    the two estimators alone, fed plain floats (their own step); the rest of
@@ -58,7 +59,11 @@ from reckf_ros.estimate import main
 rc = main(sys.argv[1:])
 wall = time.perf_counter() - t0
 hwm = next(int(l.split()[1]) for l in open('/proc/self/status') if l.startswith('VmHWM:'))
-print(json.dumps({"rc": rc, "wall_s": wall, "max_rss_mb": hwm / 1024}))
+import resource
+own = resource.getrusage(resource.RUSAGE_SELF)
+kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+cpu = own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+print(json.dumps({"rc": rc, "wall_s": wall, "cpu_s": cpu, "max_rss_mb": hwm / 1024}))
 '''
 
 
@@ -75,18 +80,20 @@ def run_estimate(args) -> dict:
     return res
 
 
-def rosbags_deserialize(bag: Path) -> tuple[float, int]:
-    """Seconds to read and deserialize every message of ``bag`` with rosbags alone."""
+def rosbags_deserialize(bag: Path, cpu: bool = False):
+    """Seconds (wall; with ``cpu`` also CPU) to read and deserialize every message
+    of ``bag`` with rosbags alone, and the message count."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ts = get_typestore(Stores.ROS2_JAZZY)
     n = 0
     with Reader(bag) as reader:
         for conn, _t, raw in reader.messages():
             ts.deserialize_cdr(raw, conn.msgtype)
             n += 1
-    return time.perf_counter() - t0, n
+    wall, used = time.perf_counter() - t0, time.process_time() - c0
+    return (wall, used, n) if cpu else (wall, n)
 
 
 def breakdown(bag: Path) -> dict:
@@ -96,20 +103,20 @@ def breakdown(bag: Path) -> dict:
     from reckf_ros.evaluate import build_params
     from reckf_ros.replay import TOPICS, Replay
     out = {}
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     n = sum(1 for _ in read_raw(bag, list(TOPICS)))
-    out['read_raw_s'] = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    out['read_raw_s'] = time.process_time() - t0
+    t0 = time.process_time()
     msgs = [(topic, t_ns, m) for topic, _ty, t_ns, m in read_decoded(bag, list(TOPICS))]
-    out['read_decode_s'] = time.perf_counter() - t0
+    out['read_decode_s'] = time.process_time() - t0
     out['messages'] = n
     mp, cp = build_params(bag / 'params.yaml', protocol=False)
     r = Replay(mp, cp, keep_traces=False)
     feed = r.feed
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for item in msgs:
         feed(*item)
-    out['replay_s'] = time.perf_counter() - t0
+    out['replay_s'] = time.process_time() - t0
     joints = mp['wheel_joints']
     plain = []
     for topic, _t, m in msgs:
@@ -124,7 +131,7 @@ def breakdown(bag: Path) -> dict:
             plain.append((3, t, m.twist.linear.x))
     del msgs
     me, ce = MassEstimator(mp), CGEstimator(cp)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for k, t, v in plain:
         if k == 0:
             e = me.add_imu(t, v)
@@ -139,16 +146,16 @@ def breakdown(bag: Path) -> dict:
         else:
             me.add_velocity(t, v)
             ce.add_velocity(t, v)
-    out['estimators_alone_s'] = time.perf_counter() - t0
+    out['estimators_alone_s'] = time.process_time() - t0
     out['imu_samples'] = sum(1 for k, _t, _v in plain if k == 0)
     return out
 
 
 def estimate_in_process(bag: Path, out_dir: Path) -> float:
     from reckf_ros.estimate import main
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     main([str(bag), '--out', str(out_dir), '--workers', '1'])
-    return time.perf_counter() - t0
+    return time.process_time() - t0
 
 
 def copies(bag: Path, n: int, where: Path) -> list[Path]:
@@ -178,19 +185,23 @@ def main(argv=None) -> int:
     work = Path(tempfile.mkdtemp(prefix='bench_estimate_'))
     try:
         # 1. the ratio, alternating
-        des, est = [], []
+        des, des_cpu, est = [], [], []
         for _ in range(args.repeat):
-            s, n = rosbags_deserialize(bag)
+            s, c, n = rosbags_deserialize(bag, cpu=True)
             des.append(s)
+            des_cpu.append(c)
             r = run_estimate([bag, '--out', work / 'ratio', '--workers', '1'])
             est.append(r)
         d_med = statistics.median(des)
         e_med = statistics.median(r['process_wall_s'] for r in est)
+        cpu_ratio = statistics.median(r['cpu_s'] for r in est) / statistics.median(des_cpu)
         res['ratio'] = {
             'bag': str(bag), 'messages': n, 'rosbags_deserialize_s': des,
+            'rosbags_deserialize_cpu_s': des_cpu,
             'estimate_s': [r['process_wall_s'] for r in est],
+            'estimate_cpu_s': [r['cpu_s'] for r in est],
             'estimate_peak_rss_mb': [r['max_rss_mb'] for r in est],
-            'median_ratio': e_med / d_med,
+            'median_ratio': e_med / d_med, 'median_cpu_ratio': cpu_ratio,
             'best_ratio': min(r['process_wall_s'] for r in est) / min(des)}
         runs_d = ', '.join(f'{x:.2f}' for x in des)
         runs_e = ', '.join(f'{r["process_wall_s"]:.2f}' for r in est)
@@ -200,22 +211,27 @@ def main(argv=None) -> int:
         print(f'  estimate --workers 1:       median {e_med:.2f} s (runs {runs_e}), '
               f'peak RSS {rss:.0f} MB')
         print(f'  ratio: median {res["ratio"]["median_ratio"]:.2f} x, best '
-              f'{res["ratio"]["best_ratio"]:.2f} x')
+              f'{res["ratio"]["best_ratio"]:.2f} x; CPU time: median {cpu_ratio:.2f} x '
+              f'(estimate {statistics.median(r["cpu_s"] for r in est):.2f} s, rosbags '
+              f'{statistics.median(des_cpu):.2f} s)')
 
         # 2. where the time goes
         b = breakdown(bag)
         b['estimate_in_process_s'] = estimate_in_process(bag, work / 'inproc')
+        b['rosbags_deserialize_cpu_s'] = rosbags_deserialize(bag, cpu=True)[1]
         b['recording_s'] = b['estimate_in_process_s'] - b['read_decode_s'] - b['replay_s']
         b['feeding_s'] = b['replay_s'] - b['estimators_alone_s']
         res['breakdown'] = b
         per = 1e6 / b['imu_samples']
-        print(f'  where the time goes ({b["imu_samples"]} IMU samples; µs per IMU sample):')
+        print(f'  where the time goes (CPU time; {b["imu_samples"]} IMU samples; '
+              f'µs per IMU sample):')
         for key, label in (('read_raw_s', 'reading the raw bytes (rosbags Reader)'),
                            ('read_decode_s', 'reading + straight CDR decoding'),
                            ('estimators_alone_s', 'the two estimators alone (plain floats)'),
                            ('feeding_s', 'feeding (MessageFeeder, routing, guards)'),
                            ('recording_s', 'recording (CSV, output bag, diagnostics)'),
-                           ('estimate_in_process_s', 'estimate in process, total')):
+                           ('estimate_in_process_s', 'estimate in process, total'),
+                           ('rosbags_deserialize_cpu_s', 'rosbags read + deserialize, for scale')):
             print(f'    {label:45s} {b[key]:6.2f} s  {b[key] * per:7.1f}')
 
         # 3. memory, flat in the bag's length?
@@ -241,13 +257,15 @@ def main(argv=None) -> int:
         same = ((work / 'w1' / 'summary.json').read_bytes()
                 == (work / 'w2' / 'summary.json').read_bytes())
         res['scaling'] = {'bags': len(bags), 'bag_s': args.scaling_duration,
+                          'load_during': os.getloadavg(),
                           'workers_1_s': scale[1]['process_wall_s'],
                           'workers_2_s': scale[2]['process_wall_s'],
                           'speedup': scale[1]['process_wall_s'] / scale[2]['process_wall_s'],
                           'summary_identical': same}
         print(f'{len(bags)} bags of {args.scaling_duration:.0f} s: --workers 1 '
               f'{scale[1]["process_wall_s"]:.1f} s, --workers 2 {scale[2]["process_wall_s"]:.1f} s:'
-              f' {res["scaling"]["speedup"]:.2f} x the throughput; summary.json identical: {same}')
+              f' {res["scaling"]["speedup"]:.2f} x the throughput; summary.json identical: {same}'
+              f' (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)')
 
         # 5. profile
         from reckf_ros.estimate import main as est_main

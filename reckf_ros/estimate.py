@@ -395,8 +395,8 @@ def _run(bag: Path, out: Path, mass_p, cg_p, counts, job: BagJob):
         total = sum(n for t, n in counts.items() if t in set(TOPICS))
         bar = tqdm(total=total, desc=bag.name, unit='msg', file=sys.stderr, leave=False,
                    mininterval=0.5)
+    n = 0
     try:
-        n = 0
         for topic, _msgtype, t_ns, msg in messages:
             feed(topic, t_ns, msg)
             n += 1
@@ -406,6 +406,7 @@ def _run(bag: Path, out: Path, mass_p, cg_p, counts, job: BagJob):
         raise BagError(f'{bag}: a message cannot be decoded ({err})') from None
     finally:
         if bar is not None:
+            bar.update(n % 4096)
             bar.close()
         rec.close(final_diagnostics=True)
         out_bag.close()

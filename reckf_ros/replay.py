@@ -216,6 +216,7 @@ class Replay:
         self.first_ns = self.last_ns = None
         self.count = self.imu_count = self.errors = 0
         self.failures: list = []
+        self._steps: dict = {}           # topic as logged -> its plan (see _plan)
 
     def feed(self, topic: str, t_ns: int, msg) -> None:
         """One logged message: to the feeders (inputs) or the truth record."""
@@ -223,25 +224,39 @@ class Replay:
         if self.first_ns is None:
             self.first_ns = t_ns
         self.last_ns = t_ns
-        topic = _normalise(topic)
-        kinds = self.routes.get(topic)
+        steps = self._steps.get(topic)
+        if steps is None:
+            steps = self._steps[topic] = self._plan(topic)
+        if steps.__class__ is tuple:
+            for kind, methods in steps:
+                if methods is None:
+                    self._imu(msg)
+                    continue
+                for feeder, method in methods:      # _guarded, inlined (hot path)
+                    try:
+                        method(msg)
+                    except InputError:
+                        self.errors += 1            # counted by the estimator already
+                    except Exception as err:   # noqa: BLE001 - mirrors node_common's guard
+                        feeder.estimator.reject(f'{kind}_exception')
+                        self.failures.append((feeder.estimator.node, kind, repr(err)))
+                if self.record_inputs:
+                    _record(self.inputs, kind, msg, self.joints)
+        elif steps:                                 # [a truth series]
+            times, values = steps[0]
+            times.append(_seconds(t_ns))
+            values.append(float(msg.data))
+
+    def _plan(self, topic: str):
+        """What a topic's messages go to: a tuple ((kind, [(feeder, bound method)],
+        or None for the IMU), ...), a list [its truth series], or [] (ignored)."""
+        name = _normalise(topic)
+        kinds = self.routes.get(name)
         if kinds is None:
-            series = self.truth.get(topic)
-            if series is not None:
-                series[0].append(_seconds(t_ns))
-                series[1].append(float(msg.data))
-            return
-        for kind in kinds:
-            if kind == 'imu':
-                self._imu(msg)
-                continue
-            for feeder in self.feeders:
-                try:
-                    _guarded(feeder, kind, msg, self.failures)
-                except InputError:
-                    self.errors += 1        # counted by the estimator already
-            if self.record_inputs:
-                _record(self.inputs, kind, msg, self.joints)
+            series = self.truth.get(name)
+            return [series] if series is not None else []
+        return tuple((kind, None if kind == 'imu' else
+                      [(f, getattr(f, kind)) for f in self.feeders]) for kind in kinds)
 
     def _imu(self, msg) -> None:
         # mass_node first; its estimate is what cg_node receives on 'mass'
