@@ -65,8 +65,8 @@ cg_node:
     speed_observer_accel_noise: 0.1
     # speed observer: initial stddev of the accelerometer offset (bias + g sin grade) [m/s^2]; default 0.05
     speed_observer_bias_stddev: 0.05
-    # speed observer: random-walk intensity of that offset [m/s^2/sqrt(s)]; default 0.01
-    speed_observer_bias_drift: 0.01
+    # speed observer: random-walk intensity of that offset [m/s^2/sqrt(s)]; default 0.03
+    speed_observer_bias_drift: 0.03
     # an input older than this (against the IMU stamp) is stale: no update [s]; default 0.1
     max_input_age: 0.1
     # a stamp gap larger than this (or any backwards step) restarts the time handling [s]; default 1.0
@@ -91,3 +91,35 @@ cg_node:
     wheel_speed_spike_floor: 0.02
     # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
     imu_spike_floor: 0.3
+    # sqrt(P0) of the CG height state (cg_height is its prior); 0 keeps h fixed [m]; default 0.1
+    cg_height_stddev: 0.1
+    # CG height estimated once the accepted CG updates include height_min_updates with a_x above this and as many below minus this (load transfer both ways) [m/s^2]; default 0.5
+    height_min_accel: 0.5
+    # see height_min_accel [samples]; default 100
+    height_min_updates: 100
+    # random-walk intensity of the CG height h [m/sqrt(s)]; default 0.0005
+    cg_height_process_noise: 0.0005
+    # relative sqrt(P0) of the effective rolling radius learned per axle (wheel_radius is its start value); 0 disables the learning; default 0.02
+    radius_prior_stddev: 0.02
+    # relative random-walk intensity of the learned rolling radius [1/sqrt(s)]; default 1e-05
+    radius_process_noise: 1e-05
+    # rolling radius learned only above this ground speed [m/s]; default 3.0
+    radius_min_speed: 3.0
+    # rolling radius learned only while |slip force / axle load| of the axle is below this (free rolling: coasting, cruising); default 0.03
+    radius_max_force_ratio: 0.03
+    # plausible band of the learned radius, relative to wheel_radius; outside: WARN and wheel_radius is used; default 0.05
+    radius_band: 0.05
+    # sqrt(P0) of the common slip-stiffness scale (slip_stiffness_front/rear are its prior); 0 disables the learning; default 0.3
+    stiffness_scale_stddev: 0.3
+    # random-walk intensity of the slip-stiffness scale [1/sqrt(s)]; default 0.002
+    stiffness_scale_process_noise: 0.002
+    # slip-stiffness scale learned only where the ground-speed error is at most this fraction of each axle slip (sigma_v / (v |s|)): the inversion 1/s is convex, so noisy slips bias the loads high; default 0.1
+    stiffness_max_slip_error: 0.1
+    # slip-stiffness scale learned only where both axle slips are at most this (the linear range, where a tyre curve's secant is its slope); default 0.015
+    stiffness_max_slip: 0.015
+    # slip-stiffness scale learned only after the slips have stayed in its window this long (not in the transient of a pedal ramp) [s]; default 0.5
+    stiffness_min_steady: 0.5
+    # plausible band of the slip-stiffness scale: [1/x, x]; outside: WARN and 1 is used; default 2.0
+    stiffness_scale_band: 2.0
+    # tyre calibrators refuse a sample whose normalised innovation squared exceeds this (chi-square, 1 dof); default 16.0
+    calibration_gate: 16.0
