@@ -152,20 +152,25 @@ class CGEstimator(_Estimator):
         base = self.params['load_noise_stddev'] ** 2
         return np.diag([base + extra[0], base + extra[1]])
 
+    #: the filter gets all cubature points at once, as (k, n) arrays (the core's
+    #: vectorized models): one call of fx and hx per step instead of one a point
+    _vectorized = True
+
     def _models(self):
         p = self.params
         L, g = p['wheelbase'], p['gravity']
 
-        def fx(x, u):
-            return x
+        def fx(X, u):
+            return X
 
         if self._height_active:
-            def hx(x, u):
-                # u = [mass, a_x]
-                return np.array(models.axle_loads(u[0], x[0], u[1], L, x[1], g))
+            def hx(X, u):
+                # u = [mass, a_x]; X[:, 0] = a, X[:, 1] = h
+                return np.column_stack(models.axle_loads(u[0], X[:, 0], u[1], L, X[:, 1], g))
         else:
-            def hx(x, u):
-                return np.array(models.axle_loads(u[0], x[0], u[1], L, p['cg_height'], g))
+            def hx(X, u):
+                return np.column_stack(models.axle_loads(u[0], X[:, 0], u[1], L,
+                                                         p['cg_height'], g))
         return fx, hx
 
     def _set_process_noise(self, dt, q):
