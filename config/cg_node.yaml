@@ -65,8 +65,8 @@ cg_node:
     speed_observer_accel_noise: 0.1
     # speed observer: initial stddev of the accelerometer offset (bias + g sin grade) [m/s^2]; default 0.05
     speed_observer_bias_stddev: 0.05
-    # speed observer: random-walk intensity of that offset [m/s^2/sqrt(s)]; default 0.03
-    speed_observer_bias_drift: 0.03
+    # speed observer: random-walk intensity of that offset [m/s^2/sqrt(s)]; default 0.01
+    speed_observer_bias_drift: 0.01
     # an input older than this (against the IMU stamp) is stale: no update [s]; default 0.1
     max_input_age: 0.1
     # a stamp gap larger than this (or any backwards step) restarts the time handling [s]; default 1.0

@@ -126,7 +126,7 @@ _TABLE = [
     _p('speed_observer_bias_stddev', 0.05, 'm/s^2',
        'speed observer: initial stddev of the accelerometer offset (bias + g sin grade)',
        0.0, 100.0, nodes=(CG,), low_open=True),
-    _p('speed_observer_bias_drift', 0.03, 'm/s^2/sqrt(s)',
+    _p('speed_observer_bias_drift', 0.01, 'm/s^2/sqrt(s)',
        'speed observer: random-walk intensity of that offset', 0.0, 100.0, nodes=(CG,)),
     _p('max_input_age', 0.1, 's',
        'an input older than this (against the IMU stamp) is stale: no update',

@@ -18,9 +18,9 @@ MIS_SET = {
 }
 #: (bag, case) -> final error of a, m (README, 'CG with roughly known tyres')
 PINNED = {
-    ('acceleration', 'exact'): +0.0017, ('deceleration', 'exact'): -0.0116,
-    ('acceleration', 'radius+2%'): +0.3367, ('deceleration', 'radius+2%'): -0.0110,
-    ('acceleration', 'stiffness-20%'): +0.1382, ('deceleration', 'stiffness-20%'): -0.0124,
+    ('acceleration', 'exact'): +0.0034, ('deceleration', 'exact'): -0.0048,
+    ('acceleration', 'radius+2%'): +0.3377, ('deceleration', 'radius+2%'): -0.0043,
+    ('acceleration', 'stiffness-20%'): +0.1305, ('deceleration', 'stiffness-20%'): -0.0216,
 }
 
 

@@ -1,0 +1,54 @@
+"""The CG on the ``drive`` scenario, every real-sensor effect on (README table).
+
+Targets of issue 9 that hold are asserted as targets (final a within 2 cm,
+rolling radius within 0.3 %, stiffness scale within 10 % of the simulator's);
+the two that are missed on the full drive (max error of a after 30 s, final
+h) are pinned at today's figures plus a margin, so that a change that costs
+accuracy fails. The truth comes from the bag's ``truth.yaml`` (measurement
+only; the estimators never read it).
+"""
+import numpy as np
+import pytest
+import yaml
+
+from reckf_ros import evaluate
+from reckf_ros.replay import TRUTH_A
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope='module')
+def drive(drive_bag):
+    res = evaluate.evaluate_bag(drive_bag, algorithms=('reckf',))['reckf']
+    truth = yaml.safe_load((drive_bag / 'truth.yaml').read_text())
+    return res, truth
+
+
+def test_final_a_and_the_learned_tyre(drive):
+    res, truth = drive
+    cg = res.cg_estimator
+    after = truth['load_change']['after']
+    assert abs(cg.estimate - after['front_axle_distance']) < 0.02
+    R_true = truth['vehicle']['rolling_radius']
+    for r in cg.rolling_radius:
+        assert abs(r / R_true - 1.0) < 0.003
+    c_true = truth['vehicle']['slip_stiffness_front'] / cg.params['slip_stiffness_front']
+    assert abs(cg.stiffness_scale / c_true - 1.0) < 0.10
+    level, _msg, values = cg.diagnostics()
+    assert float(values['rolling_radius_front']) == pytest.approx(cg.rolling_radius[0], rel=1e-5)
+
+
+def test_missed_figures_pinned(drive):
+    """Max |a error| after 30 s outside the 15 s after the load change: 0.080 m
+    (target 0.03); final h: -0.145 m (target 0.05). Pinned, not targets."""
+    res, truth = drive
+    tr = res.cg
+    err = tr.value - res.truth_at(TRUTH_A, tr.t)
+    t = tr.t - res.t0
+    ta = res.truth[TRUTH_A]
+    t_change = ta[0][np.argmax(np.abs(ta[1] - ta[1][0]) > 1e-9)] - res.t0
+    t_on = t_change + truth['standstills_s'][0][1] - truth['load_change']['start_s']
+    mask = (t > 30.0) & ~((t >= t_change) & (t < t_on + 15.0))
+    assert np.max(np.abs(err[mask])) < 0.09
+    h_true = truth['load_change']['after']['cg_height']
+    assert abs(res.cg_estimator.height - h_true) < 0.16
