@@ -53,14 +53,54 @@ mass_node:
     accel_noise_stddev: 0.1
     # gating: no mass update while the sum of tyre forces is smaller in magnitude [N]; default 400.0
     min_tyre_force: 400.0
+    # ground-speed sensor noise assumed by the speed observers (CG slips; mass: pitch gain) [m/s]; default 0.03
+    speed_noise_stddev: 0.03
     # an input older than this (against the IMU stamp) is stale: no update [s]; default 0.1
     max_input_age: 0.1
     # a stamp gap larger than this (or any backwards step) restarts the time handling [s]; default 1.0
     max_time_jump: 1.0
     # causal least-squares slope window for dw/dt (>= 2) [samples]; default 5
     wheel_accel_window: 5
-    # diagnostics: converged once stddev is below this [kg]; default 15.0
-    converged_mass_stddev: 15.0
+    # diagnostics: converged once stddev is below this [kg]; default 25.0
+    converged_mass_stddev: 25.0
+    # diagnostics: converged only after at least this many accepted updates [updates]; default 20
+    converged_min_updates: 20
+    # standstill: speed (ground speed, else mean wheel speed x R) below this; no update while standing [m/s]; default 0.1
+    standstill_speed: 0.1
+    # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0
+    standstill_min_duration: 2.0
+    # mass filter: initial stddev of the accelerometer offset d (bias, f_roll and drag errors); 0 pins it [m/s^2]; default 0.02
+    offset_stddev: 0.02
+    # mass filter: below min_tyre_force, update (the offset d) only above this speed (coasting at speed); .inf: never [m/s]; default 5.0
+    coast_min_speed: 5.0
+    # random-walk intensity of d [m/s^2/sqrt(s)]; default 0.002
+    offset_process_noise: 0.002
+    # kinematic observer: initial stddev of the offset g sin(grade) + bias [m/s^2]; default 0.3
+    kinematic_offset_stddev: 0.3
+    # kinematic observer: random walk of that offset per metre driven (grade changes) [m/s^2/sqrt(m)]; default 0.001
+    grade_change: 0.001
+    # kinematic observer: initial stddev of the pitch gain kappa = g k (1.5 deg/g: 0.026); default 0.05
+    pitch_gain_stddev: 0.05
+    # random walk of the pitch gain [1/sqrt(s)]; default 0.0
+    pitch_gain_drift: 0.0
+    # time constant of the body pitch behind the tyre force (suspension) [s]; default 0.1
+    pitch_lag: 0.1
+    # chi-square threshold on the normalised innovation (times its running median scale); .inf disables; default 16.0
+    innovation_gate: 16.0
+    # after this many gate refusals in a row the next update is applied ungated [updates]; default 25
+    gate_max_refusals: 25
+    # step of the running NIS-median tracker of the gate; default 0.01
+    gate_scale_rate: 0.01
+    # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
+    spike_threshold: 8.0
+    # weight of the newest sample in the spike check's running slope and scale; default 0.2
+    spike_smoothing: 0.2
+    # spike check: never flag a torque step smaller than this [N m]; default 5.0
+    torque_spike_floor: 5.0
+    # spike check: never flag a wheel-speed step smaller than this [rad/s]; default 0.02
+    wheel_speed_spike_floor: 0.02
+    # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
+    imu_spike_floor: 0.3
 cg_node:
   ros__parameters:
     # joint names of the four wheels, order front-left, front-right, rear-left, rear-right; default ['front_left_wheel_joint', 'front_right_wheel_joint', 'rear_left_wheel_joint', 'rear_right_wheel_joint']
@@ -113,8 +153,14 @@ cg_node:
     min_speed: 0.5
     # gating: tyre force magnitude of both axles at least this [N]; default 300.0
     min_axle_force: 300.0
-    # ground-speed sensor noise assumed by the speed observer [m/s]; default 0.03
+    # ground-speed sensor noise assumed by the speed observers (CG slips; mass: pitch gain) [m/s]; default 0.03
     speed_noise_stddev: 0.03
+    # accelerometer noise the speed observer assumes (as accel_noise_stddev; the true level may differ) [m/s^2]; default 0.1
+    speed_observer_accel_noise: 0.1
+    # speed observer: initial stddev of the accelerometer offset (bias + g sin grade) [m/s^2]; default 0.05
+    speed_observer_bias_stddev: 0.05
+    # speed observer: random-walk intensity of that offset [m/s^2/sqrt(s)]; default 0.01
+    speed_observer_bias_drift: 0.01
     # an input older than this (against the IMU stamp) is stale: no update [s]; default 0.1
     max_input_age: 0.1
     # a stamp gap larger than this (or any backwards step) restarts the time handling [s]; default 1.0
@@ -123,3 +169,51 @@ cg_node:
     wheel_accel_window: 5
     # diagnostics: converged once stddev is below this [m]; default 0.03
     converged_cg_stddev: 0.03
+    # diagnostics: converged only after at least this many accepted updates [updates]; default 20
+    converged_min_updates: 20
+    # standstill: speed (ground speed, else mean wheel speed x R) below this; no update while standing [m/s]; default 0.1
+    standstill_speed: 0.1
+    # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0
+    standstill_min_duration: 2.0
+    # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
+    spike_threshold: 8.0
+    # weight of the newest sample in the spike check's running slope and scale; default 0.2
+    spike_smoothing: 0.2
+    # spike check: never flag a torque step smaller than this [N m]; default 5.0
+    torque_spike_floor: 5.0
+    # spike check: never flag a wheel-speed step smaller than this [rad/s]; default 0.02
+    wheel_speed_spike_floor: 0.02
+    # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
+    imu_spike_floor: 0.3
+    # sqrt(P0) of the CG height state (cg_height is its prior); 0 keeps h fixed [m]; default 0.1
+    cg_height_stddev: 0.1
+    # CG height estimated once the accepted CG updates include height_min_updates with a_x above this and as many below minus this (load transfer both ways) [m/s^2]; default 0.5
+    height_min_accel: 0.5
+    # see height_min_accel [samples]; default 100
+    height_min_updates: 100
+    # random-walk intensity of the CG height h [m/sqrt(s)]; default 0.0005
+    cg_height_process_noise: 0.0005
+    # relative sqrt(P0) of the effective rolling radius learned per axle (wheel_radius is its start value); 0 disables the learning; default 0.02
+    radius_prior_stddev: 0.02
+    # relative random-walk intensity of the learned rolling radius [1/sqrt(s)]; default 1e-05
+    radius_process_noise: 1e-05
+    # rolling radius learned only above this ground speed [m/s]; default 3.0
+    radius_min_speed: 3.0
+    # rolling radius learned only while |slip force / axle load| of the axle is below this (free rolling: coasting, cruising); default 0.03
+    radius_max_force_ratio: 0.03
+    # plausible band of the learned radius, relative to wheel_radius; outside: WARN and wheel_radius is used; default 0.05
+    radius_band: 0.05
+    # sqrt(P0) of the common slip-stiffness scale (slip_stiffness_front/rear are its prior); 0 disables the learning; default 0.3
+    stiffness_scale_stddev: 0.3
+    # random-walk intensity of the slip-stiffness scale [1/sqrt(s)]; default 0.002
+    stiffness_scale_process_noise: 0.002
+    # slip-stiffness scale learned only where the ground-speed error is at most this fraction of each axle slip (sigma_v / (v |s|)): the inversion 1/s is convex, so noisy slips bias the loads high; default 0.1
+    stiffness_max_slip_error: 0.1
+    # slip-stiffness scale learned only where both axle slips are at most this (the linear range, where a tyre curve's secant is its slope); default 0.015
+    stiffness_max_slip: 0.015
+    # slip-stiffness scale learned only after the slips have stayed in its window this long (not in the transient of a pedal ramp) [s]; default 0.5
+    stiffness_min_steady: 0.5
+    # plausible band of the slip-stiffness scale: [1/x, x]; outside: WARN and 1 is used; default 2.0
+    stiffness_scale_band: 2.0
+    # tyre calibrators refuse a sample whose normalised innovation squared exceeds this (chi-square, 1 dof); default 16.0
+    calibration_gate: 16.0
