@@ -10,7 +10,6 @@ wheel speeds follow Eq. (7) with the effective radius ``radius_scale`` x 0.31 m
 s before the IMU sample they precede. ``force(t)`` is the total ground force
 (N); ``front_share(t)`` its front share (default: by load, same mu both axles).
 """
-import math
 
 import numpy as np
 

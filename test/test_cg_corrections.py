@@ -3,11 +3,8 @@
 Every test here fails when its correction is deleted (checked by deleting it:
 README, 'The estimators').
 """
-import math
 
-import pytest
-
-from cg_drive import MIXED, PROTOCOL, V, drive, run, segments
+from cg_drive import MIXED, PROTOCOL, drive, run, segments
 from reckf_ros.estimators import CGEstimator
 from reckf_ros.estimators.cg import AxleSample
 

@@ -4,7 +4,6 @@ Synthetic drives with the estimators' physics (test/cg_drive.py): each learned
 value is checked against the truth, and each test fails when its learning is
 removed.
 """
-import math
 
 import pytest
 
