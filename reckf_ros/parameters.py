@@ -1,8 +1,10 @@
 """The one table of every parameter the estimators take (no ROS imports).
 
-Every vehicle value is strictly positive: a real car has a wheel inertia, a
-drag coefficient, air and rolling resistance, and a zero there is a typo
-more often than an idealisation; such a value is refused.
+Every vehicle value is strictly positive, except ``drag_coefficient``,
+``frontal_area`` and ``rolling_resistance``, which may be 0 (a model or a
+rig without them; the spec allows it): a zero radius, inertia, air density,
+wheelbase or CG height is a typo more often than an idealisation, and is
+refused.
 
 The nodes declare exactly these (with description and range), ``evaluate
 --set`` overrides exactly these, ``simulate`` writes exactly these into a
@@ -57,10 +59,10 @@ _TABLE = [
        'rear-left, rear-right'),
     _p('wheel_radius', 0.31, 'm', 'effective rolling radius R', 0.05, 3.0, low_open=True),
     _p('wheel_inertia', 1.2, 'kg m^2', 'J: one wheel with its motor', 0.0, 100.0, low_open=True),
-    _p('drag_coefficient', 0.30, '', 'C_D', 0.0, 3.0, low_open=True),
-    _p('frontal_area', 2.2, 'm^2', 'A (Table 3)', 0.0, 50.0, low_open=True),
+    _p('drag_coefficient', 0.30, '', 'C_D', 0.0, 3.0),
+    _p('frontal_area', 2.2, 'm^2', 'A (Table 3)', 0.0, 50.0),
     _p('air_density', 1.206, 'kg/m^3', 'rho_air', 0.0, 5.0, low_open=True),
-    _p('rolling_resistance', 0.012, '', 'f_roll', 0.0, 0.5, low_open=True),
+    _p('rolling_resistance', 0.012, '', 'f_roll', 0.0, 0.5),
     _p('gravity', 9.81, 'm/s^2', 'g', 1.0, 30.0, low_open=True),
     _p('wheelbase', 2.91, 'm', 'L = a + b (Table 3)', 0.0, 20.0, low_open=True),
     _p('cg_height', 0.55, 'm', 'h: CG height above ground', 0.0, 5.0, low_open=True),
@@ -116,8 +118,16 @@ _TABLE = [
     _p('min_axle_force', 300.0, 'N', 'gating: tyre force magnitude of both axles at least this',
        0.0, 1.0e6, nodes=(CG,)),
     _p('speed_noise_stddev', 0.03, 'm/s',
-       'ground-speed sensor noise assumed by the speed observer',
+       'ground-speed sensor noise assumed by the speed observers (CG slips; mass: pitch gain)',
+       0.0, 100.0, low_open=True),
+    _p('speed_observer_accel_noise', 0.10, 'm/s^2',
+       'accelerometer noise the speed observer assumes (as accel_noise_stddev; the '
+       'true level may differ)', 0.0, 100.0, nodes=(CG,), low_open=True),
+    _p('speed_observer_bias_stddev', 0.05, 'm/s^2',
+       'speed observer: initial stddev of the accelerometer offset (bias + g sin grade)',
        0.0, 100.0, nodes=(CG,), low_open=True),
+    _p('speed_observer_bias_drift', 0.01, 'm/s^2/sqrt(s)',
+       'speed observer: random-walk intensity of that offset', 0.0, 100.0, nodes=(CG,)),
     _p('max_input_age', 0.1, 's',
        'an input older than this (against the IMU stamp) is stale: no update',
        0.0, 60.0, low_open=True),
@@ -126,12 +136,110 @@ _TABLE = [
        'time handling', 0.0, 3600.0, low_open=True),
     _p('wheel_accel_window', 5, 'samples',
        'causal least-squares slope window for dw/dt (>= 2)', 2, 200),
-    _p('converged_mass_stddev', 15.0, 'kg',
+    _p('converged_mass_stddev', 25.0, 'kg',
        'diagnostics: converged once stddev is below this', 0.0, 1.0e5,
        nodes=(MASS,), low_open=True),
     _p('converged_cg_stddev', 0.03, 'm',
        'diagnostics: converged once stddev is below this', 0.0, 20.0,
        nodes=(CG,), low_open=True),
+    _p('converged_min_updates', 20, 'updates',
+       'diagnostics: converged only after at least this many accepted updates', 0, 1000000),
+    # --- mass engineer: standstill release, outliers, speed path --------
+    _p('standstill_speed', 0.1, 'm/s',
+       'standstill: speed (ground speed, else mean wheel speed x R) below this; '
+       'no update while standing', 0.0, 10.0),
+    _p('standstill_min_duration', 2.0, 's',
+       'a standstill at least this long raises the variance back to its initial '
+       'value on driving off (load may have changed); .inf disables', 0.0, math.inf),
+    _p('offset_stddev', 0.02, 'm/s^2',
+       'mass filter: initial stddev of the accelerometer offset d (bias, f_roll and '
+       'drag errors); 0 pins it', 0.0, 100.0, nodes=(MASS,), low_open=True),
+    _p('coast_min_speed', 5.0, 'm/s',
+       'mass filter: below min_tyre_force, update (the offset d) only above this '
+       'speed (coasting at speed); .inf: never', 0.0, math.inf, nodes=(MASS,)),
+    _p('offset_process_noise', 0.002, 'm/s^2/sqrt(s)',
+       'random-walk intensity of d', 0.0, 100.0, nodes=(MASS,)),
+    _p('kinematic_offset_stddev', 0.3, 'm/s^2',
+       'kinematic observer: initial stddev of the offset g sin(grade) + bias',
+       0.0, 100.0, nodes=(MASS,), low_open=True),
+    _p('grade_change', 0.001, 'm/s^2/sqrt(m)',
+       'kinematic observer: random walk of that offset per metre driven (grade changes)',
+       0.0, 100.0, nodes=(MASS,)),
+    _p('pitch_gain_stddev', 0.05, '',
+       'kinematic observer: initial stddev of the pitch gain kappa = g k '
+       '(1.5 deg/g: 0.026)', 0.0, 10.0, nodes=(MASS,)),
+    _p('pitch_gain_drift', 0.0, '1/sqrt(s)', 'random walk of the pitch gain',
+       0.0, 10.0, nodes=(MASS,)),
+    _p('pitch_lag', 0.1, 's',
+       'time constant of the body pitch behind the tyre force (suspension)',
+       0.0, 10.0, nodes=(MASS,)),
+    _p('innovation_gate', 16.0, '',
+       'chi-square threshold on the normalised innovation (times its running median '
+       'scale); .inf disables', 0.0, math.inf, nodes=(MASS,), low_open=True),
+    _p('gate_max_refusals', 25, 'updates',
+       'after this many gate refusals in a row the next update is applied ungated',
+       1, 1000000, nodes=(MASS,)),
+    _p('gate_scale_rate', 0.01, '',
+       'step of the running NIS-median tracker of the gate', 0.0, 1.0, nodes=(MASS,)),
+    _p('spike_threshold', 8.0, 'robust sigmas',
+       'raw torque, wheel-speed and IMU samples further than this from their local '
+       'linear prediction are spikes and replaced by it', 1.0, 1000.0),
+    _p('spike_smoothing', 0.2, '',
+       'weight of the newest sample in the spike check\'s running slope and scale',
+       0.0, 1.0, low_open=True),
+    _p('torque_spike_floor', 5.0, 'N m', 'spike check: never flag a torque step smaller than this',
+       0.0, 1.0e5),
+    _p('wheel_speed_spike_floor', 0.02, 'rad/s',
+       'spike check: never flag a wheel-speed step smaller than this', 0.0, 1.0e4),
+    _p('imu_spike_floor', 0.3, 'm/s^2',
+       'spike check: never flag an accelerometer step smaller than this', 0.0, 1.0e4),
+    # --- cg engineer: CG height, tyre calibration learned online ----------
+    _p('cg_height_stddev', 0.1, 'm',
+       'sqrt(P0) of the CG height state (cg_height is its prior); 0 keeps h fixed',
+       0.0, 5.0, nodes=(CG,)),
+    _p('height_min_accel', 0.5, 'm/s^2',
+       'CG height estimated once the accepted CG updates include height_min_updates '
+       'with a_x above this and as many below minus this (load transfer both ways)',
+       0.0, 100.0, nodes=(CG,)),
+    _p('height_min_updates', 100, 'samples',
+       'see height_min_accel', 0, 1000000, nodes=(CG,)),
+    _p('cg_height_process_noise', 0.0005, 'm/sqrt(s)',
+       'random-walk intensity of the CG height h', 0.0, 10.0, nodes=(CG,)),
+    _p('radius_prior_stddev', 0.02, '',
+       'relative sqrt(P0) of the effective rolling radius learned per axle '
+       '(wheel_radius is its start value); 0 disables the learning', 0.0, 0.5, nodes=(CG,)),
+    _p('radius_process_noise', 1.0e-5, '1/sqrt(s)',
+       'relative random-walk intensity of the learned rolling radius', 0.0, 1.0, nodes=(CG,)),
+    _p('radius_min_speed', 3.0, 'm/s',
+       'rolling radius learned only above this ground speed', 0.0, 100.0, nodes=(CG,)),
+    _p('radius_max_force_ratio', 0.03, '',
+       'rolling radius learned only while |slip force / axle load| of the axle is '
+       'below this (free rolling: coasting, cruising)', 0.0, 1.0, nodes=(CG,), low_open=True),
+    _p('radius_band', 0.05, '',
+       'plausible band of the learned radius, relative to wheel_radius; outside: '
+       'WARN and wheel_radius is used', 0.0, 1.0, nodes=(CG,), low_open=True),
+    _p('stiffness_scale_stddev', 0.3, '',
+       'sqrt(P0) of the common slip-stiffness scale (slip_stiffness_front/rear are '
+       'its prior); 0 disables the learning', 0.0, 10.0, nodes=(CG,)),
+    _p('stiffness_scale_process_noise', 0.002, '1/sqrt(s)',
+       'random-walk intensity of the slip-stiffness scale', 0.0, 10.0, nodes=(CG,)),
+    _p('stiffness_max_slip_error', 0.1, '',
+       'slip-stiffness scale learned only where the ground-speed error is at most this '
+       'fraction of each axle slip (sigma_v / (v |s|)): the inversion 1/s is convex, '
+       'so noisy slips bias the loads high', 0.0, 10.0, nodes=(CG,), low_open=True),
+    _p('stiffness_max_slip', 0.015, '',
+       'slip-stiffness scale learned only where both axle slips are at most this '
+       '(the linear range, where a tyre curve\'s secant is its slope)', 0.0, 1.0,
+       nodes=(CG,), low_open=True),
+    _p('stiffness_min_steady', 0.5, 's',
+       'slip-stiffness scale learned only after the slips have stayed in its window '
+       'this long (not in the transient of a pedal ramp)', 0.0, 60.0, nodes=(CG,)),
+    _p('stiffness_scale_band', 2.0, '',
+       'plausible band of the slip-stiffness scale: [1/x, x]; outside: WARN and 1 is used',
+       1.0, 100.0, nodes=(CG,), low_open=True),
+    _p('calibration_gate', 16.0, '',
+       'tyre calibrators refuse a sample whose normalised innovation squared '
+       'exceeds this (chi-square, 1 dof)', 0.0, math.inf, nodes=(CG,), low_open=True),
 ]
 
 PARAMS: dict[str, ParamSpec] = {p.name: p for p in _TABLE}

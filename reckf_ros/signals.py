@@ -69,18 +69,36 @@ class SpeedObserver:
         v_{k+1} = v_k + (a_x - b_k)\,\Delta t, \qquad b_{k+1} = b_k + w_b, \qquad
         z = v + n_v
 
-    Process noise from the accelerometer noise :math:`\sigma_a` and the offset
-    drift :math:`\sigma_b`; measurement noise :math:`\sigma_v`. The slips of
+    Process noise from the accelerometer noise :math:`\sigma_a`
+    (``speed_observer_accel_noise``) and the offset drift :math:`\sigma_b`
+    (``speed_observer_bias_drift``); the offset starts at 0 with
+    ``speed_observer_bias_stddev``; measurement noise :math:`\sigma_v`
+    (``speed_noise_stddev``). The slips of
     Eq. (7) need the speed to a centimetre per second: fused, the speed's
     error is several times smaller than the raw topic's.
     """
 
-    def __init__(self, speed_noise: float, accel_noise: float = 0.15,
-                 bias_drift: float = 0.01):
+    def __init__(self, speed_noise: float, accel_noise: float, bias_drift: float,
+                 bias_stddev: float):
         self.speed_noise = speed_noise
         self.accel_noise = accel_noise
         self.bias_drift = bias_drift
+        self.bias_stddev = bias_stddev
         self.reset()
+
+    @classmethod
+    def from_params(cls, p) -> 'SpeedObserver':
+        """The observer with its tunables from a parameter dict (the one table)."""
+        obs = cls(p['speed_noise_stddev'], p['speed_observer_accel_noise'],
+                  p['speed_observer_bias_drift'], p['speed_observer_bias_stddev'])
+        return obs
+
+    def set_params(self, p) -> None:
+        """Take new tunables from a parameter dict; the state is kept."""
+        self.speed_noise = p['speed_noise_stddev']
+        self.accel_noise = p['speed_observer_accel_noise']
+        self.bias_drift = p['speed_observer_bias_drift']
+        self.bias_stddev = p['speed_observer_bias_stddev']
 
     def reset(self) -> None:
         self.v: float | None = None
@@ -120,7 +138,7 @@ class SpeedObserver:
         """
         if self.v is None:
             self.v, self.b, self._t = v, 0.0, t
-            self.P = [[self.speed_noise ** 2, 0.0], [0.0, 0.05 ** 2]]
+            self.P = [[self.speed_noise ** 2, 0.0], [0.0, self.bias_stddev ** 2]]
             return
         (p00, p01), (_, p11) = self.P
         s = p00 + self.speed_noise ** 2
@@ -131,3 +149,113 @@ class SpeedObserver:
         self.b += k1 * y
         self.P = [[(1 - k0) * p00, (1 - k0) * p01],
                   [(1 - k0) * p01, p11 - k1 * p01]]
+
+
+class StandstillDetector:
+    r"""A standstill of at least a minimum duration, and the moment of driving off.
+
+    The vehicle stands while :math:`|v| <` ``speed_threshold``; a standstill
+    counts once it has lasted ``min_duration`` seconds. :meth:`update`
+    returns ``True`` exactly once per counted standstill: at the first sample
+    with :math:`|v| \ge` ``speed_threshold`` after it (driving off), which is
+    when cargo or passengers may have changed. Times are stamps in seconds.
+    """
+
+    def __init__(self, speed_threshold: float, min_duration: float):
+        self.speed_threshold = speed_threshold
+        self.min_duration = min_duration
+        self.reset()
+
+    def reset(self) -> None:
+        self._since: float | None = None     # stamp the current standstill began
+        self._t: float | None = None
+        self.standing = False                # below the threshold now
+
+    @property
+    def standstill_duration(self) -> float:
+        """Seconds the current standstill has lasted (0 while moving)."""
+        if self._since is None or self._t is None:
+            return 0.0
+        return self._t - self._since
+
+    def update(self, t: float, speed: float) -> bool:
+        """One speed sample; ``True`` when this sample ends a counted standstill."""
+        self._t = t
+        if abs(speed) < self.speed_threshold:
+            if self._since is None:
+                self._since = t
+            self.standing = True
+            return False
+        released = self._since is not None and t - self._since >= self.min_duration
+        self._since = None
+        self.standing = False
+        return released
+
+
+class SpikeFilter:
+    r"""Isolated spikes in a sampled signal (per channel), caught against its recent history.
+
+    A local linear prediction from the accepted samples,
+    :math:`\hat y_k = y_{k-1} + \bar d_{k-1}` (:math:`\bar d`: exponentially
+    weighted mean of the accepted differences, weight ``alpha``), and a robust
+    scale :math:`s` of the prediction error (exponentially weighted mean of
+    :math:`|y_k - \hat y_k|`, each term clipped at :math:`3 s`, so a spike
+    barely moves it). A sample is a spike when
+
+    .. math:: |y_k - \hat y_k| > \max(c \cdot 1.25\, s, \; \text{floor})
+
+    (``threshold`` c in robust sigmas; 1.25 s is sigma for Gaussian noise).
+    A spike is replaced by the prediction; the sample after a replaced one is
+    always taken (never two in a row): on the old line (the flagged one was
+    a spike), as a new level when it agrees with the flagged one, else as a
+    new trend from it, so a genuine step or ramp costs
+    one sample and can never be locked out.
+    Works on vectors (the four wheels at once), channel by channel.
+    """
+
+    def __init__(self, threshold: float, floor: float, alpha: float = 0.2, size: int = 1):
+        self.threshold = threshold
+        self.floor = floor
+        self.alpha = alpha
+        self.size = size
+        self.spikes = 0                      # samples (channels) replaced
+        self.reset()
+
+    def reset(self) -> None:
+        self._y = None                       # last accepted value
+        self._d = np.zeros(self.size)        # mean difference
+        self._s = None                       # scale of the prediction error
+        self._pending = None                 # last flagged raw value (per channel, nan: none)
+        self._count = 0
+
+    def filter(self, y) -> tuple[np.ndarray, np.ndarray]:
+        """(cleaned values, mask of replaced channels) for one new sample."""
+        y = np.array(y, dtype=float).reshape(self.size)
+        if self._y is None:
+            self._y, self._s = y.copy(), np.zeros(self.size)
+            self._pending = np.full(self.size, np.nan)
+            return y, np.zeros(self.size, dtype=bool)
+        pred = self._y + self._d
+        err = np.abs(y - pred)
+        self._count += 1
+        warm = self._count > 5               # the scale needs a few samples first
+        bound = np.maximum(self.threshold * 1.25 * self._s, self.floor)
+        after = ~np.isnan(self._pending)     # the previous sample was flagged
+        spike = (err > bound) & warm & ~after
+        out = np.where(spike, pred, y)
+        a = self.alpha
+        # after a flagged sample this one is taken as it is: a new level
+        # (it agrees with the flagged one: no slope) or a new trend (slope
+        # from the flagged one); so a genuine change costs one sample
+        normal = err <= bound                # back on the old line: it was a spike
+        change = after & ~normal
+        level = np.abs(y - self._pending) <= bound
+        d_change = np.where(level, 0.0, y - self._pending)
+        self._d = np.where(change, d_change, (1 - a) * self._d + a * (out - self._y))
+        clipped = np.minimum(np.where(spike | change, 0.0, err), 3.0 * self._s + self.floor)
+        self._s = np.where(spike | change, self._s, (1 - a) * self._s + a * clipped)
+        self._pending = np.where(spike, y, np.nan)
+        self._y = out
+        n = int(spike.sum())
+        self.spikes += n
+        return out, spike
