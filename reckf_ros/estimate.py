@@ -253,7 +253,17 @@ class Recorder:
         stamp = msg.header.stamp
         t_ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
         t = stamp.sec + stamp.nanosec * 1e-9          # as the estimators' est.t
-        self.rows.append((t, t_ns, mass_est, cg_est, height))
+        # plain floats only: holding the Estimate objects (dicts, arrays) until the
+        # flush would age thousands of them into the GC's oldest generation
+        nan = math.nan
+        self.rows.append((t, t_ns,
+                          nan if mass_est is None else mass_est.value,
+                          nan if mass_est is None else mass_est.stddev,
+                          mass_est is not None,
+                          nan if cg_est is None else cg_est.value,
+                          nan if cg_est is None else cg_est.stddev,
+                          height if cg_est is not None else nan,
+                          cg_est is not None))
         self.samples += 1
         if self.next_diag is None:
             self.next_diag = t + DIAGNOSTICS_PERIOD
@@ -277,16 +287,12 @@ class Recorder:
         if not self.rows:
             return
         lines, out = [], []
-        nan = math.nan
         wheelbase = self.replay().cg_estimator.params['wheelbase']
-        for t, t_ns, m, c, h in self.rows:
-            mv, ms = (m.value, m.stddev) if m is not None else (nan, nan)
-            if c is not None:
-                av, asd, hv = c.value, c.stddev, h
-                out.append((t_ns, None if m is None else mv, av, wheelbase - av, hv))
+        for t, t_ns, mv, ms, has_m, av, asd, hv, has_c in self.rows:
+            if has_c:
+                out.append((t_ns, mv if has_m else None, av, wheelbase - av, hv))
             else:
-                av = asd = hv = nan
-                out.append((t_ns, None if m is None else mv, None, None, None))
+                out.append((t_ns, mv if has_m else None, None, None, None))
             lines.append(f'{t!r},{mv!r},{ms!r},{av!r},{asd!r},{hv!r}\n')
         self.csv.write(''.join(lines))
         self.bag.write_rows(out)
