@@ -558,6 +558,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         rows = run_jobs(jobs, args.workers, args.scheduler, on_done)
     except ImportError as err:
         parser.error(f'--scheduler needs Dask distributed (pip install .[fleet]): {err}')
+    except (OSError, TimeoutError) as err:
+        parser.error(f'--scheduler {args.scheduler}: cannot reach the cluster ({err})')
     finally:
         if bar is not None:
             bar.close()
