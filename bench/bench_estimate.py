@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/bench_estimate.py [--duration 390] [--long 3600] [--bags 8]
                                              [--repeat 3] [--bag-dir DIR] [--json FILE]
+                                             [--bag BAG] [--only-ratio]
 
 On the synthesized drive of ``bench_evaluate.py`` (IMU 100 Hz, wheels 100 Hz,
 velocity 50 Hz, truth 10 Hz; written once, cached in ``--bag-dir``):
@@ -169,6 +170,54 @@ def copies(bag: Path, n: int, where: Path) -> list[Path]:
     return out
 
 
+def more(args, res, bag_dir: Path, work: Path, est) -> None:
+    """Parts 3-5: memory on the long drive, scaling over bags, the profile."""
+    # 3. memory, flat in the bag's length?
+    long_bag, spent = ensure_bag(bag_dir, args.long)
+    if spent:
+        print(f'  ({long_bag.name} written in {spent:.0f} s)')
+    r_long = run_estimate([long_bag, '--out', work / 'long', '--workers', '1'])
+    s_long, n_long = rosbags_deserialize(long_bag)
+    res['long'] = {'bag': str(long_bag), 'messages': n_long, 'estimate': r_long,
+                   'rosbags_deserialize_s': s_long,
+                   'ratio': r_long['process_wall_s'] / s_long}
+    print(f'{long_bag.name}: estimate {r_long["process_wall_s"]:.1f} s, peak RSS '
+          f'{r_long["max_rss_mb"]:.0f} MB (short bag: {max(r["max_rss_mb"] for r in est):.0f}'
+          f' MB); rosbags deserialize {s_long:.1f} s; ratio {res["long"]["ratio"]:.2f} x')
+
+    # 4. scaling over bags
+    sbag, _ = ensure_bag(bag_dir, args.scaling_duration)
+    bags = copies(sbag, args.bags, bag_dir / f'fleet_{int(args.scaling_duration)}s')
+    scale = {}
+    for workers in (1, 2):
+        r = run_estimate([*bags, '--out', work / f'w{workers}', '--workers', workers])
+        scale[workers] = r
+    same = ((work / 'w1' / 'summary.json').read_bytes()
+            == (work / 'w2' / 'summary.json').read_bytes())
+    res['scaling'] = {'bags': len(bags), 'bag_s': args.scaling_duration,
+                      'load_during': os.getloadavg(),
+                      'workers_1_s': scale[1]['process_wall_s'],
+                      'workers_2_s': scale[2]['process_wall_s'],
+                      'speedup': scale[1]['process_wall_s'] / scale[2]['process_wall_s'],
+                      'summary_identical': same}
+    print(f'{len(bags)} bags of {args.scaling_duration:.0f} s: --workers 1 '
+          f'{scale[1]["process_wall_s"]:.1f} s, --workers 2 {scale[2]["process_wall_s"]:.1f} s:'
+          f' {res["scaling"]["speedup"]:.2f} x the throughput; summary.json identical: {same}'
+          f' (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)')
+
+    # 5. profile
+    from reckf_ros.estimate import main as est_main
+    prof = cProfile.Profile()
+    prof.enable()
+    est_main([str(sbag), '--out', str(work / 'prof'), '--workers', '1'])
+    prof.disable()
+    s = io.StringIO()
+    pstats.Stats(prof, stream=s).sort_stats('tottime').print_stats(25)
+    res['profile'] = s.getvalue()
+    print('\ncProfile of estimate (by own time):')
+    print('\n'.join(s.getvalue().splitlines()[:40]))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--duration', type=float, default=390.0, help='bag of the ratio, s')
@@ -177,11 +226,15 @@ def main(argv=None) -> int:
     ap.add_argument('--scaling-duration', type=float, default=120.0)
     ap.add_argument('--repeat', type=int, default=3)
     ap.add_argument('--bag-dir', default='/tmp/reckf_bench')
+    ap.add_argument('--bag', metavar='BAG', help='measure the ratio and the breakdown on '
+                    'this bag (e.g. simulate --scenario drive) instead of the synthetic one')
+    ap.add_argument('--only-ratio', action='store_true',
+                    help='skip the memory, scaling and profile parts')
     ap.add_argument('--json', metavar='FILE')
     args = ap.parse_args(argv)
     res = {'machine': machine(), 'load_before': os.getloadavg()}
     bag_dir = Path(args.bag_dir)
-    bag, _ = ensure_bag(bag_dir, args.duration)
+    bag = Path(args.bag) if args.bag else ensure_bag(bag_dir, args.duration)[0]
     work = Path(tempfile.mkdtemp(prefix='bench_estimate_'))
     try:
         # 1. the ratio, alternating
@@ -234,50 +287,8 @@ def main(argv=None) -> int:
                            ('rosbags_deserialize_cpu_s', 'rosbags read + deserialize, for scale')):
             print(f'    {label:45s} {b[key]:6.2f} s  {b[key] * per:7.1f}')
 
-        # 3. memory, flat in the bag's length?
-        long_bag, spent = ensure_bag(bag_dir, args.long)
-        if spent:
-            print(f'  ({long_bag.name} written in {spent:.0f} s)')
-        r_long = run_estimate([long_bag, '--out', work / 'long', '--workers', '1'])
-        s_long, n_long = rosbags_deserialize(long_bag)
-        res['long'] = {'bag': str(long_bag), 'messages': n_long, 'estimate': r_long,
-                       'rosbags_deserialize_s': s_long,
-                       'ratio': r_long['process_wall_s'] / s_long}
-        print(f'{long_bag.name}: estimate {r_long["process_wall_s"]:.1f} s, peak RSS '
-              f'{r_long["max_rss_mb"]:.0f} MB (short bag: {max(r["max_rss_mb"] for r in est):.0f}'
-              f' MB); rosbags deserialize {s_long:.1f} s; ratio {res["long"]["ratio"]:.2f} x')
-
-        # 4. scaling over bags
-        sbag, _ = ensure_bag(bag_dir, args.scaling_duration)
-        bags = copies(sbag, args.bags, bag_dir / f'fleet_{int(args.scaling_duration)}s')
-        scale = {}
-        for workers in (1, 2):
-            r = run_estimate([*bags, '--out', work / f'w{workers}', '--workers', workers])
-            scale[workers] = r
-        same = ((work / 'w1' / 'summary.json').read_bytes()
-                == (work / 'w2' / 'summary.json').read_bytes())
-        res['scaling'] = {'bags': len(bags), 'bag_s': args.scaling_duration,
-                          'load_during': os.getloadavg(),
-                          'workers_1_s': scale[1]['process_wall_s'],
-                          'workers_2_s': scale[2]['process_wall_s'],
-                          'speedup': scale[1]['process_wall_s'] / scale[2]['process_wall_s'],
-                          'summary_identical': same}
-        print(f'{len(bags)} bags of {args.scaling_duration:.0f} s: --workers 1 '
-              f'{scale[1]["process_wall_s"]:.1f} s, --workers 2 {scale[2]["process_wall_s"]:.1f} s:'
-              f' {res["scaling"]["speedup"]:.2f} x the throughput; summary.json identical: {same}'
-              f' (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)')
-
-        # 5. profile
-        from reckf_ros.estimate import main as est_main
-        prof = cProfile.Profile()
-        prof.enable()
-        est_main([str(sbag), '--out', str(work / 'prof'), '--workers', '1'])
-        prof.disable()
-        s = io.StringIO()
-        pstats.Stats(prof, stream=s).sort_stats('tottime').print_stats(25)
-        res['profile'] = s.getvalue()
-        print('\ncProfile of estimate (by own time):')
-        print('\n'.join(s.getvalue().splitlines()[:40]))
+        if not args.only_ratio:
+            more(args, res, bag_dir, work, est)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     res['load_after'] = os.getloadavg()

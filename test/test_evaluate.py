@@ -171,7 +171,9 @@ def test_json_has_every_key_for_both_filters(default_runs, name):
     assert doc['bag'].endswith(name)
     assert set(doc['results']) == {'reckf', 'ckf'}
     for alg, res in doc['results'].items():
-        assert list(res) == list(metrics.KEYS)
+        # the spec's keys, then the height's scores when the bag has ground_truth/cg_height
+        assert list(res) in (list(metrics.KEYS), list(metrics.KEYS + metrics.HEIGHT_KEYS))
+        assert isinstance(res['cg_height_final_m'], float)
         for key in ('mass_rmse_kg', 'mass_final_error_kg', 'front_axle_distance_rmse_m',
                     'front_axle_distance_final_error_m'):
             assert isinstance(res[key], float) and math.isfinite(res[key])
