@@ -85,16 +85,28 @@ mass_node:
     pitch_gain_drift: 0.0
     # time constant of the body pitch behind the tyre force (suspension) [s]; default 0.1
     pitch_lag: 0.1
+    # pitch-rate (gyro y) noise the pitch observer assumes [rad/s]; default 0.003
+    gyro_noise_stddev: 0.003
+    # pitch observer: random walk of the road's pitch rate (grade changing) [rad/s/sqrt(s)]; default 0.002
+    road_pitch_rate_change: 0.002
+    # pitch observer: mismatch of the first-order pitch model (measurement noise) [rad]; default 0.001
+    pitch_model_error: 0.001
     # chi-square threshold on the normalised innovation (times its running median scale); .inf disables; default 16.0
     innovation_gate: 16.0
     # after this many gate refusals in a row the next update is applied ungated [updates]; default 25
     gate_max_refusals: 25
     # step of the running NIS-median tracker of the gate; default 0.01
     gate_scale_rate: 0.01
+    # mass: the accelerometer offset at a stop is averaged from this long after stopping (body settled) [s]; default 1.0
+    standstill_settle_time: 1.0
+    # mass: ... over this long, and compared with the same length ending 0.5 s before driving off; the difference moves the offset d (a load that tilts the body) [s]; default 3.0
+    standstill_offset_window: 3.0
     # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
     spike_threshold: 8.0
     # weight of the newest sample in the spike check's running slope and scale; default 0.2
     spike_smoothing: 0.2
+    # spike check: at most this many samples in a row are replaced; the next is taken as a new level [samples]; default 3
+    spike_max_run: 3
     # spike check: never flag a torque step smaller than this [N m]; default 5.0
     torque_spike_floor: 5.0
     # spike check: never flag a wheel-speed step smaller than this [rad/s]; default 0.02

@@ -90,8 +90,11 @@ class MessageFeeder:
         return self.estimator.add_wheel_speed(stamp_seconds(msg.header.stamp), values)
 
     def imu(self, msg) -> Optional[Estimate]:
-        return self.estimator.add_imu(stamp_seconds(msg.header.stamp),
-                                      float(msg.linear_acceleration.x))
+        t = stamp_seconds(msg.header.stamp)
+        cov = getattr(msg, 'angular_velocity_covariance', None)
+        if cov is not None and len(cov) and cov[0] != -1.0:   # -1: no gyro (sensor_msgs)
+            self.estimator.add_pitch_rate(t, float(msg.angular_velocity.y))
+        return self.estimator.add_imu(t, float(msg.linear_acceleration.x))
 
     def velocity(self, msg) -> bool:
         ok = self.estimator.add_velocity(stamp_seconds(msg.header.stamp),

@@ -173,6 +173,15 @@ _TABLE = [
     _p('pitch_lag', 0.1, 's',
        'time constant of the body pitch behind the tyre force (suspension)',
        0.0, 10.0, nodes=(MASS,)),
+    _p('gyro_noise_stddev', 0.003, 'rad/s',
+       'pitch-rate (gyro y) noise the pitch observer assumes', 0.0, 10.0,
+       nodes=(MASS,), low_open=True),
+    _p('road_pitch_rate_change', 0.002, 'rad/s/sqrt(s)',
+       'pitch observer: random walk of the road\'s pitch rate (grade changing)',
+       0.0, 10.0, nodes=(MASS,)),
+    _p('pitch_model_error', 0.001, 'rad',
+       'pitch observer: mismatch of the first-order pitch model (measurement noise)',
+       0.0, 1.0, nodes=(MASS,), low_open=True),
     _p('innovation_gate', 16.0, '',
        'chi-square threshold on the normalised innovation (times its running median '
        'scale); .inf disables', 0.0, math.inf, nodes=(MASS,), low_open=True),
@@ -181,12 +190,22 @@ _TABLE = [
        1, 1000000, nodes=(MASS,)),
     _p('gate_scale_rate', 0.01, '',
        'step of the running NIS-median tracker of the gate', 0.0, 1.0, nodes=(MASS,)),
+    _p('standstill_settle_time', 1.0, 's',
+       'mass: the accelerometer offset at a stop is averaged from this long after '
+       'stopping (body settled)', 0.0, 60.0, nodes=(MASS,)),
+    _p('standstill_offset_window', 3.0, 's',
+       'mass: ... over this long, and compared with the same length ending 0.5 s before '
+       'driving off; the difference moves the offset d (a load that tilts the body)',
+       0.1, 60.0, nodes=(MASS,)),
     _p('spike_threshold', 8.0, 'robust sigmas',
        'raw torque, wheel-speed and IMU samples further than this from their local '
        'linear prediction are spikes and replaced by it', 1.0, 1000.0),
     _p('spike_smoothing', 0.2, '',
        'weight of the newest sample in the spike check\'s running slope and scale',
        0.0, 1.0, low_open=True),
+    _p('spike_max_run', 3, 'samples',
+       'spike check: at most this many samples in a row are replaced; the next is '
+       'taken as a new level', 1, 1000),
     _p('torque_spike_floor', 5.0, 'N m', 'spike check: never flag a torque step smaller than this',
        0.0, 1.0e5),
     _p('wheel_speed_spike_floor', 0.02, 'rad/s',

@@ -205,27 +205,29 @@ class SpikeFilter:
     .. math:: |y_k - \hat y_k| > \max(c \cdot 1.25\, s, \; \text{floor})
 
     (``threshold`` c in robust sigmas; 1.25 s is sigma for Gaussian noise).
-    A spike is replaced by the prediction; the sample after a replaced one is
-    always taken (never two in a row): on the old line (the flagged one was
-    a spike), as a new level when it agrees with the flagged one, else as a
-    new trend from it, so a genuine step or ramp costs
-    one sample and can never be locked out.
-    Works on vectors (the four wheels at once), channel by channel.
+    A spike is replaced by the prediction. At most ``max_run`` samples in a
+    row are replaced (two spikes can follow each other); the next one is
+    taken as it is, as a new level (slope 0), so a genuine step costs
+    ``max_run`` samples and can never be locked out; a ramp keeps inside
+    the bound (its slope is the prediction's). Works on vectors (the four
+    wheels at once), channel by channel.
     """
 
-    def __init__(self, threshold: float, floor: float, alpha: float = 0.2, size: int = 1):
+    def __init__(self, threshold: float, floor: float, alpha: float = 0.2, size: int = 1,
+                 max_run: int = 3):
         self.threshold = threshold
         self.floor = floor
         self.alpha = alpha
         self.size = size
+        self.max_run = max_run
         self.spikes = 0                      # samples (channels) replaced
         self.reset()
 
     def reset(self) -> None:
-        self._y = None                       # last accepted value
+        self._y = None                       # last output
         self._d = np.zeros(self.size)        # mean difference
         self._s = None                       # scale of the prediction error
-        self._pending = None                 # last flagged raw value (per channel, nan: none)
+        self._run = np.zeros(self.size, dtype=int)   # samples replaced in a row
         self._count = 0
 
     def filter(self, y) -> tuple[np.ndarray, np.ndarray]:
@@ -233,28 +235,22 @@ class SpikeFilter:
         y = np.array(y, dtype=float).reshape(self.size)
         if self._y is None:
             self._y, self._s = y.copy(), np.zeros(self.size)
-            self._pending = np.full(self.size, np.nan)
             return y, np.zeros(self.size, dtype=bool)
         pred = self._y + self._d
         err = np.abs(y - pred)
         self._count += 1
         warm = self._count > 5               # the scale needs a few samples first
         bound = np.maximum(self.threshold * 1.25 * self._s, self.floor)
-        after = ~np.isnan(self._pending)     # the previous sample was flagged
-        spike = (err > bound) & warm & ~after
+        far = (err > bound) & warm
+        spike = far & (self._run < self.max_run)
+        level = far & ~spike                 # max_run replaced: a new level
         out = np.where(spike, pred, y)
         a = self.alpha
-        # after a flagged sample this one is taken as it is: a new level
-        # (it agrees with the flagged one: no slope) or a new trend (slope
-        # from the flagged one); so a genuine change costs one sample
-        normal = err <= bound                # back on the old line: it was a spike
-        change = after & ~normal
-        level = np.abs(y - self._pending) <= bound
-        d_change = np.where(level, 0.0, y - self._pending)
-        self._d = np.where(change, d_change, (1 - a) * self._d + a * (out - self._y))
-        clipped = np.minimum(np.where(spike | change, 0.0, err), 3.0 * self._s + self.floor)
-        self._s = np.where(spike | change, self._s, (1 - a) * self._s + a * clipped)
-        self._pending = np.where(spike, y, np.nan)
+        self._d = np.where(level, 0.0, np.where(spike, self._d,
+                                                 (1 - a) * self._d + a * (out - self._y)))
+        clipped = np.minimum(err, 3.0 * self._s + self.floor)
+        self._s = np.where(far, self._s, (1 - a) * self._s + a * clipped)
+        self._run = np.where(spike, self._run + 1, 0)
         self._y = out
         n = int(spike.sum())
         self.spikes += n

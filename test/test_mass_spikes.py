@@ -25,7 +25,7 @@ def test_spikes_replaced_ramps_and_steps_pass():
     clean, spiky, hit = _signal()
     out, flags = _run(SpikeFilter(8.0, 2.0), spiky)
     assert (flags & hit).sum() >= 0.85 * hit.sum()
-    assert (flags & ~hit).sum() <= 3            # the ramp start and the step: one sample each
+    assert (flags & ~hit).sum() <= 5            # the ramp start (1) and the step (3)
     big = hit & (np.abs(spiky - clean) > 30.0)
     big[:10] = False                            # the scale warms up over 5 samples
     assert np.abs(out - clean)[big].max() < 10.0
@@ -36,15 +36,25 @@ def test_spikes_replaced_ramps_and_steps_pass():
 def test_clean_signal_untouched():
     clean, _, _ = _signal(seed=2)
     out, flags = _run(SpikeFilter(8.0, 2.0), clean)
-    assert flags.sum() <= 2 and np.abs(out - clean).max() < 400.0
+    # the ramp start (one sample) and the step (max_run = 3 samples) only
+    assert flags.sum() <= 4 and np.abs(out - clean).max() < 400.0
 
 
-def test_never_two_in_a_row():
-    f = SpikeFilter(8.0, 0.1)
+def test_a_new_level_is_taken_after_max_run_samples():
+    f = SpikeFilter(8.0, 0.1, max_run=3)
     for k in range(20):
         f.filter([0.0])
-    assert f.filter([50.0])[1][0]
-    assert not f.filter([50.0])[1][0]     # a new level, taken
+    assert [bool(f.filter([50.0])[1][0]) for _ in range(5)] == [True, True, True, False, False]
+    assert f.filter([50.0])[0][0] == 50.0
+
+
+def test_two_spikes_in_a_row_are_both_caught():
+    f = SpikeFilter(8.0, 0.1, max_run=3)
+    for k in range(20):
+        f.filter([1.0 + 0.01 * (k % 2)])
+    outs = [f.filter([v]) for v in (16.0, -14.0, 1.0, 1.01)]
+    assert [bool(m[0]) for _, m in outs] == [True, True, False, False]
+    assert all(abs(o[0] - 1.0) < 0.1 for o, _ in outs)
 
 
 @pytest.mark.parametrize('cls', [MassEstimator, CGEstimator])

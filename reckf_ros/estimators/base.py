@@ -202,7 +202,8 @@ class _Estimator:
     def _spike_filter(self, name: str) -> SpikeFilter:
         p = self.params
         return SpikeFilter(p['spike_threshold'], p[_SPIKE_FLOORS[name]],
-                           p['spike_smoothing'], size=1 if name == 'imu' else 4)
+                           p['spike_smoothing'], size=1 if name == 'imu' else 4,
+                           max_run=p['spike_max_run'])
 
     def _despike(self, name: str, values) -> np.ndarray:
         """Raw sample with isolated spikes replaced (:class:`SpikeFilter`);
@@ -254,6 +255,10 @@ class _Estimator:
         self._stamps['wheel_speed'] = t
         self._slope.add(t, a)
         return True
+
+    def add_pitch_rate(self, t: float, rate: float) -> bool:
+        """The IMU's pitch rate (rad/s), when its message has one; unused here."""
+        return False
 
     def _wheel_accel(self) -> Optional[np.ndarray]:
         return self._slope.value

@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 
 class KinematicObserver:
     """Linear KF on [v, c, kappa] (speed, grade + bias offset, pitch gain)."""
@@ -137,3 +139,87 @@ class KinematicObserver:
 
 
 __all__ = ['KinematicObserver']
+
+
+class GyroPitchObserver:
+    r"""The body's pitch gain from the IMU's pitch rate (gyro y), when the IMU has one.
+
+    The gyro sees the pitch of the body against the world: the road's
+    (grade changing with distance) and the body's own against the road
+    (squat and dive, :math:`\theta_{body} = k\,p`, p the lagged tyre force per
+    unit mass as in :class:`KinematicObserver`). REP-103: a positive
+    :math:`\omega_y` is nose-down, so the angle :math:`\psi = -\int\omega_y dt`.
+    A linear Kalman filter on :math:`x = [\theta_r, \dot\theta_r, k]`:
+
+    .. math::
+        \theta_{r,k+1} = \theta_{r,k} + \dot\theta_{r,k}\Delta t + w_\theta, \quad
+        \dot\theta_{r,k+1} = \dot\theta_{r,k} + w_{\dot\theta}, \quad k_{k+1} = k_k, \qquad
+        \psi_k = \theta_{r,k} + k\,p_k + n
+
+    with :math:`\mathrm{var}(w_\theta) = (\sigma_\omega \Delta t)^2` (the gyro's
+    noise integrated), a random walk of the road's pitch rate (a smooth road)
+    and n the pitch model's mismatch (``pitch_model_error``). The road pitches
+    smoothly with distance, the body within the suspension's lag of each
+    change of tyre force: each change of excitation measures k. The mass filter
+    uses :math:`\kappa = g k` (:attr:`gain`, :attr:`gain_variance`).
+    """
+
+    def __init__(self, gyro_noise: float, road_rate_change: float, model_error: float,
+                 gain_stddev: float, gravity: float):
+        self.gyro_noise = gyro_noise
+        self.road_rate_change = road_rate_change
+        self.model_error = model_error
+        self.gain_stddev = gain_stddev
+        self.gravity = gravity
+        self.updates = 0
+        self.x = np.zeros(3)
+        self.P = np.diag([1.0, 0.01, (gain_stddev / gravity) ** 2])
+        self._reset_angle()
+
+    def _reset_angle(self) -> None:
+        self.psi: float | None = None
+        self._t: float | None = None
+        self._rate = 0.0
+
+    def reset(self) -> None:
+        """Restart the angle (time jump); the gain and its variance are kept."""
+        k, pk = self.x[2], self.P[2, 2]
+        self.x = np.array([0.0, 0.0, k])
+        self.P = np.diag([1.0, 0.01, pk])
+        self._reset_angle()
+
+    @property
+    def gain(self) -> float:
+        return self.gravity * float(self.x[2])
+
+    @property
+    def gain_variance(self) -> float:
+        return self.gravity ** 2 * float(self.P[2, 2])
+
+    def step(self, t: float, pitch_rate: float, p: float) -> None:
+        """One gyro sample (rad/s, REP-103 y) and the pitch regressor p at its stamp."""
+        if self._t is None:
+            self._t, self._rate = t, -pitch_rate
+            self.psi = 0.0
+            self.x[0] = -self.x[2] * p        # start: angle 0 is the body's now
+            return
+        dt = t - self._t
+        if not dt > 0.0:
+            return
+        self._t = t
+        rate = -pitch_rate
+        self.psi += 0.5 * (rate + self._rate) * dt     # trapezoid
+        self._rate = rate
+        F = np.array([[1.0, dt, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+        x = F @ self.x
+        P = F @ self.P @ F.T
+        P[0, 0] += (self.gyro_noise * dt) ** 2
+        P[1, 1] += self.road_rate_change ** 2 * dt
+        H = np.array([1.0, 0.0, p])
+        y = self.psi - H @ x
+        PH = P @ H
+        s = H @ PH + self.model_error ** 2
+        K = PH / s
+        self.x = x + K * y
+        self.P = P - np.outer(K, PH)
+        self.updates += 1

@@ -2,13 +2,14 @@ r"""Vehicle mass from the longitudinal dynamics (no ROS imports)."""
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Optional
 
 import numpy as np
 
 from .. import models, parameters
 from .base import Estimate, _Estimator
-from .kinematic import KinematicObserver
+from .kinematic import GyroPitchObserver, KinematicObserver
 
 
 class MassEstimator(_Estimator):
@@ -67,8 +68,39 @@ class MassEstimator(_Estimator):
         self._v: Optional[float] = None
         self.speed_source = 'none'
         self._force_per_mass = 0.0
+        self._attitude = dict(n0=0, s0=0.0, recent=deque())
+        self.attitude_shift = 0.0            # offset change seen at the last standstill
+        self._pitch_rate: Optional[tuple] = None
         super().__init__(params)
         self.kinematics = self._kinematic_observer()
+        self.gyro = self._gyro_observer()
+
+    def _gyro_observer(self) -> GyroPitchObserver:
+        p = self.params
+        return GyroPitchObserver(p['gyro_noise_stddev'], p['road_pitch_rate_change'],
+                                 p['pitch_model_error'], p['pitch_gain_stddev'], p['gravity'])
+
+    def add_pitch_rate(self, t: float, rate: float) -> bool:
+        """The IMU's pitch rate (angular_velocity.y, rad/s, REP-103), when it has one."""
+        if not (math.isfinite(rate) and math.isfinite(t)):
+            self.rejected['pitch_rate_non_finite'] += 1
+            return False
+        self._pitch_rate = (t, rate)
+        return True
+
+    def _pitch(self) -> tuple[float, float, float]:
+        """(applied gain, its variance, regressor p): from the gyro when the IMU has
+        one, else from the ground speed; shrunk by significance
+        (:meth:`KinematicObserver.applied_gain`)."""
+        kin = self.kinematics
+        if self.gyro.updates:
+            k, var = self.gyro.gain, self.gyro.gain_variance
+        elif kin.updates:
+            k, var = kin.kappa, kin.P[2][2]
+        else:
+            return 0.0, 0.0, kin.p
+        applied = 0.0 if k * k <= var else k * (1.0 - var / (k * k))
+        return applied, var, kin.p
 
     def _kinematic_observer(self) -> KinematicObserver:
         p = self.params
@@ -89,6 +121,58 @@ class MassEstimator(_Estimator):
         mu = float(self.filter.x[0])
         sd_mu = mu * self.params['initial_mass_stddev'] / self.estimate
         return np.array([sd_mu ** 2, self.params['offset_stddev'] ** 2])
+
+    def _watch_attitude(self, t: float, f: float) -> None:
+        r"""While standing, the accelerometer reads its offset alone,
+        :math:`f = g\sin\theta_{road} + b + g\theta_{body}`, on a road that does
+        not change under the car. Keep its mean over ``standstill_offset_window``
+        seconds once the body has settled (``standstill_settle_time`` after
+        stopping) and the samples of the last window + 0.5 s (a change between
+        the two is the body settling under a new load, or the bias moving)."""
+        d = self.standstill.standstill_duration
+        settle = self.params['standstill_settle_time']
+        window = self.params['standstill_offset_window']
+        a = self._attitude
+        if d < settle:
+            a.update(n0=0, s0=0.0)
+            a['recent'].clear()
+            return
+        if d < settle + window:
+            a['n0'] += 1
+            a['s0'] += f
+            a['t_ref_end'] = t
+        recent = a['recent']
+        recent.append((t, f))
+        while recent and recent[0][0] < t - window - 0.5:
+            recent.popleft()
+
+    def _release_after_standstill(self) -> None:
+        """Driving off: the mass's variance back to its initial value (base) and
+        the offset d (and the kinematic offset c) moved by the change the
+        accelerometer saw while standing, between the settled window after
+        stopping and the window that ends 0.5 s before driving off (the
+        pedal's ramp-in is not a change of attitude). A load that tilts the
+        body changes the offset, which constant-force driving off could not
+        tell from the mass."""
+        super()._release_after_standstill()
+        a = self._attitude
+        if a['n0'] and a['recent']:
+            t_end = a['recent'][-1][0] - 0.5
+            t_start = t_end - self.params['standstill_offset_window']
+            late = [f for t, f in a['recent'] if t_start <= t <= t_end]
+            if late and t_start > self._stop_t_settled():
+                shift = sum(late) / len(late) - a['s0'] / a['n0']
+                x = self.filter.x.copy()
+                x[1] += shift
+                self.filter.x = x
+                self.kinematics.c += shift
+                self.attitude_shift = shift
+        a.update(n0=0, s0=0.0)
+        a['recent'].clear()
+
+    def _stop_t_settled(self) -> float:
+        # the late window must not overlap the reference second
+        return self._attitude.get('t_ref_end', -math.inf)
 
     def _robust_bound(self) -> float:
         # r of Eq. (27) is given in kg; in mu units at the start value
@@ -128,19 +212,25 @@ class MassEstimator(_Estimator):
 
     @property
     def pitch_gain(self) -> float:
-        """kappa = g k of the body's pitch, from the kinematic observer."""
-        return self.kinematics.pitch_gain
+        """kappa = g k of the body's pitch (gyro, else ground speed), as applied."""
+        return self._pitch()[0]
 
     def _on_params_changed(self, old):
         kin = self._kinematic_observer()
         kin.__dict__.update({k: v for k, v in self.kinematics.__dict__.items()
                              if k in ('v', 'c', 'kappa', 'p', 'P', '_t', '_f', 'updates')})
         self.kinematics = kin
+        gyro = self._gyro_observer()
+        gyro.__dict__.update({k: v for k, v in self.gyro.__dict__.items()
+                              if k in ('x', 'P', 'psi', '_t', '_rate', 'updates')})
+        self.gyro = gyro
 
     def _restart_time(self, keep_imu=False):
         super()._restart_time(keep_imu)
         if hasattr(self, 'kinematics'):
             self.kinematics.reset(keep_gain=True)
+            self.gyro.reset()
+        self._pitch_rate = None
 
     def add_velocity(self, t: float, v: float) -> bool:
         """Ground speed, m/s: the kinematic observer's measurement (pitch gain), the drag."""
@@ -174,6 +264,8 @@ class MassEstimator(_Estimator):
         dt = self._check_time(t)
         clean = float(self._despike('imu', (a_x,))[0])
         self.kinematics.propagate(t, clean, self._force_per_mass)
+        if self._pitch_rate is not None and self._pitch_rate[0] == t:
+            self.gyro.step(t, self._pitch_rate[1], self.kinematics.p)
         if dt is None:
             return self._emit(t, False, 'time_restart')
         p = self.params
@@ -183,6 +275,7 @@ class MassEstimator(_Estimator):
         if why:
             if why == 'standstill':
                 self._force_per_mass = 0.0
+                self._watch_attitude(t, clean)
             return self._emit(t, False, why)
         f_fl, f_fr, f_rl, f_rr = forces.tolist()
         axles = dict(force_front=f_fl + f_fr, force_rear=f_rl + f_rr)
@@ -191,10 +284,10 @@ class MassEstimator(_Estimator):
         v = self._speed(t)
         if abs(total) < p['min_tyre_force'] and not abs(v) >= p['coast_min_speed']:
             return self._emit(t, False, 'low_excitation', force=total, **axles)
-        kin = self.kinematics
-        pitch = kin.pitch_term() if kin.updates else 0.0
+        gain, var, reg = self._pitch()
+        pitch = gain * reg
         # the pitch gain's own uncertainty enters the measurement noise
-        r = p['accel_noise_stddev'] ** 2 + (kin.p * kin.p * kin.P[2][2] if kin.updates else 0.0)
+        r = p['accel_noise_stddev'] ** 2 + reg * reg * var
         self.filter.R = np.array([[r]])
         why = self._gated_update([a_x - pitch], [total, v])
         return self._emit(t, why is None, why, force=total, speed=v, pitch=pitch,
@@ -205,5 +298,8 @@ class MassEstimator(_Estimator):
         values['speed_source'] = self.speed_source
         values['offset'] = f'{self.offset:.4g}'
         values['pitch_gain'] = f'{self.pitch_gain:.4g}'
+        values['pitch_source'] = ('gyro' if self.gyro.updates else
+                                  'velocity' if self.kinematics.updates else 'none')
         values['grade_offset'] = f'{self.kinematics.c:.4g}'
+        values['standstill_offset_shift'] = f'{self.attitude_shift:.4g}'
         return level, msg, values
