@@ -224,34 +224,44 @@ class SpikeFilter:
         self.reset()
 
     def reset(self) -> None:
-        self._y = None                       # last output
-        self._d = np.zeros(self.size)        # mean difference
-        self._s = None                       # scale of the prediction error
-        self._run = np.zeros(self.size, dtype=int)   # samples replaced in a row
+        self._y = None                       # last output, per channel
+        self._d = [0.0] * self.size          # mean difference
+        self._s = [0.0] * self.size          # scale of the prediction error
+        self._run = [0] * self.size          # samples replaced in a row
         self._count = 0
 
-    def filter(self, y) -> tuple[np.ndarray, np.ndarray]:
-        """(cleaned values, mask of replaced channels) for one new sample."""
-        y = np.array(y, dtype=float).reshape(self.size)
+    def filter(self, y) -> tuple[list, list]:
+        """(cleaned values, replaced flags) for one new sample (plain floats:
+        four channels in a Python loop cost less than numpy's call overhead)."""
+        y = [float(v) for v in y]
         if self._y is None:
-            self._y, self._s = y.copy(), np.zeros(self.size)
-            return y, np.zeros(self.size, dtype=bool)
-        pred = self._y + self._d
-        err = np.abs(y - pred)
+            self._y = list(y)
+            return y, [False] * self.size
         self._count += 1
         warm = self._count > 5               # the scale needs a few samples first
-        bound = np.maximum(self.threshold * 1.25 * self._s, self.floor)
-        far = (err > bound) & warm
-        spike = far & (self._run < self.max_run)
-        level = far & ~spike                 # max_run replaced: a new level
-        out = np.where(spike, pred, y)
-        a = self.alpha
-        self._d = np.where(level, 0.0, np.where(spike, self._d,
-                                                 (1 - a) * self._d + a * (out - self._y)))
-        clipped = np.minimum(err, 3.0 * self._s + self.floor)
-        self._s = np.where(far, self._s, (1 - a) * self._s + a * clipped)
-        self._run = np.where(spike, self._run + 1, 0)
-        self._y = out
-        n = int(spike.sum())
-        self.spikes += n
-        return out, spike
+        c, floor, a, max_run = self.threshold * 1.25, self.floor, self.alpha, self.max_run
+        out, flags = [], []
+        for i in range(self.size):
+            yi, last, d, s = y[i], self._y[i], self._d[i], self._s[i]
+            pred = last + d
+            err = abs(yi - pred)
+            bound = c * s if c * s > floor else floor
+            far = warm and err > bound
+            spike = far and self._run[i] < max_run
+            if spike:
+                o = pred
+                self._run[i] += 1
+            else:
+                o = yi
+                self._run[i] = 0
+                # a new level after max_run replaced samples: slope 0
+                self._d[i] = 0.0 if far else (1 - a) * d + a * (o - last)
+            if not far:
+                clip = 3.0 * s + floor
+                self._s[i] = (1 - a) * s + a * (err if err < clip else clip)
+            self._y[i] = o
+            out.append(o)
+            flags.append(spike)
+            if spike:
+                self.spikes += 1
+        return out, flags

@@ -26,17 +26,22 @@ def segments(*pieces):
 
 def drive(force, seconds, mass=1270.0, dt=0.01, seed=3, v0=0.0, grade=lambda x: 0.0,
           bias=0.0, pitch=0.0, pitch_lag=0.15, accel_noise=0.1, speed_noise=0.02,
-          wheel_noise=0.002, radius_scale=1.0, speed_rate=2):
-    """Yields (t, torques[4], omegas[4], v_measured or None, a_x, true mass).
+          wheel_noise=0.002, radius_scale=1.0, speed_rate=2, gyro_noise=0.002,
+          settle=lambda t: 0.0):
+    """Yields (t, torques[4], omegas[4], v_measured or None, a_x, true mass, gyro y).
 
     ``mass`` may be a function of t (a load change, at a stop). ``grade(x)``
-    is rise/run against distance. The ground speed comes every
+    is rise/run against distance. The body pitches by ``pitch`` rad per m/s^2
+    of the lagged tyre force per unit mass (and ``settle(t)`` rad more: a
+    load that tilts it); the gyro y reads the pitch rate of road and body
+    (REP-103: nose-down positive). The ground speed comes every
     ``speed_rate``-th sample (50 Hz at dt = 0.01).
     """
     p = VEHICLE
     rng = np.random.default_rng(seed)
     m_of = mass if callable(mass) else (lambda t: mass)
     v, x, a_lag = v0, 0.0, 0.0
+    theta_prev = None
     R_true = p['R'] * radius_scale
     for k in range(int(round(seconds / dt))):
         t = k * dt
@@ -49,22 +54,29 @@ def drive(force, seconds, mass=1270.0, dt=0.01, seed=3, v0=0.0, grade=lambda x: 
             acc, F_used = 0.0, 0.0
         else:
             F_used = F
-        a_lag += (acc - a_lag) * dt / pitch_lag
-        f = acc + p['g'] * math.sin(theta) + bias + p['g'] * pitch * a_lag
+        a_lag += (F_used / m - a_lag) * dt / pitch_lag
+        body = pitch * a_lag + settle(t)
+        f = acc + p['g'] * math.sin(theta) + bias + p['g'] * body
+        total = theta + body
+        rate = 0.0 if theta_prev is None else (total - theta_prev) / dt
+        theta_prev = total
         omega = v / R_true
         torques = np.full(4, F_used / 4 * p['R']) + p['J'] * acc / R_true
         omegas = np.full(4, omega) + rng.normal(size=4) * wheel_noise
         vm = v + rng.normal() * speed_noise if k % speed_rate == 0 else None
-        yield t, torques, omegas, vm, f + rng.normal() * accel_noise, m
+        yield (t, torques, omegas, vm, f + rng.normal() * accel_noise, m,
+               -rate + rng.normal() * gyro_noise)
         v = max(0.0, v + acc * dt)
         x += v * dt
 
 
-def run(est, samples, spikes=None):
+def run(est, samples, spikes=None, gyro=False):
     """Feed an estimator; returns arrays t, estimate, true mass. ``spikes(k, a_x)``
-    may change the IMU value of sample k."""
+    may change the IMU value of sample k; ``gyro``: the IMU has a pitch rate."""
     out_t, out_m, out_true = [], [], []
-    for k, (t, torques, omegas, vm, a_x, m) in enumerate(samples):
+    for k, (t, torques, omegas, vm, a_x, m, q) in enumerate(samples):
+        if gyro:
+            est.add_pitch_rate(t, q)
         est.add_wheel_torque(t, torques)
         est.add_wheel_speed(t, omegas)
         if vm is not None:

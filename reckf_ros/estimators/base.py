@@ -79,7 +79,7 @@ class _Estimator:
         self._stamps: dict[str, float] = {}
         self._last_imu_t: Optional[float] = None
         self._slope = CausalSlope(self.params['wheel_accel_window'], size=4)
-        self._torque_slope = CausalSlope(self.params['wheel_accel_window'], size=4)
+        self._torque_prev = None             # (stamp, torques) of the sample before
         self._torque: Optional[np.ndarray] = None
         self._omega: Optional[np.ndarray] = None
         self._ground_speed: Optional[float] = None
@@ -189,7 +189,6 @@ class _Estimator:
             self._q_dt = 0.0
         if new['wheel_accel_window'] != old['wheel_accel_window']:
             self._slope = CausalSlope(new['wheel_accel_window'], size=4)
-            self._torque_slope = CausalSlope(new['wheel_accel_window'], size=4)
         self._spikes = {name: self._spike_filter(name) for name in _SPIKE_FLOORS}
         self.standstill.speed_threshold = new['standstill_speed']
         self.standstill.min_duration = new['standstill_min_duration']
@@ -208,11 +207,11 @@ class _Estimator:
     def _despike(self, name: str, values) -> np.ndarray:
         """Raw sample with isolated spikes replaced (:class:`SpikeFilter`);
         each replaced channel is counted as ``rejected.<name>_spike``."""
-        out, mask = self._spikes[name].filter(values)
-        n = int(mask.sum())
+        out, flags = self._spikes[name].filter(values)
+        n = sum(flags)
         if n:
             self.rejected[f'{name}_spike'] += n
-        return out
+        return np.array(out) if len(out) > 1 else out
 
     def reject(self, reason: str) -> None:
         """Count an input refused before it reached the estimator (e.g. by a node)."""
@@ -234,11 +233,10 @@ class _Estimator:
             self.rejected['wheel_torque_non_finite'] += 1
             return False
         last = self._stamps.get('wheel_torque')
-        if last is not None and (t < last or t - last > self.params['max_time_jump']):
-            self._torque_slope.reset()
+        fresh = last is not None and last < t <= last + self.params['max_time_jump']
+        self._torque_prev = (last, self._torque) if fresh and self._torque is not None else None
         self._torque = self._despike('wheel_torque', a)
         self._stamps['wheel_torque'] = t
-        self._torque_slope.add(t, self._torque)
         return True
 
     def add_wheel_speed(self, t: float, omegas: Sequence[float]) -> bool:
@@ -265,14 +263,18 @@ class _Estimator:
 
     def _torque_at(self, t: float) -> np.ndarray:
         """Wheel torques carried from their stamp to the IMU stamp ``t`` with their
-        slope (a causal least-squares slope over ``wheel_accel_window``): the accelerometer answers to the force of
+        slope (backward difference of the last two samples: over the few
+        milliseconds carried its noise is 1 N m a wheel): the accelerometer answers to the force of
         its own instant. During a pedal ramp of 530 N m/s per wheel a torque
         7 ms old is 15 kN/s x 7 ms = 100 N short, 0.08 m/s^2 of the 1270 kg car,
         which a filter with an offset state takes for one."""
-        slope = self._torque_slope.value
-        if slope is None:
+        prev = self._torque_prev
+        if prev is None:
             return self._torque
-        return self._torque + slope * (t - self._stamps['wheel_torque'])
+        t_prev, tq_prev = prev
+        t_now = self._stamps['wheel_torque']
+        k = (t - t_now) / (t_now - t_prev)
+        return self._torque + k * (self._torque - tq_prev)
 
     def _tyre_forces(self, t: Optional[float] = None) -> Optional[np.ndarray]:
         accel = self._wheel_accel()
@@ -380,7 +382,7 @@ class _Estimator:
 
     def _restart_time(self, keep_imu: bool = False) -> None:
         self._slope.reset()
-        self._torque_slope.reset()
+        self._torque_prev = None
         self._stamps.clear()
         self._torque = self._omega = None
         self._ground_speed = None

@@ -71,6 +71,7 @@ class MassEstimator(_Estimator):
         self._attitude = dict(n0=0, s0=0.0, recent=deque())
         self.attitude_shift = 0.0            # offset change seen at the last standstill
         self._pitch_rate: Optional[tuple] = None
+        self._r_set = None
         super().__init__(params)
         self.kinematics = self._kinematic_observer()
         self.gyro = self._gyro_observer()
@@ -215,7 +216,12 @@ class MassEstimator(_Estimator):
         """kappa = g k of the body's pitch (gyro, else ground speed), as applied."""
         return self._pitch()[0]
 
+    def _init_filter(self, x0, P0) -> None:
+        super()._init_filter(x0, P0)
+        self._r_set = None                   # the new filter has R = _R()
+
     def _on_params_changed(self, old):
+        self._r_set = None
         kin = self._kinematic_observer()
         kin.__dict__.update({k: v for k, v in self.kinematics.__dict__.items()
                              if k in ('v', 'c', 'kappa', 'p', 'P', '_t', '_f', 'updates')})
@@ -262,7 +268,7 @@ class MassEstimator(_Estimator):
             return self._emit(t, False, 'imu_non_finite')
         a_x = self._road_specific_force(a_x)
         dt = self._check_time(t)
-        clean = float(self._despike('imu', (a_x,))[0])
+        clean = self._despike('imu', (a_x,))[0]
         self.kinematics.propagate(t, clean, self._force_per_mass)
         if self._pitch_rate is not None and self._pitch_rate[0] == t:
             self.gyro.step(t, self._pitch_rate[1], self.kinematics.p)
@@ -288,7 +294,9 @@ class MassEstimator(_Estimator):
         pitch = gain * reg
         # the pitch gain's own uncertainty enters the measurement noise
         r = p['accel_noise_stddev'] ** 2 + reg * reg * var
-        self.filter.R = np.array([[r]])
+        if r != self._r_set:                 # the setter validates: only on a change
+            self.filter.R = np.array([[r]])
+            self._r_set = r
         why = self._gated_update([a_x - pitch], [total, v])
         return self._emit(t, why is None, why, force=total, speed=v, pitch=pitch,
                           offset=self.offset, **axles)
