@@ -88,6 +88,8 @@ def parameter_descriptor(spec: parameters.ParamSpec) -> ParameterDescriptor:
         constraints.append(f'<= {spec.high}')
     if spec.name == 'algorithm':
         constraints.append('one of ' + ', '.join(parameters.ALGORITHMS))
+    if spec.name == 'pitch_source':
+        constraints.append('one of ' + ', '.join(parameters.PITCH_SOURCES))
     if spec.name == 'wheel_joints':
         constraints.append('4 different non-empty names: FL, FR, RL, RR')
     if constraints:

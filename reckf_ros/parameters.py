@@ -25,6 +25,7 @@ CG = 'cg_node'
 BOTH = (MASS, CG)
 
 ALGORITHMS = ('reckf', 'ckf')
+PITCH_SOURCES = ('auto', 'gyro', 'velocity', 'none')
 
 DEFAULT_WHEEL_JOINTS = ['front_left_wheel_joint', 'front_right_wheel_joint',
                         'rear_left_wheel_joint', 'rear_right_wheel_joint']
@@ -173,6 +174,10 @@ _TABLE = [
     _p('pitch_lag', 0.1, 's',
        'time constant of the body pitch behind the tyre force (suspension)',
        0.0, 10.0, nodes=(MASS,)),
+    _p('pitch_source', 'auto', '',
+       "mass: body pitch gain from 'gyro' (IMU angular_velocity.y), 'velocity' (ground "
+       "speed against the accelerometer), 'auto' (gyro when the IMU has one, else "
+       "velocity) or 'none'", nodes=(MASS,)),
     _p('gyro_noise_stddev', 0.003, 'rad/s',
        'pitch-rate (gyro y) noise the pitch observer assumes', 0.0, 10.0,
        nodes=(MASS,), low_open=True),
@@ -273,6 +278,8 @@ def validate(name: str, value: Any) -> str | None:
     if spec.kind is str:
         if name == 'algorithm' and value not in ALGORITHMS:
             return f"algorithm must be one of {ALGORITHMS}, got {value!r}"
+        if name == 'pitch_source' and value not in PITCH_SOURCES:
+            return f"pitch_source must be one of {PITCH_SOURCES}, got {value!r}"
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return f'{name} must be a number, got {value!r}'

@@ -94,9 +94,10 @@ class MassEstimator(_Estimator):
         one, else from the ground speed; shrunk by significance
         (:meth:`KinematicObserver.applied_gain`)."""
         kin = self.kinematics
-        if self.gyro.updates:
+        source = self.params['pitch_source']
+        if self.gyro.updates and source in ('auto', 'gyro'):
             k, var = self.gyro.gain, self.gyro.gain_variance
-        elif kin.updates:
+        elif kin.updates and source in ('auto', 'velocity'):
             k, var = kin.kappa, kin.P[2][2]
         else:
             return 0.0, 0.0, kin.p
@@ -306,8 +307,10 @@ class MassEstimator(_Estimator):
         values['speed_source'] = self.speed_source
         values['offset'] = f'{self.offset:.4g}'
         values['pitch_gain'] = f'{self.pitch_gain:.4g}'
-        values['pitch_source'] = ('gyro' if self.gyro.updates else
-                                  'velocity' if self.kinematics.updates else 'none')
+        src = self.params['pitch_source']
+        values['pitch_source'] = ('gyro' if self.gyro.updates and src in ('auto', 'gyro') else
+                                  'velocity' if self.kinematics.updates
+                                  and src in ('auto', 'velocity') else 'none')
         values['grade_offset'] = f'{self.kinematics.c:.4g}'
         values['standstill_offset_shift'] = f'{self.attitude_shift:.4g}'
         return level, msg, values

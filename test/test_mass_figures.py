@@ -1,0 +1,50 @@
+"""The README's mass figures, pinned: a change that costs accuracy fails here.
+
+Fixtures under the evaluation protocol (``evaluate BAG``: 800 kg start), RECKF;
+and the ``drive`` scenario with every effect (scored by scripts/mass_drive.py).
+Limits are the README's figures plus a small margin (0.5 kg RMSE, 1 kg final),
+so they track the measured values, not the issue's targets alone.
+"""
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reckf_ros.evaluate import evaluate_bag
+
+TOP = Path(__file__).resolve().parents[1]
+
+# README 'Mass: real sensors', fixtures: (RMSE kg, final error kg)
+FIXTURES = {'acceleration': (44.4, -3.9), 'deceleration': (40.4, -4.4)}
+
+
+@pytest.mark.parametrize('name', sorted(FIXTURES))
+def test_fixture_mass_figures(name):
+    res = evaluate_bag(TOP / 'bags' / name, algorithms=('reckf',))['reckf']
+    truth = res.truth_at('/ground_truth/mass', res.mass.t)
+    rmse = float(np.sqrt(np.mean((res.mass.value - truth) ** 2)))
+    final = float(res.mass.value[-1] - truth[-1])
+    readme_rmse, readme_final = FIXTURES[name]
+    assert rmse <= readme_rmse + 0.5, rmse
+    assert abs(final - readme_final) <= 1.0, final
+    # the issue's targets: final within 0.5 %, RMSE no worse than before (48.8 / 201.1 kg)
+    assert abs(final) <= 0.005 * 1270.0
+    assert rmse <= {'acceleration': 48.8, 'deceleration': 201.1}[name]
+
+
+def _mass_drive():
+    spec = importlib.util.spec_from_file_location('mass_drive_score', TOP / 'scripts' / 'mass_drive.py')
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_drive_all_effects_figures(drive_bag):
+    s = _mass_drive().score(drive_bag)
+    # README: final -0.48 %, after 20 s (outside load +15 s) at most 2.48 %,
+    # within 2 % 13.8 s after driving off
+    assert abs(s['final_pct']) <= 1.0
+    assert s['steady_max_pct'] <= 2.6
+    assert s['off_to_2pct_s'] is not None and s['off_to_2pct_s'] <= 15.0
+    assert s['rejected'].get('innovation_gate', 0) > 0
