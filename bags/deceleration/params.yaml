@@ -53,14 +53,68 @@ mass_node:
     accel_noise_stddev: 0.1
     # gating: no mass update while the sum of tyre forces is smaller in magnitude [N]; default 400.0
     min_tyre_force: 400.0
+    # ground-speed sensor noise assumed by the speed observers (CG slips; mass: pitch gain) [m/s]; default 0.03
+    speed_noise_stddev: 0.03
     # an input older than this (against the IMU stamp) is stale: no update [s]; default 0.1
     max_input_age: 0.1
     # a stamp gap larger than this (or any backwards step) restarts the time handling [s]; default 1.0
     max_time_jump: 1.0
     # causal least-squares slope window for dw/dt (>= 2) [samples]; default 5
     wheel_accel_window: 5
-    # diagnostics: converged once stddev is below this [kg]; default 15.0
-    converged_mass_stddev: 15.0
+    # diagnostics: converged once stddev is below this [kg]; default 25.0
+    converged_mass_stddev: 25.0
+    # diagnostics: converged only after at least this many accepted updates [updates]; default 20
+    converged_min_updates: 20
+    # standstill: speed (ground speed, else mean wheel speed x R) below this; no update while standing [m/s]; default 0.1
+    standstill_speed: 0.1
+    # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0
+    standstill_min_duration: 2.0
+    # mass filter: initial stddev of the accelerometer offset d (bias, f_roll and drag errors); 0 pins it [m/s^2]; default 0.02
+    offset_stddev: 0.02
+    # mass filter: below min_tyre_force, update (the offset d) only above this speed (coasting at speed); .inf: never [m/s]; default 5.0
+    coast_min_speed: 5.0
+    # random-walk intensity of d [m/s^2/sqrt(s)]; default 0.002
+    offset_process_noise: 0.002
+    # kinematic observer: initial stddev of the offset g sin(grade) + bias [m/s^2]; default 0.3
+    kinematic_offset_stddev: 0.3
+    # kinematic observer: random walk of that offset per metre driven (grade changes) [m/s^2/sqrt(m)]; default 0.001
+    grade_change: 0.001
+    # kinematic observer: initial stddev of the pitch gain kappa = g k (1.5 deg/g: 0.026); default 0.05
+    pitch_gain_stddev: 0.05
+    # random walk of the pitch gain [1/sqrt(s)]; default 0.0
+    pitch_gain_drift: 0.0
+    # time constant of the body pitch behind the tyre force (suspension) [s]; default 0.1
+    pitch_lag: 0.1
+    # mass: body pitch gain from 'gyro' (IMU angular_velocity.y), 'velocity' (ground speed against the accelerometer), 'auto' (gyro when the IMU has one, else velocity) or 'none'; default 'auto'
+    pitch_source: 'auto'
+    # pitch-rate (gyro y) noise the pitch observer assumes [rad/s]; default 0.003
+    gyro_noise_stddev: 0.003
+    # pitch observer: random walk of the road's pitch rate (grade changing) [rad/s/sqrt(s)]; default 0.002
+    road_pitch_rate_change: 0.002
+    # pitch observer: mismatch of the first-order pitch model (measurement noise) [rad]; default 0.001
+    pitch_model_error: 0.001
+    # chi-square threshold on the normalised innovation (times its running median scale); .inf disables; default 16.0
+    innovation_gate: 16.0
+    # after this many gate refusals in a row the next update is applied ungated [updates]; default 25
+    gate_max_refusals: 25
+    # step of the running NIS-median tracker of the gate; default 0.01
+    gate_scale_rate: 0.01
+    # mass: the accelerometer offset at a stop is averaged from this long after stopping (body settled) [s]; default 1.0
+    standstill_settle_time: 1.0
+    # mass: ... over this long, and compared with the same length ending 0.5 s before driving off; the difference moves the offset d (a load that tilts the body) [s]; default 3.0
+    standstill_offset_window: 3.0
+    # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
+    spike_threshold: 8.0
+    # weight of the newest sample in the spike check's running slope and scale; default 0.2
+    spike_smoothing: 0.2
+    # spike check: at most this many samples in a row are replaced; the next is taken as a new level [samples]; default 3
+    spike_max_run: 3
+    # spike check: never flag a torque step smaller than this [N m]; default 5.0
+    torque_spike_floor: 5.0
+    # spike check: never flag a wheel-speed step smaller than this [rad/s]; default 0.02
+    wheel_speed_spike_floor: 0.02
+    # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
+    imu_spike_floor: 0.3
 cg_node:
   ros__parameters:
     # joint names of the four wheels, order front-left, front-right, rear-left, rear-right; default ['front_left_wheel_joint', 'front_right_wheel_joint', 'rear_left_wheel_joint', 'rear_right_wheel_joint']
@@ -113,8 +167,14 @@ cg_node:
     min_speed: 0.5
     # gating: tyre force magnitude of both axles at least this [N]; default 300.0
     min_axle_force: 300.0
-    # ground-speed sensor noise assumed by the speed observer [m/s]; default 0.03
+    # ground-speed sensor noise assumed by the speed observers (CG slips; mass: pitch gain) [m/s]; default 0.03
     speed_noise_stddev: 0.03
+    # accelerometer noise the speed observer assumes (as accel_noise_stddev; the true level may differ) [m/s^2]; default 0.1
+    speed_observer_accel_noise: 0.1
+    # speed observer: initial stddev of the accelerometer offset (bias + g sin grade) [m/s^2]; default 0.05
+    speed_observer_bias_stddev: 0.05
+    # speed observer: random-walk intensity of that offset [m/s^2/sqrt(s)]; default 0.01
+    speed_observer_bias_drift: 0.01
     # an input older than this (against the IMU stamp) is stale: no update [s]; default 0.1
     max_input_age: 0.1
     # a stamp gap larger than this (or any backwards step) restarts the time handling [s]; default 1.0
@@ -123,3 +183,21 @@ cg_node:
     wheel_accel_window: 5
     # diagnostics: converged once stddev is below this [m]; default 0.03
     converged_cg_stddev: 0.03
+    # diagnostics: converged only after at least this many accepted updates [updates]; default 20
+    converged_min_updates: 20
+    # standstill: speed (ground speed, else mean wheel speed x R) below this; no update while standing [m/s]; default 0.1
+    standstill_speed: 0.1
+    # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0
+    standstill_min_duration: 2.0
+    # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
+    spike_threshold: 8.0
+    # weight of the newest sample in the spike check's running slope and scale; default 0.2
+    spike_smoothing: 0.2
+    # spike check: at most this many samples in a row are replaced; the next is taken as a new level [samples]; default 3
+    spike_max_run: 3
+    # spike check: never flag a torque step smaller than this [N m]; default 5.0
+    torque_spike_floor: 5.0
+    # spike check: never flag a wheel-speed step smaller than this [rad/s]; default 0.02
+    wheel_speed_spike_floor: 0.02
+    # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
+    imu_spike_floor: 0.3
