@@ -16,7 +16,7 @@ from reckf_ros.evaluate import evaluate_bag
 TOP = Path(__file__).resolve().parents[1]
 
 # README 'Mass: real sensors', fixtures: (RMSE kg, final error kg)
-FIXTURES = {'acceleration': (44.4, -3.9), 'deceleration': (40.4, -4.4)}
+FIXTURES = {'acceleration': (44.4, -4.4), 'deceleration': (40.4, -3.0)}
 
 
 @pytest.mark.parametrize('name', sorted(FIXTURES))
@@ -42,7 +42,7 @@ def _mass_drive():
 
 def test_drive_all_effects_figures(drive_bag):
     s = _mass_drive().score(drive_bag)
-    # README: final -0.48 %, after 20 s (outside load +15 s) at most 2.48 %,
+    # README: final -0.54 %, after 20 s (outside load +15 s) at most 2.42 %,
     # within 2 % 13.8 s after driving off
     assert abs(s['final_pct']) <= 1.0
     assert s['steady_max_pct'] <= 2.6

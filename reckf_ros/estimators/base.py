@@ -117,6 +117,7 @@ class _Estimator:
                                 inflation_cap=self.params['robust_inflation_cap'],
                                 vectorized=self._vectorized)
         self._q_dt = 0.0
+        self._q_set = None
 
     def _robust_bound(self) -> float:
         """r of Eq. (27) in the filter's state units."""
@@ -124,10 +125,12 @@ class _Estimator:
 
     def _set_process_noise(self, dt: float, q) -> None:
         # Q = diag(q^2) dt (random walks; q a number or one per state);
-        # re-set only when dt changes noticeably
-        if abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9):
-            self._q_dt = dt
-            qq = np.broadcast_to(np.asarray(q, dtype=float), (self.filter.n,))
+        # re-set only when dt or q changes noticeably (5 %)
+        qq = np.broadcast_to(np.asarray(q, dtype=float), (self.filter.n,))
+        last = self._q_set
+        if (abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9) or last is None
+                or np.any(np.abs(qq - last) > 0.05 * np.abs(last))):
+            self._q_dt, self._q_set = dt, qq.copy()
             self.filter.Q = np.diag(qq * qq * dt)
 
     @property
@@ -187,6 +190,7 @@ class _Estimator:
                 self.filter.r = self._robust_bound()
                 self.filter.inflation_cap = new['robust_inflation_cap']
             self._q_dt = 0.0
+            self._q_set = None
         if new['wheel_accel_window'] != old['wheel_accel_window']:
             self._slope = CausalSlope(new['wheel_accel_window'], size=4)
         self._spikes = {name: self._spike_filter(name) for name in _SPIKE_FLOORS}

@@ -295,8 +295,8 @@ class MassEstimator(_Estimator):
         pitch = gain * reg
         # the pitch gain's own uncertainty enters the measurement noise
         r = p['accel_noise_stddev'] ** 2 + reg * reg * var
-        if r != self._r_set:                 # the setter validates: only on a change
-            self.filter.R = np.array([[r]])
+        if self._r_set is None or abs(r - self._r_set) > 0.02 * self._r_set:
+            self.filter.R = np.array([[r]])  # the setter validates: only on a 2 % change
             self._r_set = r
         why = self._gated_update([a_x - pitch], [total, v])
         return self._emit(t, why is None, why, force=total, speed=v, pitch=pitch,
