@@ -9,9 +9,11 @@ import pytest
 from reckf_ros.estimators import MassEstimator
 from mass_drive import drive, run, segments
 
-# coast, brake, accelerate, coast, brake, accelerate: changes of excitation
-FORCE, SECONDS = segments((2, 0), (3, -2000), (4, 1500), (3, 0), (4, -1500), (4, 1200), (3, 0),
-                          (4, 1800))
+# coast, then driving at several levels with coasts between: changes of
+# excitation, mostly of one sign (balanced +/- forces would hide an offset
+# from the mass even without the offset state)
+FORCE, SECONDS = segments((2, 0), (4, 2500), (3, 0), (4, 800), (3, 1800), (3, 0), (4, 1200),
+                          (4, 2200))
 PITCH = math.radians(1.5) / 9.81            # 1.5 deg/g
 OFF = {'offset_stddev': 1e-4, 'offset_process_noise': 0.0}      # d pinned at 0
 NO_PITCH = {'pitch_gain_stddev': 0.0}                            # kappa pinned at 0
