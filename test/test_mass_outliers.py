@@ -68,3 +68,25 @@ def test_without_the_gate_the_spikes_move_the_mass():
     m0 = _run(name, clean, innovation_gate=float('inf')).mass.value[-1]
     m1 = _run(name, spiked, innovation_gate=float('inf')).mass.value[-1]
     assert abs(m1 - m0) > 0.05 * m0
+
+
+def test_gate_does_not_lock_out_a_genuine_change():
+    """A mass change while driving (no stop, no release) makes every innovation
+    fail the gate; after gate_max_refusals in a row an update passes, and the
+    estimate follows. With the re-opening (and the scale tracker) off it stays."""
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from mass_drive import drive, run, segments
+    force, seconds = segments((1, 0), (19, 2500))
+    mass = lambda t: 1270.0 if t < 8.0 else 2000.0           # noqa: E731
+    from reckf_ros.estimators import MassEstimator
+
+    def final(**params):
+        est = MassEstimator({'initial_mass': 1270.0, 'initial_mass_stddev': 20.0, **params})
+        _, m, truth = run(est, drive(force, seconds, mass=mass, accel_noise=0.1))
+        return m[-1], est
+    m_locked, est_locked = final(gate_max_refusals=1000000, gate_scale_rate=0.0)
+    m_open, est_open = final()
+    assert est_locked.rejected['innovation_gate'] > 1000 and m_locked < 1400.0
+    assert est_open.rejected['innovation_gate'] > 0
+    assert abs(m_open - 2000.0) < 0.05 * 2000.0, m_open

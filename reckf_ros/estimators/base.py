@@ -359,6 +359,10 @@ class _Estimator:
         estimate itself is kept, so an unchanged load costs nothing but a
         few updates of re-convergence).
         """
+        self._raise_variance()
+
+    def _raise_variance(self) -> None:
+        """P <- P + diag(max(0, target - P_ii)) for the released states."""
         target = self._released_variances()
         P = self.filter.P.copy()
         idx = range(len(P)) if self._released_states is None else self._released_states
@@ -440,13 +444,15 @@ class _Estimator:
         median (a quantile tracker, :math:`\hat q \leftarrow \hat q\,
         e^{\pm\eta}`; :math:`\hat s = \hat q / 0.455`, the median of
         :math:`\chi^2_1`), which the few outliers barely move. After
-        ``gate_max_refusals`` refusals in a row the next update is applied
-        without the gate (``gate_reopened``): a genuine change cannot be
-        locked out. Returns ``None`` when applied, else the skip reason.
+        ``gate_max_refusals`` refusals in a row the state's variance is raised
+        as after a standstill and the next update is applied without the gate
+        (``gate_reopened``): a genuine change cannot be locked out. Returns ``None`` when applied, else the skip reason.
         """
         p = self.params
         gate = p['innovation_gate']
         open_ = (not math.isfinite(gate)) or self._refusals >= p['gate_max_refusals']
+        if open_ and math.isfinite(gate):
+            self._raise_variance()           # a genuine change: let the estimate move
         self.filter.gate = None if open_ else gate * self._nis_median / 0.455
         try:
             applied = self.filter.update(z, u)
