@@ -205,57 +205,63 @@ class SpikeFilter:
     .. math:: |y_k - \hat y_k| > \max(c \cdot 1.25\, s, \; \text{floor})
 
     (``threshold`` c in robust sigmas; 1.25 s is sigma for Gaussian noise).
-    A spike is replaced by the prediction; the sample after a replaced one is
-    always taken (never two in a row): on the old line (the flagged one was
-    a spike), as a new level when it agrees with the flagged one, else as a
-    new trend from it, so a genuine step or ramp costs
-    one sample and can never be locked out.
-    Works on vectors (the four wheels at once), channel by channel.
+    A spike is replaced by the prediction. At most ``max_run`` samples in a
+    row are replaced (two spikes can follow each other); the next one is
+    taken as it is, as a new level (slope 0), so a genuine step costs
+    ``max_run`` samples and can never be locked out; a ramp keeps inside
+    the bound (its slope is the prediction's). Works on vectors (the four
+    wheels at once), channel by channel.
     """
 
-    def __init__(self, threshold: float, floor: float, alpha: float = 0.2, size: int = 1):
+    def __init__(self, threshold: float, floor: float, alpha: float = 0.2, size: int = 1,
+                 max_run: int = 3):
         self.threshold = threshold
         self.floor = floor
         self.alpha = alpha
         self.size = size
+        self.max_run = max_run
         self.spikes = 0                      # samples (channels) replaced
         self.reset()
 
     def reset(self) -> None:
-        self._y = None                       # last accepted value
-        self._d = np.zeros(self.size)        # mean difference
-        self._s = None                       # scale of the prediction error
-        self._pending = None                 # last flagged raw value (per channel, nan: none)
+        self._y = None                       # last output, per channel
+        self._d = [0.0] * self.size          # mean difference
+        self._s = [0.0] * self.size          # scale of the prediction error
+        self._run = [0] * self.size          # samples replaced in a row
         self._count = 0
 
-    def filter(self, y) -> tuple[np.ndarray, np.ndarray]:
-        """(cleaned values, mask of replaced channels) for one new sample."""
-        y = np.array(y, dtype=float).reshape(self.size)
+    def filter(self, y) -> tuple[list, list]:
+        """(cleaned values, replaced flags) for one new sample (plain floats:
+        four channels in a Python loop cost less than numpy's call overhead)."""
+        y = [float(v) for v in y]
         if self._y is None:
-            self._y, self._s = y.copy(), np.zeros(self.size)
-            self._pending = np.full(self.size, np.nan)
-            return y, np.zeros(self.size, dtype=bool)
-        pred = self._y + self._d
-        err = np.abs(y - pred)
+            self._y = list(y)
+            return y, [False] * self.size
         self._count += 1
         warm = self._count > 5               # the scale needs a few samples first
-        bound = np.maximum(self.threshold * 1.25 * self._s, self.floor)
-        after = ~np.isnan(self._pending)     # the previous sample was flagged
-        spike = (err > bound) & warm & ~after
-        out = np.where(spike, pred, y)
-        a = self.alpha
-        # after a flagged sample this one is taken as it is: a new level
-        # (it agrees with the flagged one: no slope) or a new trend (slope
-        # from the flagged one); so a genuine change costs one sample
-        normal = err <= bound                # back on the old line: it was a spike
-        change = after & ~normal
-        level = np.abs(y - self._pending) <= bound
-        d_change = np.where(level, 0.0, y - self._pending)
-        self._d = np.where(change, d_change, (1 - a) * self._d + a * (out - self._y))
-        clipped = np.minimum(np.where(spike | change, 0.0, err), 3.0 * self._s + self.floor)
-        self._s = np.where(spike | change, self._s, (1 - a) * self._s + a * clipped)
-        self._pending = np.where(spike, y, np.nan)
-        self._y = out
-        n = int(spike.sum())
-        self.spikes += n
-        return out, spike
+        c, floor, a, max_run = self.threshold * 1.25, self.floor, self.alpha, self.max_run
+        out, flags = [], []
+        for i in range(self.size):
+            yi, last, d, s = y[i], self._y[i], self._d[i], self._s[i]
+            pred = last + d
+            err = abs(yi - pred)
+            bound = c * s if c * s > floor else floor
+            far = warm and err > bound
+            spike = far and self._run[i] < max_run
+            if spike:
+                o = pred
+                self._run[i] += 1
+            else:
+                o = yi
+                self._run[i] = 0
+                # a new level after max_run replaced samples: slope 0
+                self._d[i] = 0.0 if far else (1 - a) * d + a * (o - last)
+            if not far:
+                clip = 3.0 * s + floor
+                self._s[i] = (1 - a) * s + a * (err if err < clip else clip)
+            self._y[i] = o
+            out.append(o)
+            flags.append(spike)
+            if spike:
+                self.spikes += 1
+        return out, flags

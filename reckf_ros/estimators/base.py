@@ -79,7 +79,7 @@ class _Estimator:
         self._stamps: dict[str, float] = {}
         self._last_imu_t: Optional[float] = None
         self._slope = CausalSlope(self.params['wheel_accel_window'], size=4)
-        self._torque_slope = CausalSlope(self.params['wheel_accel_window'], size=4)
+        self._torque_prev = None             # (stamp, torques) of the sample before
         self._torque: Optional[np.ndarray] = None
         self._omega: Optional[np.ndarray] = None
         self._ground_speed: Optional[float] = None
@@ -117,6 +117,7 @@ class _Estimator:
                                 inflation_cap=self.params['robust_inflation_cap'],
                                 vectorized=self._vectorized)
         self._q_dt = 0.0
+        self._q_set = None
 
     def _robust_bound(self) -> float:
         """r of Eq. (27) in the filter's state units."""
@@ -124,10 +125,12 @@ class _Estimator:
 
     def _set_process_noise(self, dt: float, q) -> None:
         # Q = diag(q^2) dt (random walks; q a number or one per state);
-        # re-set only when dt changes noticeably
-        if abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9):
-            self._q_dt = dt
-            qq = np.broadcast_to(np.asarray(q, dtype=float), (self.filter.n,))
+        # re-set only when dt or q changes noticeably (5 %)
+        qq = np.broadcast_to(np.asarray(q, dtype=float), (self.filter.n,))
+        last = self._q_set
+        if (abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9) or last is None
+                or np.any(np.abs(qq - last) > 0.05 * np.abs(last))):
+            self._q_dt, self._q_set = dt, qq.copy()
             self.filter.Q = np.diag(qq * qq * dt)
 
     @property
@@ -187,9 +190,9 @@ class _Estimator:
                 self.filter.r = self._robust_bound()
                 self.filter.inflation_cap = new['robust_inflation_cap']
             self._q_dt = 0.0
+            self._q_set = None
         if new['wheel_accel_window'] != old['wheel_accel_window']:
             self._slope = CausalSlope(new['wheel_accel_window'], size=4)
-            self._torque_slope = CausalSlope(new['wheel_accel_window'], size=4)
         self._spikes = {name: self._spike_filter(name) for name in _SPIKE_FLOORS}
         self.standstill.speed_threshold = new['standstill_speed']
         self.standstill.min_duration = new['standstill_min_duration']
@@ -202,16 +205,17 @@ class _Estimator:
     def _spike_filter(self, name: str) -> SpikeFilter:
         p = self.params
         return SpikeFilter(p['spike_threshold'], p[_SPIKE_FLOORS[name]],
-                           p['spike_smoothing'], size=1 if name == 'imu' else 4)
+                           p['spike_smoothing'], size=1 if name == 'imu' else 4,
+                           max_run=p['spike_max_run'])
 
     def _despike(self, name: str, values) -> np.ndarray:
         """Raw sample with isolated spikes replaced (:class:`SpikeFilter`);
         each replaced channel is counted as ``rejected.<name>_spike``."""
-        out, mask = self._spikes[name].filter(values)
-        n = int(mask.sum())
+        out, flags = self._spikes[name].filter(values)
+        n = sum(flags)
         if n:
             self.rejected[f'{name}_spike'] += n
-        return out
+        return np.array(out) if len(out) > 1 else out
 
     def reject(self, reason: str) -> None:
         """Count an input refused before it reached the estimator (e.g. by a node)."""
@@ -233,11 +237,10 @@ class _Estimator:
             self.rejected['wheel_torque_non_finite'] += 1
             return False
         last = self._stamps.get('wheel_torque')
-        if last is not None and (t < last or t - last > self.params['max_time_jump']):
-            self._torque_slope.reset()
+        fresh = last is not None and last < t <= last + self.params['max_time_jump']
+        self._torque_prev = (last, self._torque) if fresh and self._torque is not None else None
         self._torque = self._despike('wheel_torque', a)
         self._stamps['wheel_torque'] = t
-        self._torque_slope.add(t, self._torque)
         return True
 
     def add_wheel_speed(self, t: float, omegas: Sequence[float]) -> bool:
@@ -255,19 +258,27 @@ class _Estimator:
         self._slope.add(t, a)
         return True
 
+    def add_pitch_rate(self, t: float, rate: float) -> bool:
+        """The IMU's pitch rate (rad/s), when its message has one; unused here."""
+        return False
+
     def _wheel_accel(self) -> Optional[np.ndarray]:
         return self._slope.value
 
     def _torque_at(self, t: float) -> np.ndarray:
         """Wheel torques carried from their stamp to the IMU stamp ``t`` with their
-        slope (a causal least-squares slope over ``wheel_accel_window``): the accelerometer answers to the force of
+        slope (backward difference of the last two samples: over the few
+        milliseconds carried its noise is 1 N m a wheel): the accelerometer answers to the force of
         its own instant. During a pedal ramp of 530 N m/s per wheel a torque
         7 ms old is 15 kN/s x 7 ms = 100 N short, 0.08 m/s^2 of the 1270 kg car,
         which a filter with an offset state takes for one."""
-        slope = self._torque_slope.value
-        if slope is None:
+        prev = self._torque_prev
+        if prev is None:
             return self._torque
-        return self._torque + slope * (t - self._stamps['wheel_torque'])
+        t_prev, tq_prev = prev
+        t_now = self._stamps['wheel_torque']
+        k = (t - t_now) / (t_now - t_prev)
+        return self._torque + k * (self._torque - tq_prev)
 
     def _tyre_forces(self, t: Optional[float] = None) -> Optional[np.ndarray]:
         accel = self._wheel_accel()
@@ -348,6 +359,10 @@ class _Estimator:
         estimate itself is kept, so an unchanged load costs nothing but a
         few updates of re-convergence).
         """
+        self._raise_variance()
+
+    def _raise_variance(self) -> None:
+        """P <- P + diag(max(0, target - P_ii)) for the released states."""
         target = self._released_variances()
         P = self.filter.P.copy()
         idx = range(len(P)) if self._released_states is None else self._released_states
@@ -375,7 +390,7 @@ class _Estimator:
 
     def _restart_time(self, keep_imu: bool = False) -> None:
         self._slope.reset()
-        self._torque_slope.reset()
+        self._torque_prev = None
         self._stamps.clear()
         self._torque = self._omega = None
         self._ground_speed = None
@@ -429,13 +444,15 @@ class _Estimator:
         median (a quantile tracker, :math:`\hat q \leftarrow \hat q\,
         e^{\pm\eta}`; :math:`\hat s = \hat q / 0.455`, the median of
         :math:`\chi^2_1`), which the few outliers barely move. After
-        ``gate_max_refusals`` refusals in a row the next update is applied
-        without the gate (``gate_reopened``): a genuine change cannot be
-        locked out. Returns ``None`` when applied, else the skip reason.
+        ``gate_max_refusals`` refusals in a row the state's variance is raised
+        as after a standstill and the next update is applied without the gate
+        (``gate_reopened``): a genuine change cannot be locked out. Returns ``None`` when applied, else the skip reason.
         """
         p = self.params
         gate = p['innovation_gate']
         open_ = (not math.isfinite(gate)) or self._refusals >= p['gate_max_refusals']
+        if open_ and math.isfinite(gate):
+            self._raise_variance()           # a genuine change: let the estimate move
         self.filter.gate = None if open_ else gate * self._nis_median / 0.455
         try:
             applied = self.filter.update(z, u)
