@@ -4,7 +4,9 @@ Point-mass longitudinal dynamics (Eq. 3 with a grade),
 :math:`m \\dot v = F - \\tfrac12\\rho C_D A v^2 - m g f_{roll} - m g \\sin\\theta`,
 a body accelerometer reading
 :math:`f = \\dot v + g\\sin\\theta + b + g k a_{lag}` (pitch k rad per m/s^2,
-first-order suspension lag), wheel speeds v / R_true (no slip: the mass does not
+first-order suspension lag; a_lag the ground force per unloaded mass: the
+springs carry the load transfer h F / L, so cargo does not change the pitch
+per newton), wheel speeds v / R_true (no slip: the mass does not
 need it), torques F_i R + J dw/dt, the ground speed with white noise. Seeded.
 """
 import math
@@ -32,7 +34,7 @@ def drive(force, seconds, mass=1270.0, dt=0.01, seed=3, v0=0.0, grade=lambda x: 
 
     ``mass`` may be a function of t (a load change, at a stop). ``grade(x)``
     is rise/run against distance. The body pitches by ``pitch`` rad per m/s^2
-    of the lagged tyre force per unit mass (and ``settle(t)`` rad more: a
+    of the lagged ground force (tyre force less rolling resistance) per m(0) (and ``settle(t)`` rad more: a
     load that tilts it); the gyro y reads the pitch rate of road and body
     (REP-103: nose-down positive). The ground speed comes every
     ``speed_rate``-th sample (50 Hz at dt = 0.01).
@@ -43,6 +45,7 @@ def drive(force, seconds, mass=1270.0, dt=0.01, seed=3, v0=0.0, grade=lambda x: 
     v, x, a_lag = v0, 0.0, 0.0
     theta_prev = None
     R_true = p['R'] * radius_scale
+    m0 = m_of(0.0)
     for k in range(int(round(seconds / dt))):
         t = k * dt
         m = m_of(t)
@@ -54,7 +57,10 @@ def drive(force, seconds, mass=1270.0, dt=0.01, seed=3, v0=0.0, grade=lambda x: 
             acc, F_used = 0.0, 0.0
         else:
             F_used = F
-        a_lag += (F_used / m - a_lag) * dt / pitch_lag
+        # the pitch follows the ground force (load transfer h F / L on fixed
+        # springs), not the acceleration: per the unloaded mass m(0)
+        ground = F_used - m * p['g'] * (p['froll'] if v > 0 else 0.0)
+        a_lag += (ground / m0 - a_lag) * dt / pitch_lag
         body = pitch * a_lag + settle(t)
         f = acc + p['g'] * math.sin(theta) + bias + p['g'] * body
         total = theta + body

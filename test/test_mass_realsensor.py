@@ -78,3 +78,37 @@ def test_offset_moved_by_what_the_accelerometer_saw_at_the_stop():
     _, t, m, truth = _stop_run(standstill_offset_window=30.0)
     w = (t > 28.0) & (t < 30.0)
     assert np.abs(m[w] - truth[w]).max() > 0.04 * 1520.0
+
+
+# the pitch follows the ground force (load transfer h F / L on fixed springs):
+# +250 kg at a stop leaves the pitch per newton as it was. 81 s of changing
+# excitation, stop at 82 s, load at 92 s, drive off at 97 s into 12 s of 3 kN
+LOAD_PRE = [(2, 0), (4, 2500), (3, 0), (4, -1500), (3, 1800), (3, -800), (4, 1200), (4, -1800)] * 3
+LOAD_FORCE, LOAD_SECONDS = segments(*LOAD_PRE, (6, -2500), (10, -300), (12, 3000))
+T_LOAD, T_OFF = 92.0, 97.0
+
+
+def test_pitch_gain_kept_through_a_load_change():
+    """Cargo does not soften the springs: after the stop the pitch regressor,
+    ground force / m_ref, still carries the gain learned before. With the
+    force per *estimated* mass (the regressor before) the gyro's gain ends
+    62 % high (0.042 for 0.026: it fits one k to a pitch per newton that
+    seems to grow with the load) and the mass after driving off sits 1.84 %
+    low (here 1.49 %)."""
+    est = MassEstimator({'initial_mass': 800.0})
+    t, m, truth = run(est, drive(LOAD_FORCE, LOAD_SECONDS,
+                                 mass=lambda t: 1270.0 if t < T_LOAD else 1520.0,
+                                 accel_noise=0.15, pitch=PITCH), gyro=True)
+    assert est.standstill_releases == 2          # the start, and the stop
+    assert est.pitch_gain == pytest.approx(9.81 * PITCH, rel=0.1)
+    w = t > T_OFF + 3.0
+    assert np.abs(m[w] - truth[w]).max() < 0.017 * 1520.0
+
+
+def test_pitch_force_is_per_reference_mass_not_per_estimate():
+    est = MassEstimator({'initial_mass': 800.0})
+    g, fr = est.params['gravity'], est.params['rolling_resistance']
+    a = est.pitch_force(3000.0)
+    assert a == pytest.approx((3000.0 - est.estimate * g * fr) / 800.0)
+    est.filter.x = np.array([0.5, 0.0])        # the estimate doubles to 1600 kg
+    assert est.pitch_force(3000.0) == pytest.approx(a - 800.0 * g * fr / 800.0)

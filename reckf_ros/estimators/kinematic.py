@@ -5,10 +5,21 @@ A body-mounted accelerometer reads, along the vehicle's x axis,
 .. math::
     f = \dot v + g\sin\theta_{road} + b + g\,\theta_{pitch}, \qquad
     \theta_{pitch} \approx k\,p, \qquad
-    p = \mathrm{lag}_\tau\!\left(\frac{\sum F_x}{m}\right) - g f_{roll}
+    p = \mathrm{lag}_\tau\!\left(\frac{\sum F_x - \hat m g f_{roll}}{m_{ref}}\right)
 
 (the suspension pitches with the longitudinal load transfer, which follows
-the tyre forces within the suspension's lag :math:`\tau`). On the
+the tyre forces within the suspension's lag :math:`\tau`). Moments about the
+CG: the ground's longitudinal forces, at h below it, are balanced by the axle
+loads, :math:`\Delta F_z = h \sum F_{x,ground} / L`, and the springs (rate
+:math:`k_s` per axle) pitch the body by
+:math:`\theta = 2\Delta F_z/(k_s L) = 2 h \sum F_{x,ground}/(k_s L^2)`: the
+pitch follows the *force*, not the acceleration it gives the current mass
+(cargo does not soften the springs). The regressor is therefore the ground
+force (torque force less the rolling resistance) divided by a constant
+:math:`m_{ref}` (``initial_mass``), only a unit: k is per m/s^2 at
+:math:`m_{ref}`, and a load change does not change it (with
+:math:`\sum F_x/\hat m` it would drop by :math:`m_{old}/m_{new}`, 16 % for
++250 kg: the drive's 2.2 % error after its stop). On the
 accelerometer path a pitch gain :math:`\kappa = g k` is inseparable from the
 mass (Eq. 3 gives :math:`m/(1+\kappa)`); the ground speed is not pitched.
 The kinematic difference :math:`f - \dot v = c + \kappa p` splits into an
@@ -57,7 +68,7 @@ class KinematicObserver:
         self.v: float | None = None
         self.c = 0.0
         self.kappa = kappa
-        self.p = 0.0                          # pitch regressor (lagged F/m), m/s^2
+        self.p = 0.0                          # pitch regressor (lagged ground force / m_ref), m/s^2
         self._t: float | None = None
         self._f = 0.0
         s = self.pitch_stddev ** 2 if pk is None or not keep_gain else pk[2][2]
@@ -86,19 +97,19 @@ class KinematicObserver:
         """kappa p at the latest step, m/s^2 (remove from f), with the applied gain."""
         return self.applied_gain * self.p
 
-    def propagate(self, t: float, f: float, force_per_mass: float) -> None:
-        """Advance to ``t`` with the specific force f and the tyre force per unit
-        mass (the pitch's driver) held since the last step."""
+    def propagate(self, t: float, f: float, pitch_force: float) -> None:
+        """Advance to ``t`` with the specific force f and the ground force per
+        m_ref (the pitch's driver) held since the last step."""
         if self._t is None:
             self._t, self._f = t, f
-            self.p = force_per_mass
+            self.p = pitch_force
             return
         dt = t - self._t
         self._t = t
         if not dt > 0.0:
             return
         a = dt / (self.pitch_lag + dt)            # first-order lag, backward Euler
-        self.p += a * (force_per_mass - self.p)
+        self.p += a * (pitch_force - self.p)
         self._f = f
         if self.v is None:
             return
@@ -146,8 +157,8 @@ class GyroPitchObserver:
 
     The gyro sees the pitch of the body against the world: the road's
     (grade changing with distance) and the body's own against the road
-    (squat and dive, :math:`\theta_{body} = k\,p`, p the lagged tyre force per
-    unit mass as in :class:`KinematicObserver`). REP-103: a positive
+    (squat and dive, :math:`\theta_{body} = k\,p`, p the lagged ground force per
+    m_ref as in :class:`KinematicObserver`). REP-103: a positive
     :math:`\omega_y` is nose-down, so the angle :math:`\psi = -\int\omega_y dt`.
     A linear Kalman filter on :math:`x = [\theta_r, \dot\theta_r, k]`:
 

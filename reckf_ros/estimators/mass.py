@@ -40,7 +40,9 @@ class MassEstimator(_Estimator):
       (``offset_stddev``) then keeps it near 0, so the mass behaves as
       without it.
     * the body's pitch, :math:`\kappa p` (squat and dive of a body-mounted
-      IMU): a gain on the accelerometer that no excitation separates from m
+      IMU; p the lagged ground force per :math:`m_{ref}`, :meth:`pitch_force`:
+      the pitch follows the force, so a load change leaves :math:`\kappa`
+      as it was): a gain on the accelerometer that no excitation separates from m
       on this path (m would come out :math:`m/(1+\kappa)`). Its gain
       :math:`\kappa` comes from the ground speed, which is not pitched
       (:class:`~reckf_ros.estimators.kinematic.KinematicObserver`); without a
@@ -67,7 +69,7 @@ class MassEstimator(_Estimator):
     def __init__(self, params=None):
         self._v: Optional[float] = None
         self.speed_source = 'none'
-        self._force_per_mass = 0.0
+        self._pitch_force = 0.0              # pitch regressor's driver, m/s^2
         self._attitude = dict(n0=0, s0=0.0, recent=deque())
         self.attitude_shift = 0.0            # offset change seen at the last standstill
         self._pitch_rate: Optional[tuple] = None
@@ -212,10 +214,21 @@ class MassEstimator(_Estimator):
         """d, m/s^2: accelerometer offset against the configured road load."""
         return float(self.filter.x[1])
 
+    def pitch_force(self, total: float) -> float:
+        r"""The pitch regressor's driver, :math:`(\sum F_x - \hat m g f_{roll})/m_{ref}`
+        (m/s^2): the ground's longitudinal force, which the load transfer
+        :math:`h \sum F_{x,ground}/L` and so the body's pitch follow (fixed
+        springs), per the constant :math:`m_{ref}` (a unit, not the current
+        mass: see :mod:`~reckf_ros.estimators.kinematic`)."""
+        p = self.params
+        return (total - self.estimate * p['gravity'] * p['rolling_resistance']) / self._m_ref
+
     @property
     def pitch_gain(self) -> float:
-        """kappa = g k of the body's pitch (gyro, else ground speed), as applied."""
-        return self._pitch()[0]
+        """kappa = g k of the body's pitch (gyro, else ground speed), as applied,
+        per m/s^2 of acceleration at the current mass estimate (the filters'
+        gain is per m/s^2 of force / m_ref: times m_est / m_ref)."""
+        return self._pitch()[0] * self.estimate / self._m_ref
 
     def _init_filter(self, x0, P0) -> None:
         super()._init_filter(x0, P0)
@@ -270,7 +283,7 @@ class MassEstimator(_Estimator):
         a_x = self._road_specific_force(a_x)
         dt = self._check_time(t)
         clean = self._despike('imu', (a_x,))[0]
-        self.kinematics.propagate(t, clean, self._force_per_mass)
+        self.kinematics.propagate(t, clean, self._pitch_force)
         if self._pitch_rate is not None and self._pitch_rate[0] == t:
             self.gyro.step(t, self._pitch_rate[1], self.kinematics.p)
         if dt is None:
@@ -281,13 +294,13 @@ class MassEstimator(_Estimator):
         forces, why = self._predict_to(t, dt, (q_mu, p['offset_process_noise']))
         if why:
             if why == 'standstill':
-                self._force_per_mass = 0.0
+                self._pitch_force = 0.0
                 self._watch_attitude(t, clean)
             return self._emit(t, False, why)
         f_fl, f_fr, f_rl, f_rr = forces.tolist()
         axles = dict(force_front=f_fl + f_fr, force_rear=f_rl + f_rr)
         total = axles['force_front'] + axles['force_rear']
-        self._force_per_mass = total / self.estimate - p['gravity'] * p['rolling_resistance']
+        self._pitch_force = self.pitch_force(total)
         v = self._speed(t)
         if abs(total) < p['min_tyre_force'] and not abs(v) >= p['coast_min_speed']:
             return self._emit(t, False, 'low_excitation', force=total, **axles)
