@@ -16,7 +16,7 @@ from reckf_ros.evaluate import evaluate_bag
 TOP = Path(__file__).resolve().parents[1]
 
 # README 'Mass: real sensors', fixtures: (RMSE kg, final error kg)
-FIXTURES = {'acceleration': (44.4, -4.4), 'deceleration': (40.4, -3.0)}
+FIXTURES = {'acceleration': (44.4, -4.2), 'deceleration': (40.4, -3.3)}
 
 
 @pytest.mark.parametrize('name', sorted(FIXTURES))
@@ -42,9 +42,9 @@ def _mass_drive():
 
 def test_drive_all_effects_figures(drive_bag):
     s = _mass_drive().score(drive_bag)
-    # README: final -0.54 %, after 20 s (outside load +15 s) at most 2.42 %,
-    # within 2 % 13.8 s after driving off
-    assert abs(s['final_pct']) <= 1.0
-    assert s['steady_max_pct'] <= 2.6
-    assert s['off_to_2pct_s'] is not None and s['off_to_2pct_s'] <= 15.0
+    # README: final -0.28 %, after 20 s (outside load +15 s) at most 1.87 %,
+    # within 2 % 4.3 s after driving off (issue 8's targets: 1 %, 2 %, 10 s)
+    assert abs(s['final_pct']) <= 0.5
+    assert s['steady_max_pct'] <= 2.0
+    assert s['off_to_2pct_s'] is not None and s['off_to_2pct_s'] <= 6.0
     assert s['rejected'].get('innovation_gate', 0) > 0
