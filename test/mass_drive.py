@@ -34,7 +34,8 @@ def drive(force, seconds, mass=1270.0, dt=0.01, seed=3, v0=0.0, grade=lambda x: 
 
     ``mass`` may be a function of t (a load change, at a stop). ``grade(x)``
     is rise/run against distance. The body pitches by ``pitch`` rad per m/s^2
-    of the lagged ground force (tyre force less rolling resistance) per m(0) (and ``settle(t)`` rad more: a
+    of the lagged ground force (tyre force less rolling resistance) per m(0)
+    (and ``settle(t)`` rad more: a
     load that tilts it); the gyro y reads the pitch rate of road and body
     (REP-103: nose-down positive). The ground speed comes every
     ``speed_rate``-th sample (50 Hz at dt = 0.01).

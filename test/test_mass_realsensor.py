@@ -83,7 +83,8 @@ def test_offset_moved_by_what_the_accelerometer_saw_at_the_stop():
 # the pitch follows the ground force (load transfer h F / L on fixed springs):
 # +250 kg at a stop leaves the pitch per newton as it was. 81 s of changing
 # excitation, stop at 82 s, load at 92 s, drive off at 97 s into 12 s of 3 kN
-LOAD_PRE = [(2, 0), (4, 2500), (3, 0), (4, -1500), (3, 1800), (3, -800), (4, 1200), (4, -1800)] * 3
+LOAD_PRE = [(2, 0), (4, 2500), (3, 0), (4, -1500), (3, 1800), (3, -800), (4, 1200),
+            (4, -1800)] * 3
 LOAD_FORCE, LOAD_SECONDS = segments(*LOAD_PRE, (6, -2500), (10, -300), (12, 3000))
 T_LOAD, T_OFF = 92.0, 97.0
 
