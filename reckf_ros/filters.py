@@ -52,7 +52,21 @@ from typing import Callable, Optional
 
 import numpy as np
 
-__all__ = ['PointRule', 'SphericalRadialRule', 'EmbeddedRule', 'CKF', 'RECKF']
+__all__ = ['PointRule', 'SphericalRadialRule', 'EmbeddedRule', 'CKF', 'RECKF', 'identity']
+
+
+def identity(x, u=None):
+    r"""The random-walk transition :math:`f(x, u) = x` (per point or vectorised alike).
+
+    Passed as ``fx``, the filters recognise it and take the cubature time
+    update's closed form: with :math:`\chi^*_i = \chi_i = \sqrt{P}\,\xi_i + \hat x`,
+    Eq. (17)-(18) give :math:`\hat x^- = \hat x` and
+    :math:`P^- = \sqrt{P}\,(\sum_i w_i \xi_i \xi_i^T)\sqrt{P}^T + Q = P + Q`
+    exactly, since every rule here integrates the second moments exactly
+    (:math:`\sum_i w_i \xi_i \xi_i^T = I`); the point evaluation would only add
+    round-off (``test/test_filters_paths.py`` compares the two).
+    """
+    return x
 
 
 class PointRule:
@@ -343,6 +357,9 @@ class _CubatureFilter:
             self._w1 = rule.weights.tolist()
             self._wxi1 = self._wxi[0].tolist()
         self._eye = np.eye(n)
+        # predict with fx=identity is P + Q (see identity); False forces the cubature
+        # points (the tests compare both)
+        self._closed_form_identity = True
         self.y = np.zeros(m)           # innovation z - zhat of the last update call
         self.S = self._R.copy()        # its covariance P_zz (R included)
         self.nis = math.nan            # y^T S^-1 y of the last update call
@@ -383,6 +400,21 @@ class _CubatureFilter:
     @R.setter
     def R(self, value):
         self._R = _matrix('R', value, self.m, definite=True)
+
+    def set_noise(self, Q=None, R=None, check: bool = True) -> None:
+        """Set ``Q`` and/or ``R``; with ``check=False`` the arrays are taken as given,
+        without the setters' validation (shape, finite, symmetric, definite): for a
+        caller that builds them so, at every step (the estimators' diagonal noises)."""
+        if check:
+            if Q is not None:
+                self.Q = Q
+            if R is not None:
+                self.R = R
+            return
+        if Q is not None:
+            self._Q = Q
+        if R is not None:
+            self._R = R
 
     @property
     def gate(self) -> Optional[float]:
@@ -460,9 +492,13 @@ class _CubatureFilter:
         :math:`\hat x + \sum_i w_i (\chi^*_i - \chi_i) + \sqrt{P} \sum_i w_i \xi_i`,
         the same sum, which is exact for an identity f). Raises ``ValueError``
         and changes nothing if ``u`` or ``f`` is not finite or of the wrong
-        shape. n = 1 runs the same lines on Python floats (:meth:`_predict_1`).
+        shape. n = 1 runs the same lines on Python floats (:meth:`_predict_1`);
+        ``fx`` = :func:`identity` takes the closed form :math:`P^- = P + Q`.
         """
         u = _inputs(u)
+        if self.fx is identity and self._closed_form_identity:
+            self._P = self._P + self._Q          # x- = x; P + Q of two symmetric: symmetric
+            return
         if self._floats:
             return self._predict_1(u)
         root = self._sqrt(self._P)

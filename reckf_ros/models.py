@@ -20,8 +20,11 @@ def tyre_force(torque, wheel_accel, wheel_radius: float, wheel_inertia: float):
 
     (the paper prints :math:`J\omega`; the wheel's angular momentum balance
     :math:`J\dot\omega = T - R F_x` needs the angular acceleration).
-    Works elementwise on arrays (one entry per wheel).
+    Works elementwise on arrays (one entry per wheel), and on plain floats
+    (one wheel) without numpy.
     """
+    if torque.__class__ is float and wheel_accel.__class__ is float:
+        return (torque - wheel_inertia * wheel_accel) / wheel_radius
     return (np.asarray(torque, dtype=float) - wheel_inertia * np.asarray(wheel_accel, dtype=float)
             ) / wheel_radius
 

@@ -6,8 +6,8 @@ their own timestamps, so they behave identically online and offline.
 from __future__ import annotations
 
 import math
-
-import numpy as np
+from collections import deque
+from operator import mul
 
 
 class CausalSlope:
@@ -29,32 +29,38 @@ class CausalSlope:
         if int(window) < 2:
             raise ValueError(f'window must be >= 2 samples, got {window}')
         self.window = int(window)
-        self._t = np.zeros(self.window)
-        self._y = np.zeros((self.window, size))
+        self.size = int(size)
         self.reset()
 
     def reset(self) -> None:
-        self._count = 0
+        # the window in plain floats: stamps, and one column per channel (a few
+        # samples of four wheels cost less in Python than numpy's call overhead)
+        self._t = deque(maxlen=self.window)
+        self._y = [deque(maxlen=self.window) for _ in range(self.size)]
         self._last_t: float | None = None
         self.value = None
 
-    def add(self, t: float, y) -> np.ndarray | None:
+    def add(self, t: float, y) -> list | None:
+        """One sample (``y``: a number, or ``size`` numbers); the slope per channel
+        (a list), or ``None`` before the second sample."""
         if self._last_t is not None and not t > self._last_t:
             return self.value          # duplicate or older stamp: ignore
-        # shift the window by one (N is small; a roll is cheaper than bookkeeping)
-        self._t[:-1] = self._t[1:]
-        self._y[:-1] = self._y[1:]
-        self._t[-1] = t
-        self._y[-1] = y
+        self._t.append(t)
+        if self.size == 1 and not hasattr(y, '__len__'):
+            self._y[0].append(float(y))
+        else:
+            for col, v in zip(self._y, y):
+                col.append(float(v))
         self._last_t = t
-        self._count = min(self._count + 1, self.window)
-        n = self._count
+        n = len(self._t)
         if n < 2:
             return None
-        ts = self._t[-n:] - t          # relative times: no cancellation at large stamps
-        dt = ts - ts.sum() / n
+        ts = [tj - t for tj in self._t]    # relative times: no cancellation at large stamps
+        mean = sum(ts) / n
+        dt = [tj - mean for tj in ts]
+        den = sum(map(mul, dt, dt))
         # sum(dt) = 0, so sum(dt (y - mean y)) = sum(dt y)
-        self.value = (dt @ self._y[-n:]) / (dt @ dt)
+        self.value = [sum(map(mul, dt, col)) / den for col in self._y]
         return self.value
 
 
@@ -233,35 +239,34 @@ class SpikeFilter:
     def filter(self, y) -> tuple[list, list]:
         """(cleaned values, replaced flags) for one new sample (plain floats:
         four channels in a Python loop cost less than numpy's call overhead)."""
-        y = [float(v) for v in y]
+        y = list(map(float, y))
         if self._y is None:
             self._y = list(y)
             return y, [False] * self.size
         self._count += 1
         warm = self._count > 5               # the scale needs a few samples first
         c, floor, a, max_run = self.threshold * 1.25, self.floor, self.alpha, self.max_run
-        out, flags = [], []
-        for i in range(self.size):
-            yi, last, d, s = y[i], self._y[i], self._d[i], self._s[i]
+        b = 1 - a
+        last_y, ds, ss, runs = self._y, self._d, self._s, self._run
+        flags = [False] * self.size
+        for i, yi in enumerate(y):
+            last, d, s = last_y[i], ds[i], ss[i]
             pred = last + d
             err = abs(yi - pred)
-            bound = c * s if c * s > floor else floor
-            far = warm and err > bound
-            spike = far and self._run[i] < max_run
-            if spike:
-                o = pred
-                self._run[i] += 1
+            cs = c * s
+            if warm and err > (cs if cs > floor else floor):     # far from the prediction
+                if runs[i] < max_run:        # a spike: replaced by the prediction
+                    y[i] = pred
+                    runs[i] += 1
+                    flags[i] = True
+                    self.spikes += 1
+                else:                        # a new level after max_run replaced: slope 0
+                    runs[i] = 0
+                    ds[i] = 0.0
             else:
-                o = yi
-                self._run[i] = 0
-                # a new level after max_run replaced samples: slope 0
-                self._d[i] = 0.0 if far else (1 - a) * d + a * (o - last)
-            if not far:
+                runs[i] = 0
+                ds[i] = b * d + a * (yi - last)
                 clip = 3.0 * s + floor
-                self._s[i] = (1 - a) * s + a * (err if err < clip else clip)
-            self._y[i] = o
-            out.append(o)
-            flags.append(spike)
-            if spike:
-                self.spikes += 1
-        return out, flags
+                ss[i] = b * s + a * (err if err < clip else clip)
+            last_y[i] = y[i]
+        return y, flags

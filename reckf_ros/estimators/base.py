@@ -125,13 +125,17 @@ class _Estimator:
 
     def _set_process_noise(self, dt: float, q) -> None:
         # Q = diag(q^2) dt (random walks; q a number or one per state);
-        # re-set only when dt or q changes noticeably (5 %)
-        qq = np.broadcast_to(np.asarray(q, dtype=float), (self.filter.n,))
+        # re-set only when dt or q changes noticeably (5 %); plain floats, and the
+        # filter takes the diagonal matrix unchecked (it is one by construction)
+        n = self.filter.n
+        qq = (float(q),) * n if not hasattr(q, '__len__') else tuple(map(float, q))
+        if len(qq) != n:
+            raise ValueError(f'process noise for {n} states, got {len(qq)}')
         last = self._q_set
         if (abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9) or last is None
-                or np.any(np.abs(qq - last) > 0.05 * np.abs(last))):
-            self._q_dt, self._q_set = dt, qq.copy()
-            self.filter.Q = np.diag(qq * qq * dt)
+                or any(abs(a - b) > 0.05 * abs(b) for a, b in zip(qq, last))):
+            self._q_dt, self._q_set = dt, qq
+            self.filter.set_noise(Q=np.diag([v * v * dt for v in qq]), check=False)
 
     @property
     def estimate(self) -> float:
@@ -208,27 +212,31 @@ class _Estimator:
                            p['spike_smoothing'], size=1 if name == 'imu' else 4,
                            max_run=p['spike_max_run'])
 
-    def _despike(self, name: str, values) -> np.ndarray:
-        """Raw sample with isolated spikes replaced (:class:`SpikeFilter`);
-        each replaced channel is counted as ``rejected.<name>_spike``."""
+    def _despike(self, name: str, values) -> list:
+        """Raw sample with isolated spikes replaced (:class:`SpikeFilter`), a list of
+        floats; each replaced channel is counted as ``rejected.<name>_spike``."""
         out, flags = self._spikes[name].filter(values)
-        n = sum(flags)
-        if n:
-            self.rejected[f'{name}_spike'] += n
-        return np.array(out) if len(out) > 1 else out
+        if True in flags:
+            self.rejected[f'{name}_spike'] += sum(flags)
+        return out
 
     def reject(self, reason: str) -> None:
         """Count an input refused before it reached the estimator (e.g. by a node)."""
         self.rejected[reason] += 1
 
     @staticmethod
-    def _wheels(values: Sequence[float]) -> Optional[np.ndarray]:
+    def _wheels(values: Sequence[float]) -> Optional[list]:
+        """The four values as a list of floats, or None (not four, or not finite)."""
         try:
-            if len(values) != 4 or not all(math.isfinite(v) for v in values):
+            if len(values) != 4:
                 return None
-        except TypeError:
+            out = list(map(float, values))
+        except (TypeError, ValueError):
             return None
-        return np.array(values, dtype=float)
+        # one check of the sum; the exact one only when it fails (it may overflow)
+        if not math.isfinite(sum(out)) and not all(map(math.isfinite, out)):
+            return None
+        return out
 
     def add_wheel_torque(self, t: float, torques: Sequence[float]) -> bool:
         """Four wheel torques, N m (FL, FR, RL, RR); positive drives."""
@@ -262,10 +270,10 @@ class _Estimator:
         """The IMU's pitch rate (rad/s), when its message has one; unused here."""
         return False
 
-    def _wheel_accel(self) -> Optional[np.ndarray]:
+    def _wheel_accel(self) -> Optional[list]:
         return self._slope.value
 
-    def _torque_at(self, t: float) -> np.ndarray:
+    def _torque_at(self, t: float) -> list:
         """Wheel torques carried from their stamp to the IMU stamp ``t`` with their
         slope (backward difference of the last two samples: over the few
         milliseconds carried its noise is 1 N m a wheel): the accelerometer answers to the force of
@@ -278,15 +286,18 @@ class _Estimator:
         t_prev, tq_prev = prev
         t_now = self._stamps['wheel_torque']
         k = (t - t_now) / (t_now - t_prev)
-        return self._torque + k * (self._torque - tq_prev)
+        return [a + k * (a - b) for a, b in zip(self._torque, tq_prev)]
 
-    def _tyre_forces(self, t: Optional[float] = None) -> Optional[np.ndarray]:
+    def _tyre_forces(self, t: Optional[float] = None) -> Optional[list]:
+        """The four tyre forces of Eq. (1)-(2) (:func:`models.tyre_force`), floats."""
         accel = self._wheel_accel()
         if accel is None or self._torque is None:
             return None
         p = self.params
         torque = self._torque if t is None else self._torque_at(t)
-        return models.tyre_force(torque, accel, p['wheel_radius'], p['wheel_inertia'])
+        R, J = p['wheel_radius'], p['wheel_inertia']
+        force = models.tyre_force
+        return [force(tq, acc, R, J) for tq, acc in zip(torque, accel)]
 
     def _stale(self, t: float, names: Sequence[str]) -> Optional[str]:
         for name in names:
@@ -319,7 +330,7 @@ class _Estimator:
         (when ``imu_pitch_gradient`` is set)."""
         p = self.params
         if self._despike_imu:
-            a_x = float(self._despike('imu', (a_x,))[0])
+            a_x = self._despike('imu', (a_x,))[0]
         if not p['imu_pitch_gradient']:
             return a_x
         return models.road_specific_force(a_x, p['imu_pitch_gradient'], p['gravity'])

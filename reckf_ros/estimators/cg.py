@@ -7,6 +7,7 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from .. import models, parameters
+from ..filters import identity
 from ..signals import SpeedObserver
 from .base import Estimate, _Estimator
 from .tyre import RollingRadius, SlipStiffnessScale, free_slip
@@ -160,8 +161,7 @@ class CGEstimator(_Estimator):
         p = self.params
         L, g = p['wheelbase'], p['gravity']
 
-        def fx(X, u):
-            return X
+        fx = identity                        # random walks (the core's closed form)
 
         if self._height_active:
             def hx(X, u):
@@ -180,7 +180,7 @@ class CGEstimator(_Estimator):
             qs = [q * q]
             if self.filter.n == 2:
                 qs.append(self.params['cg_height_process_noise'] ** 2)
-            self.filter.Q = np.diag(qs) * dt
+            self.filter.set_noise(Q=np.diag(qs) * dt, check=False)   # diagonal, >= 0
 
     def _make_calibrators(self):
         p = self.params
@@ -297,7 +297,9 @@ class CGEstimator(_Estimator):
             return self._emit(t, False, why, slip_front=sample.slip_f, slip_rear=sample.slip_r)
         self._learn_stiffness(t, sample)
         loads = self._invert_loads(sample)
-        self.filter.R = self._adaptive_R(sample, loads)
+        R = self._adaptive_R(sample, loads)
+        # diagonal and > 0 by construction when finite: then taken unchecked
+        self.filter.set_noise(R=R, check=not math.isfinite(R[0, 0] + R[1, 1]))
         ok = self._safe_update(list(loads), [self.mass, a_x])
         if ok:
             self._count_transfer(a_x)
@@ -311,14 +313,15 @@ class CGEstimator(_Estimator):
         self.speed.propagate(t, a_x)
         return a_x
 
-    def _omega_at(self, t: float) -> np.ndarray:
+    def _omega_at(self, t: float) -> list:
         """Wheel speeds carried from their stamp to the IMU stamp ``t`` with dw/dt.
 
         A slip compares wheel speed with ground speed; both must be taken at
         the same instant. 7 ms between the two at 4 m/s^2 is 2.8 cm/s, a
         slip error of 0.002 at 15 m/s, a sixth of a braking slip.
         """
-        return self._omega + self._wheel_accel() * (t - self._stamps['wheel_speed'])
+        lead = t - self._stamps['wheel_speed']
+        return [w + acc * lead for w, acc in zip(self._omega, self._wheel_accel())]
 
     def _axle_sample(self, t: float, forces) -> Optional[AxleSample]:
         """Step 4: axle speeds at the IMU stamp, forces, slips; ``None`` below ``min_speed``."""
@@ -326,8 +329,8 @@ class CGEstimator(_Estimator):
         v = self.speed.v
         if not v >= p['min_speed']:
             return None
-        f_fl, f_fr, f_rl, f_rr = forces.tolist()
-        w_fl, w_fr, w_rl, w_rr = self._omega_at(t).tolist()
+        f_fl, f_fr, f_rl, f_rr = forces
+        w_fl, w_fr, w_rl, w_rr = self._omega_at(t)
         w_f, w_r = 0.5 * (w_fl + w_fr), 0.5 * (w_rl + w_rr)
         s_f = models.slip_ratio(w_f, v, self.radius[0].used, p['min_speed'])
         s_r = models.slip_ratio(w_r, v, self.radius[1].used, p['min_speed'])

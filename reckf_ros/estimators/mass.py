@@ -8,6 +8,7 @@ from typing import Optional
 import numpy as np
 
 from .. import models, parameters
+from ..filters import identity
 from .base import Estimate, _Estimator
 from .kinematic import GyroPitchObserver, KinematicObserver
 
@@ -195,8 +196,7 @@ class MassEstimator(_Estimator):
     def _models(self):
         p = self.params
 
-        def fx(X, u):
-            return X
+        fx = identity                        # random walks (the core's closed form)
 
         def hx(X, u):
             # all points at once: X (k, 2) = [mu, d]; u = [sum of tyre forces, speed]
@@ -284,7 +284,7 @@ class MassEstimator(_Estimator):
                 self._force_per_mass = 0.0
                 self._watch_attitude(t, clean)
             return self._emit(t, False, why)
-        f_fl, f_fr, f_rl, f_rr = forces.tolist()
+        f_fl, f_fr, f_rl, f_rr = forces
         axles = dict(force_front=f_fl + f_fr, force_rear=f_rl + f_rr)
         total = axles['force_front'] + axles['force_rear']
         self._force_per_mass = total / self.estimate - p['gravity'] * p['rolling_resistance']
@@ -296,7 +296,8 @@ class MassEstimator(_Estimator):
         # the pitch gain's own uncertainty enters the measurement noise
         r = p['accel_noise_stddev'] ** 2 + reg * reg * var
         if self._r_set is None or abs(r - self._r_set) > 0.02 * self._r_set:
-            self.filter.R = np.array([[r]])  # the setter validates: only on a 2 % change
+            # only on a 2 % change; a positive finite r needs no validation
+            self.filter.set_noise(R=np.array([[r]]), check=not (0.0 < r < math.inf))
             self._r_set = r
         why = self._gated_update([a_x - pitch], [total, v])
         return self._emit(t, why is None, why, force=total, speed=v, pitch=pitch,
