@@ -207,10 +207,16 @@ class SpikeFilter:
     (``threshold`` c in robust sigmas; 1.25 s is sigma for Gaussian noise).
     A spike is replaced by the prediction. At most ``max_run`` samples in a
     row are replaced (two spikes can follow each other); the next one is
-    taken as it is, as a new level (slope 0), so a genuine step costs
-    ``max_run`` samples and can never be locked out; a ramp keeps inside
-    the bound (its slope is the prediction's). Works on vectors (the four
-    wheels at once), channel by channel.
+    taken as it is: as a new level (slope 0) when it agrees with the last
+    replaced raw sample, else as a new trend from it (slope: their
+    difference), so a genuine step costs ``max_run`` samples and can never be
+    locked out, and a step during a ramp steeper than the bound per sample
+    (a wheel speed while accelerating) is not followed by replacing
+    ``max_run`` of every ``max_run + 1`` samples of the ramp; a ramp keeps
+    inside the bound (its slope is the prediction's). Works on vectors (the
+    four wheels at once), channel by channel. ``changed`` flags the channels
+    whose replaced run the last sample showed to be a genuine change (a user
+    integrating the signal can restore what the run withheld).
     """
 
     def __init__(self, threshold: float, floor: float, alpha: float = 0.2, size: int = 1,
@@ -228,6 +234,8 @@ class SpikeFilter:
         self._d = [0.0] * self.size          # mean difference
         self._s = [0.0] * self.size          # scale of the prediction error
         self._run = [0] * self.size          # samples replaced in a row
+        self._raw = [0.0] * self.size        # last replaced raw value
+        self.changed = [False] * self.size   # this sample ended a run as a genuine change
         self._count = 0
 
     def filter(self, y) -> tuple[list, list]:
@@ -238,6 +246,7 @@ class SpikeFilter:
             self._y = list(y)
             return y, [False] * self.size
         self._count += 1
+        changed = self.changed = [False] * self.size
         warm = self._count > 5               # the scale needs a few samples first
         c, floor, a, max_run = self.threshold * 1.25, self.floor, self.alpha, self.max_run
         out, flags = [], []
@@ -251,11 +260,18 @@ class SpikeFilter:
             if spike:
                 o = pred
                 self._run[i] += 1
+                self._raw[i] = yi
             else:
                 o = yi
                 self._run[i] = 0
-                # a new level after max_run replaced samples: slope 0
-                self._d[i] = 0.0 if far else (1 - a) * d + a * (o - last)
+                if far:
+                    # after max_run replaced samples: a new level (agrees with
+                    # the last replaced one) or a new trend from it
+                    step = yi - self._raw[i]
+                    changed[i] = True
+                    self._d[i] = 0.0 if abs(step) <= bound else step
+                else:
+                    self._d[i] = (1 - a) * d + a * (o - last)
             if not far:
                 clip = 3.0 * s + floor
                 self._s[i] = (1 - a) * s + a * (err if err < clip else clip)

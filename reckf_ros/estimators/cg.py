@@ -97,6 +97,7 @@ class CGEstimator(_Estimator):
         self._height_active = False
         self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
         self._stiffness_since: Optional[float] = None
+        self._withheld = 0.0                 # speed a replaced IMU run withheld, m/s
         super().__init__(params)
         self.speed = SpeedObserver.from_params(self.params)
         self._make_calibrators()
@@ -243,6 +244,7 @@ class CGEstimator(_Estimator):
     def _restart_time(self, keep_imu=False):
         super()._restart_time(keep_imu)
         self._stiffness_since = None
+        self._withheld = 0.0
         if hasattr(self, 'speed'):
             self.speed.reset()
 
@@ -306,9 +308,30 @@ class CGEstimator(_Estimator):
                           slip_rear=sample.slip_r, speed=sample.v)
 
     def _observe(self, t: float, a_x: float) -> float:
-        """Step 1: the road specific force; the speed observer advanced to ``t``."""
+        r"""Step 1: the road specific force; the speed observer advanced to ``t``.
+
+        The spike check replaces up to ``spike_max_run`` IMU samples in a row
+        by its prediction; when the next sample shows the run was a genuine
+        step (an acceleration step of the drive), the speed the observer did
+        not integrate, :math:`\sum_k (a_k^{raw} - a_k^{used})\,\Delta t_k`, is
+        added to it. Without this every step of 3 m/s^2 held for 3 samples
+        of 10 ms leaves the observer 0.09 m/s behind, a slip error of 0.006 at
+        15 m/s (half a braking slip) that its ground-speed correction takes
+        seconds to remove.
+        """
+        p = self.params
+        raw = a_x if not p['imu_pitch_gradient'] else models.road_specific_force(
+            a_x, p['imu_pitch_gradient'], p['gravity'])
         a_x = self._road_specific_force(a_x)
+        last = self.speed._t
         self.speed.propagate(t, a_x)
+        if self._despike_imu and self.speed.v is not None and last is not None:
+            if raw != a_x:                   # replaced: keep what was withheld
+                self._withheld += (raw - a_x) * max(t - last, 0.0)
+            else:
+                if self._spikes['imu'].changed[0]:
+                    self.speed.v += self._withheld
+                self._withheld = 0.0
         return a_x
 
     def _omega_at(self, t: float) -> np.ndarray:
