@@ -213,10 +213,16 @@ class SpikeFilter:
     (``threshold`` c in robust sigmas; 1.25 s is sigma for Gaussian noise).
     A spike is replaced by the prediction. At most ``max_run`` samples in a
     row are replaced (two spikes can follow each other); the next one is
-    taken as it is, as a new level (slope 0), so a genuine step costs
-    ``max_run`` samples and can never be locked out; a ramp keeps inside
-    the bound (its slope is the prediction's). Works on vectors (the four
-    wheels at once), channel by channel.
+    taken as it is: as a new level (slope 0) when it agrees with the last
+    replaced raw sample, else as a new trend from it (slope: their
+    difference), so a genuine step costs ``max_run`` samples and can never be
+    locked out, and a step during a ramp steeper than the bound per sample
+    (a wheel speed while accelerating) is not followed by replacing
+    ``max_run`` of every ``max_run + 1`` samples of the ramp; a ramp keeps
+    inside the bound (its slope is the prediction's). Works on vectors (the
+    four wheels at once), channel by channel. ``changed`` flags the channels
+    whose replaced run the last sample showed to be a genuine change (a user
+    integrating the signal can restore what the run withheld).
     """
 
     def __init__(self, threshold: float, floor: float, alpha: float = 0.2, size: int = 1,
@@ -234,6 +240,8 @@ class SpikeFilter:
         self._d = [0.0] * self.size          # mean difference
         self._s = [0.0] * self.size          # scale of the prediction error
         self._run = [0] * self.size          # samples replaced in a row
+        self._raw = [0.0] * self.size        # last replaced raw value
+        self.changed = [False] * self.size   # this sample ended a run as a genuine change
         self._count = 0
 
     def filter(self, y) -> tuple[list, list]:
@@ -244,25 +252,32 @@ class SpikeFilter:
             self._y = list(y)
             return y, [False] * self.size
         self._count += 1
+        changed = self.changed = [False] * self.size
         warm = self._count > 5               # the scale needs a few samples first
         c, floor, a, max_run = self.threshold * 1.25, self.floor, self.alpha, self.max_run
         b = 1 - a
-        last_y, ds, ss, runs = self._y, self._d, self._s, self._run
+        last_y, ds, ss, runs, raws = self._y, self._d, self._s, self._run, self._raw
         flags = [False] * self.size
         for i, yi in enumerate(y):
             last, d, s = last_y[i], ds[i], ss[i]
             pred = last + d
             err = abs(yi - pred)
             cs = c * s
-            if warm and err > (cs if cs > floor else floor):     # far from the prediction
+            bound = cs if cs > floor else floor
+            if warm and err > bound:         # far from the prediction
                 if runs[i] < max_run:        # a spike: replaced by the prediction
+                    raws[i] = yi
                     y[i] = pred
                     runs[i] += 1
                     flags[i] = True
                     self.spikes += 1
-                else:                        # a new level after max_run replaced: slope 0
+                else:
+                    # after max_run replaced samples: a new level (agrees with
+                    # the last replaced one) or a new trend from it
                     runs[i] = 0
-                    ds[i] = 0.0
+                    step = yi - raws[i]
+                    changed[i] = True
+                    ds[i] = 0.0 if abs(step) <= bound else step
             else:
                 runs[i] = 0
                 ds[i] = b * d + a * (yi - last)
