@@ -1,6 +1,6 @@
 """CG estimator cost per IMU sample, on a bag's inputs held in memory.
 
-    .venv/bin/python bench/bench_cg.py [BAG ...] [--repeats 7] [--algorithm reckf] [--json FILE]
+    .venv/bin/python bench/bench_cg.py [BAG ...] [--repeats 7] [--algorithm reckf] [--json FILE] [--clock wall|cpu]
 
 Each bag (default: the two fixtures) is read once and turned into the plain
 calls cg_node makes (``add_wheel_torque``, ``add_wheel_speed``,
@@ -31,6 +31,9 @@ sys.path.insert(0, str(TOP))
 from reckf_ros import evaluate  # noqa: E402
 from reckf_ros.conversions import joint_values, stamp_seconds  # noqa: E402
 from reckf_ros.estimators import CGEstimator, MassEstimator  # noqa: E402
+
+#: the timer (``--clock``)
+CLOCK = [time.perf_counter]
 
 
 def calls(bag: Path, algorithm: str):
@@ -69,10 +72,10 @@ def one_pass(params, seq, with_imu: bool) -> float:
     est = CGEstimator(params)
     bound = [(getattr(est, name), t, v) for name, t, v in seq
              if with_imu or name != 'add_imu']
-    t0 = time.perf_counter()
+    t0 = CLOCK[0]()
     for fn, t, v in bound:
         fn(t, v)
-    return time.perf_counter() - t0
+    return CLOCK[0]() - t0
 
 
 def main(argv=None) -> int:
@@ -82,7 +85,11 @@ def main(argv=None) -> int:
     ap.add_argument('--repeats', type=int, default=7)
     ap.add_argument('--algorithm', choices=('reckf', 'ckf'), default='reckf')
     ap.add_argument('--json', metavar='FILE')
+    ap.add_argument('--clock', choices=('wall', 'cpu'), default='wall',
+                    help='wall: time.perf_counter; cpu: time.process_time (this process '
+                         'only: less scatter on a shared machine)')
     args = ap.parse_args(argv)
+    CLOCK[0] = time.process_time if args.clock == 'cpu' else time.perf_counter
     report = {'python': platform.python_version(), 'algorithm': args.algorithm, 'bags': {}}
     print(f'{"bag":<28}{"IMU":>8}{"all us/IMU":>13}{"inputs":>9}{"add_imu":>9}')
     for b in args.bags:

@@ -1,6 +1,6 @@
 """Mass estimator cost per IMU sample, on a bag's inputs held in memory.
 
-    .venv/bin/python bench/bench_mass.py [BAG ...] [--repeats 5] [--algorithm reckf]
+    .venv/bin/python bench/bench_mass.py [BAG ...] [--repeats 5] [--algorithm reckf] [--clock wall|cpu]
 
 Each bag (default: the two fixtures) is read once and turned into the plain
 calls mass_node makes (``add_wheel_torque``, ``add_wheel_speed``,
@@ -24,6 +24,9 @@ sys.path.insert(0, str(TOP))
 from reckf_ros import evaluate  # noqa: E402
 from reckf_ros.conversions import joint_values, stamp_seconds  # noqa: E402
 from reckf_ros.estimators import MassEstimator  # noqa: E402
+
+#: the timer (``--clock``)
+CLOCK = [time.perf_counter]
 
 
 def calls(bag: Path, algorithm: str):
@@ -52,10 +55,10 @@ def calls(bag: Path, algorithm: str):
 def run_once(params, seq) -> float:
     est = MassEstimator(params)
     bound = [(getattr(est, name), t, v) for name, t, v in seq if hasattr(est, name)]
-    t0 = time.perf_counter()
+    t0 = CLOCK[0]()
     for f, t, v in bound:
         f(t, v)
-    return time.perf_counter() - t0
+    return CLOCK[0]() - t0
 
 
 def main(argv=None) -> int:
@@ -64,7 +67,11 @@ def main(argv=None) -> int:
                                                 str(TOP / 'bags' / 'deceleration')])
     ap.add_argument('--repeats', type=int, default=5)
     ap.add_argument('--algorithm', default='reckf')
+    ap.add_argument('--clock', choices=('wall', 'cpu'), default='wall',
+                    help='wall: time.perf_counter; cpu: time.process_time (this process '
+                         'only: less scatter on a shared machine)')
     a = ap.parse_args(argv)
+    CLOCK[0] = time.process_time if a.clock == 'cpu' else time.perf_counter
     for bag in a.bags:
         params, seq = calls(Path(bag), a.algorithm)
         n_imu = sum(1 for name, _, _ in seq if name == 'add_imu')

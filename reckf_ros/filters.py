@@ -188,6 +188,12 @@ _EIGH, _EIGVALSH, _INV, _SOLVE, _CHOLESKY = _lapack_kernels()
 # ---------------------------------------------------------------- validation
 
 def _vector(name: str, v, n: int) -> np.ndarray:
+    if v.__class__ is list and len(v) == n:      # the estimators' lists of floats
+        try:
+            if math.isfinite(sum(v)):
+                return np.array(v, dtype=float)
+        except TypeError:
+            pass
     try:
         a = np.asarray(v, dtype=float)
     except (TypeError, ValueError):
@@ -244,6 +250,12 @@ def _inputs(u):
     """``u`` as the user gave it after checking it is finite (or None)."""
     if u is None:
         return None
+    if u.__class__ is list:                     # the estimators' lists of floats
+        try:
+            if math.isfinite(sum(u)):
+                return np.array(u, dtype=float)
+        except TypeError:
+            pass
     try:
         a = np.asarray(u, dtype=float)
     except (TypeError, ValueError):
@@ -256,14 +268,31 @@ def _inputs(u):
 # ------------------------------------------------------------------ helpers
 
 def _inv(A: np.ndarray) -> np.ndarray:
-    """Inverse of a symmetric positive definite matrix (1x1: the reciprocal, the same number)."""
-    if A.shape[0] == 1:
+    """Inverse of a symmetric positive definite matrix (1x1: the reciprocal, the same
+    number; 2x2: the adjugate over the determinant on Python floats, LAPACK's to
+    round-off without its call overhead)."""
+    n = A.shape[0]
+    if n == 1:
         return 1.0 / A
+    if n == 2:
+        (a, b), (c, d) = A.tolist()
+        det = a * d - b * c
+        if det > 0.0 and a > 0.0 and math.isfinite(det):
+            return np.array([[d / det, -b / det], [-c / det, a / det]])
     return _INV(A)
 
 
 def _cholesky(A: np.ndarray) -> Optional[np.ndarray]:
     """Lower Cholesky factor of A, or None when A is not positive definite."""
+    if A.shape[0] == 2:                 # closed form on floats (the same formula)
+        (a, _), (b, d) = A.tolist()
+        if a > 0.0:
+            l00 = math.sqrt(a)
+            l10 = b / l00
+            e = d - l10 * l10
+            if e > 0.0 and math.isfinite(e):
+                return np.array([[l00, 0.0], [l10, math.sqrt(e)]])
+        return None
     try:
         with np.errstate(invalid='ignore'):
             L = _CHOLESKY(A)
@@ -273,8 +302,14 @@ def _cholesky(A: np.ndarray) -> Optional[np.ndarray]:
 
 
 def _symmetric(A: np.ndarray) -> np.ndarray:
-    """(A + A^T) / 2, which for 1x1 is A itself."""
-    if A.shape[0] == 1:
+    """(A + A^T) / 2, which for 1x1 is A itself (2x2: the one off-diagonal pair, the
+    same numbers)."""
+    n = A.shape[0]
+    if n == 1:
+        return A
+    if n == 2:
+        A = A.copy()
+        A[0, 1] = A[1, 0] = 0.5 * (A[0, 1] + A[1, 0])
         return A
     return 0.5 * (A + A.T)
 
@@ -290,6 +325,17 @@ def _svd_sqrt(P: np.ndarray) -> np.ndarray:
     """
     if P.shape[0] == 1:
         return np.sqrt(P)
+    if P.shape[0] == 2:
+        # closed form: the Jacobi rotation U = [[c, -s], [s, c]], tan 2phi =
+        # 2 p01 / (p00 - p11), its eigenvalues on the diagonal of U^T P U
+        (a, b), (_, d) = P.tolist()
+        phi = 0.5 * math.atan2(2.0 * b, a - d)
+        c, s = math.cos(phi), math.sin(phi)
+        cs2 = 2.0 * b * c * s
+        r0 = math.sqrt(max(a * c * c + cs2 + d * s * s, 0.0))
+        r1 = math.sqrt(max(a * s * s - cs2 + d * c * c, 0.0))
+        if math.isfinite(r0 + r1):
+            return np.array([[c * r0, -s * r1], [s * r0, c * r1]])
     lam, U = _EIGH(P)
     return U * np.sqrt(np.maximum(lam, 0.0))
 

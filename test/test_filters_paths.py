@@ -202,3 +202,53 @@ def test_lapack_kernels_equal_numpy_linalg(cls, n, m, monkeypatch):
                          ('_CHOLESKY', np.linalg.cholesky)):
         monkeypatch.setattr(F, name, public)
     assert_same_runs(fast, run(build(cls, mod, True, **kw), mod), rtol=1e-10)
+
+
+@pytest.mark.parametrize('cls', CLASSES)
+@pytest.mark.parametrize('n', [1, 2, 3, 5])
+@pytest.mark.parametrize('vectorized', [False, True])
+def test_identity_closed_form_equals_the_cubature_time_update(cls, n, vectorized):
+    """fx = filters.identity: predict takes P- = P + Q (bit for bit); with the closed
+    form switched off (the points spread and evaluated) the runs agree to round-off."""
+    import reckf_ros.filters as F
+    mod = model(n, 2, seed=110 + n)
+    h = mod['hx_v'] if vectorized else mod['hx']
+
+    def make():
+        return CLASSES[cls](F.identity, h, mod['x0'], mod['P0'], mod['Q'], mod['R'],
+                            vectorized=vectorized)
+    fast, slow = make(), make()
+    slow._closed_form_identity = False
+    P = fast.P.copy()
+    fast.predict()
+    assert np.array_equal(fast.P, P + mod['Q']) and np.array_equal(fast.x, mod['x0'])
+    slow.predict()
+    assert not np.array_equal(slow.P, fast.P) or n == 1   # the points' round-off
+    fast, slow = make(), make()
+    slow._closed_form_identity = False
+    assert_same_runs(run(fast, mod), run(slow, mod), rtol=1e-10)
+
+
+def test_2x2_closed_forms_equal_lapack():
+    """n = 2 square roots and inverse on Python floats (filters._svd_sqrt, _cholesky,
+    _inv) against numpy.linalg over scales and condition numbers."""
+    import reckf_ros.filters as F
+    rng = np.random.default_rng(11)
+    for k in range(300):
+        C = rng.standard_normal((2, 2))
+        P = (C @ C.T + 10.0 ** rng.uniform(-4, 0) * np.eye(2)) * 10.0 ** rng.uniform(-8, 8)
+        if k % 10 == 0:
+            P[0, 1] = P[1, 0] = 0.0                       # diagonal: no rotation
+        scale = np.abs(P).max()
+        S = F._svd_sqrt(P)
+        np.testing.assert_allclose(S @ S.T, P, rtol=1e-12, atol=1e-13 * scale)
+        np.testing.assert_allclose(np.sort((S * S).sum(0)), np.linalg.eigvalsh(P),
+                                   rtol=1e-9, atol=1e-13 * scale)   # columns: sqrt(lambda) u
+        np.testing.assert_allclose(F._cholesky(P), np.linalg.cholesky(P), rtol=1e-12,
+                                   atol=1e-13 * np.sqrt(scale))
+        inv = np.linalg.inv(P)
+        np.testing.assert_allclose(F._inv(P), inv, rtol=1e-8, atol=1e-12 * np.abs(inv).max())
+        sym = P + np.array([[0.0, 1e-3], [-1e-3, 0.0]]) * scale
+        np.testing.assert_array_equal(F._symmetric(sym), 0.5 * (sym + sym.T))
+    assert F._cholesky(np.array([[1.0, 2.0], [2.0, 1.0]])) is None
+    assert F._cholesky(np.array([[-1.0, 0.0], [0.0, 1.0]])) is None
