@@ -275,11 +275,20 @@ def _inv(A: np.ndarray) -> np.ndarray:
     if n == 1:
         return 1.0 / A
     if n == 2:
-        (a, b), (c, d) = A.tolist()
-        det = a * d - b * c
-        if det > 0.0 and a > 0.0 and math.isfinite(det):
-            return np.array([[d / det, -b / det], [-c / det, a / det]])
+        inv = _inv2_floats(A)
+        if inv is not None:
+            return np.array(inv)
     return _INV(A)
+
+
+def _inv2_floats(A: np.ndarray) -> Optional[list]:
+    """Inverse of a 2x2 positive definite matrix as rows of floats (the adjugate over
+    the determinant), or None when it is not positive definite or not finite."""
+    (a, b), (c, d) = A.tolist()
+    det = a * d - b * c
+    if det > 0.0 and a > 0.0 and math.isfinite(det):
+        return [[d / det, -b / det], [-c / det, a / det]]
+    return None
 
 
 def _cholesky(A: np.ndarray) -> Optional[np.ndarray]:
@@ -634,6 +643,12 @@ class _CubatureFilter:
         if self.m == 1:                                              # Eq. (25), NIS
             K = Pxz / Pzz
             nis = float(y[0] * y[0] / Pzz[0, 0])
+        elif self.m == 2 and (Si := _inv2_floats(Pzz)) is not None:
+            # K = Pxz Pzz^-1, NIS = y^T Pzz^-1 y with the 2x2 inverse in closed form
+            K = Pxz @ np.array(Si)
+            y0, y1 = y.tolist()
+            (s00, s01), (s10, s11) = Si
+            nis = y0 * (s00 * y0 + s01 * y1) + y1 * (s10 * y0 + s11 * y1)
         else:
             sol = _SOLVE(Pzz, np.hstack((Pxz.T, y[:, None])))
             K = sol[:, :-1].T
@@ -803,7 +818,8 @@ class RECKF(_CubatureFilter):
         if m == 1:
             measured = H.T @ (H / self._R[0, 0])         # H^T R^-1 H, exactly symmetric
         else:
-            measured = _symmetric(H.T @ _SOLVE(self._R, H))
+            R_inv_H = _inv(self._R) @ H if m == 2 else _SOLVE(self._R, H)
+            measured = _symmetric(H.T @ R_inv_H)
         info = P_inv + measured
         theta, capped = self._theta, False
         if theta > 0.0 and self._cap is not None:
