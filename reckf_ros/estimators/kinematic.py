@@ -210,16 +210,20 @@ class GyroPitchObserver:
         rate = -pitch_rate
         self.psi += 0.5 * (rate + self._rate) * dt     # trapezoid
         self._rate = rate
-        F = np.array([[1.0, dt, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-        x = F @ self.x
-        P = F @ self.P @ F.T
-        P[0, 0] += (self.gyro_noise * dt) ** 2
-        P[1, 1] += self.road_rate_change ** 2 * dt
-        H = np.array([1.0, 0.0, p])
-        y = self.psi - H @ x
-        PH = P @ H
-        s = H @ PH + self.model_error ** 2
-        K = PH / s
-        self.x = x + K * y
-        self.P = P - np.outer(K, PH)
+        # x <- F x, P <- F P F^T + Q with F = [[1, dt, 0], [0, 1, 0], [0, 0, 1]], then
+        # the update with H = [1, 0, p]; written out on floats (F only adds dt x row 1
+        # to row 0: a 3x3 numpy product per sample cost more than the filter)
+        x0, x1, x2 = self.x.tolist()
+        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self.P.tolist()
+        x0 += dt * x1
+        r0 = (p00 + dt * p10, p01 + dt * p11, p02 + dt * p12)       # row 0 of F P
+        P = [[r0[0] + dt * r0[1] + (self.gyro_noise * dt) ** 2, r0[1], r0[2]],
+             [p10 + dt * p11, p11 + self.road_rate_change ** 2 * dt, p12],
+             [p20 + dt * p21, p21, p22]]
+        y = self.psi - (x0 + p * x2)
+        PH = [row[0] + p * row[2] for row in P]
+        s = PH[0] + p * PH[2] + self.model_error ** 2
+        K = [v / s for v in PH]
+        self.x = np.array([x0 + K[0] * y, x1 + K[1] * y, x2 + K[2] * y])
+        self.P = np.array([[P[i][j] - K[i] * PH[j] for j in range(3)] for i in range(3)])
         self.updates += 1
