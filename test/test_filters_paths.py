@@ -252,3 +252,20 @@ def test_2x2_closed_forms_equal_lapack():
         np.testing.assert_array_equal(F._symmetric(sym), 0.5 * (sym + sym.T))
     assert F._cholesky(np.array([[1.0, 2.0], [2.0, 1.0]])) is None
     assert F._cholesky(np.array([[-1.0, 0.0], [0.0, 1.0]])) is None
+
+
+def test_set_noise_checks_unless_told_not_to():
+    """set_noise(Q=, R=) validates as the setters do; check=False takes the arrays as
+    given (the estimators' diagonal noises, built positive)."""
+    mod = model(2, 1, seed=130)
+    f = build('reckf', mod, True)
+    with pytest.raises(ValueError):
+        f.set_noise(R=np.array([[-1.0]]))
+    with pytest.raises(ValueError):
+        f.set_noise(Q=np.array([[1.0, 2.0], [0.0, 1.0]]))
+    R = np.array([[0.5]])
+    f.set_noise(R=R, check=False)
+    assert f.R is R
+    Q = np.diag([1e-4, 2e-4])
+    f.set_noise(Q=Q)
+    np.testing.assert_array_equal(f.Q, Q)

@@ -58,3 +58,21 @@ def test_speed_observer_removes_accelerometer_offset_and_beats_raw_speed():
     assert obs.b == pytest.approx(offset, abs=0.03)
     assert np.sqrt(np.mean(np.square(err))) < 0.4 * np.std(raw)   # about 0.007 vs 0.02 m/s
     assert obs.speed_stddev < 0.02
+
+
+def test_slope_equals_a_least_squares_fit_of_the_last_window_per_channel():
+    """The plain-float window (deques, four channels) against numpy's polyfit of the
+    last N samples, on uneven stamps at a large offset."""
+    rng = np.random.default_rng(8)
+    n = 5
+    d = CausalSlope(n, size=4)
+    ts = 1.7e9 + np.cumsum(rng.uniform(0.005, 0.015, 40))
+    ys = rng.normal(size=(40, 4)) + np.outer(ts - ts[0], [1.0, -2.0, 0.5, 3.0])
+    for k, (t, y) in enumerate(zip(ts, ys)):
+        out = d.add(float(t), y.tolist())
+        if k == 0:
+            assert out is None
+            continue
+        lo = max(0, k - n + 1)
+        ref = [np.polyfit(ts[lo:k + 1] - t, ys[lo:k + 1, c], 1)[0] for c in range(4)]
+        assert out == pytest.approx(ref, rel=1e-9, abs=1e-9)
