@@ -129,6 +129,9 @@ _TABLE = [
        0.0, 100.0, nodes=(CG,), low_open=True),
     _p('speed_observer_bias_drift', 0.01, 'm/s^2/sqrt(s)',
        'speed observer: random-walk intensity of that offset', 0.0, 100.0, nodes=(CG,)),
+    _p('speed_observer_grade_drift', 0.006, 'm/s^2/sqrt(m)',
+       'speed observer: random walk of that offset per metre driven (the grade '
+       'changing along the road)', 0.0, 100.0, nodes=(CG,)),
     _p('max_input_age', 0.1, 's',
        'an input older than this (against the IMU stamp) is stale: no update',
        0.0, 60.0, low_open=True),

@@ -1,10 +1,10 @@
 """The CG on the ``drive`` scenario, every real-sensor effect on (README table).
 
 Targets of issue 9 that hold are asserted as targets (final a within 2 cm,
-rolling radius within 0.3 %, stiffness scale within 10 % of the simulator's);
-the two that are missed on the full drive (max error of a after 30 s, final
-h) are pinned at today's figures plus a margin, so that a change that costs
-accuracy fails. The truth comes from the bag's ``truth.yaml`` (measurement
+max error of a after 30 s within 3 cm, rolling radius within 0.3 %,
+stiffness scale within 10 % of the simulator's); the one that is missed on
+the full drive (final h) is pinned at today's figure plus a margin, so that
+a change that costs accuracy fails. The truth comes from the bag's ``truth.yaml`` (measurement
 only; the estimators never read it).
 """
 import numpy as np
@@ -38,10 +38,7 @@ def test_final_a_and_the_learned_tyre(drive):
     assert float(values['rolling_radius_front']) == pytest.approx(cg.rolling_radius[0], rel=1e-5)
 
 
-def test_missed_figures_pinned(drive):
-    """Max |a error| after 30 s outside the 15 s after the load change: 0.080 m
-    (target 0.03); final h: -0.145 m (target 0.05). Pinned, not targets."""
-    res, truth = drive
+def _max_error_after_30s(res, truth):
     tr = res.cg
     err = tr.value - res.truth_at(TRUTH_A, tr.t)
     t = tr.t - res.t0
@@ -49,6 +46,18 @@ def test_missed_figures_pinned(drive):
     t_change = ta[0][np.argmax(np.abs(ta[1] - ta[1][0]) > 1e-9)] - res.t0
     t_on = t_change + truth['standstills_s'][0][1] - truth['load_change']['start_s']
     mask = (t > 30.0) & ~((t >= t_change) & (t < t_on + 15.0))
-    assert np.max(np.abs(err[mask])) < 0.09
+    return np.max(np.abs(err[mask]))
+
+
+def test_max_error_of_a_after_30s(drive):
+    """0.029 m (target 0.03) with the offset of the CG's speed observer drifting
+    per metre driven (speed_observer_grade_drift 0.006); 0.080 m with 0."""
+    res, truth = drive
+    assert _max_error_after_30s(res, truth) < 0.03
+
+
+def test_missed_figures_pinned(drive):
+    """Final h: -0.084 m (target 0.05). Pinned, not a target."""
+    res, truth = drive
     h_true = truth['load_change']['after']['cg_height']
-    assert abs(res.cg_estimator.height - h_true) < 0.16
+    assert abs(res.cg_estimator.height - h_true) < 0.095

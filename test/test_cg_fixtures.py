@@ -18,9 +18,9 @@ MIS_SET = {
 }
 #: (bag, case) -> final error of a, m (README, 'CG with roughly known tyres')
 PINNED = {
-    ('acceleration', 'exact'): +0.0034, ('deceleration', 'exact'): -0.0048,
-    ('acceleration', 'radius+2%'): +0.3377, ('deceleration', 'radius+2%'): -0.0043,
-    ('acceleration', 'stiffness-20%'): +0.1305, ('deceleration', 'stiffness-20%'): -0.0216,
+    ('acceleration', 'exact'): +0.0024, ('deceleration', 'exact'): -0.0110,
+    ('acceleration', 'radius+2%'): +0.3372, ('deceleration', 'radius+2%'): -0.0104,
+    ('acceleration', 'stiffness-20%'): +0.1368, ('deceleration', 'stiffness-20%'): -0.0133,
 }
 
 

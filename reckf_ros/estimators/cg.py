@@ -7,8 +7,8 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from .. import models, parameters
-from ..signals import SpeedObserver
 from .base import Estimate, _Estimator
+from .cg_speed import GradeSpeedObserver
 from .tyre import RollingRadius, SlipStiffnessScale, free_slip
 
 #: parameters whose change rebuilds the tyre calibrators (their learning restarts)
@@ -36,7 +36,8 @@ class CGEstimator(_Estimator):
 
     1. **observer** (:meth:`_observe`): the specific force freed of the body
        pitch, and the ground speed fused with it
-       (:class:`~reckf_ros.signals.SpeedObserver`);
+       (:class:`~.cg_speed.GradeSpeedObserver`: its offset, which holds
+       the grade, drifts per metre driven);
     2. **time** (:meth:`_Estimator._check_time`): dt, or a restart on a
        stamp that jumps;
     3. **predict** (:meth:`_Estimator._predict_to`): the random walk of a and
@@ -99,7 +100,7 @@ class CGEstimator(_Estimator):
         self._stiffness_since: Optional[float] = None
         self._withheld = 0.0                 # speed a replaced IMU run withheld, m/s
         super().__init__(params)
-        self.speed = SpeedObserver.from_params(self.params)
+        self.speed = GradeSpeedObserver.from_params(self.params)
         self._make_calibrators()
 
     # ------------------------------------------------------------ filter
