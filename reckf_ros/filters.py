@@ -52,7 +52,21 @@ from typing import Callable, Optional
 
 import numpy as np
 
-__all__ = ['PointRule', 'SphericalRadialRule', 'EmbeddedRule', 'CKF', 'RECKF']
+__all__ = ['PointRule', 'SphericalRadialRule', 'EmbeddedRule', 'CKF', 'RECKF', 'identity']
+
+
+def identity(x, u=None):
+    r"""The random-walk transition :math:`f(x, u) = x` (per point or vectorised alike).
+
+    Passed as ``fx``, the filters recognise it and take the cubature time
+    update's closed form: with :math:`\chi^*_i = \chi_i = \sqrt{P}\,\xi_i + \hat x`,
+    Eq. (17)-(18) give :math:`\hat x^- = \hat x` and
+    :math:`P^- = \sqrt{P}\,(\sum_i w_i \xi_i \xi_i^T)\sqrt{P}^T + Q = P + Q`
+    exactly, since every rule here integrates the second moments exactly
+    (:math:`\sum_i w_i \xi_i \xi_i^T = I`); the point evaluation would only add
+    round-off (``test/test_filters_paths.py`` compares the two).
+    """
+    return x
 
 
 class PointRule:
@@ -174,6 +188,12 @@ _EIGH, _EIGVALSH, _INV, _SOLVE, _CHOLESKY = _lapack_kernels()
 # ---------------------------------------------------------------- validation
 
 def _vector(name: str, v, n: int) -> np.ndarray:
+    if v.__class__ is list and len(v) == n:      # the estimators' lists of floats
+        try:
+            if math.isfinite(sum(v)):
+                return np.array(v, dtype=float)
+        except TypeError:
+            pass
     try:
         a = np.asarray(v, dtype=float)
     except (TypeError, ValueError):
@@ -230,6 +250,12 @@ def _inputs(u):
     """``u`` as the user gave it after checking it is finite (or None)."""
     if u is None:
         return None
+    if u.__class__ is list:                     # the estimators' lists of floats
+        try:
+            if math.isfinite(sum(u)):
+                return np.array(u, dtype=float)
+        except TypeError:
+            pass
     try:
         a = np.asarray(u, dtype=float)
     except (TypeError, ValueError):
@@ -242,14 +268,40 @@ def _inputs(u):
 # ------------------------------------------------------------------ helpers
 
 def _inv(A: np.ndarray) -> np.ndarray:
-    """Inverse of a symmetric positive definite matrix (1x1: the reciprocal, the same number)."""
-    if A.shape[0] == 1:
+    """Inverse of a symmetric positive definite matrix (1x1: the reciprocal, the same
+    number; 2x2: the adjugate over the determinant on Python floats, LAPACK's to
+    round-off without its call overhead)."""
+    n = A.shape[0]
+    if n == 1:
         return 1.0 / A
+    if n == 2:
+        inv = _inv2_floats(A)
+        if inv is not None:
+            return np.array(inv)
     return _INV(A)
+
+
+def _inv2_floats(A: np.ndarray) -> Optional[list]:
+    """Inverse of a 2x2 positive definite matrix as rows of floats (the adjugate over
+    the determinant), or None when it is not positive definite or not finite."""
+    (a, b), (c, d) = A.tolist()
+    det = a * d - b * c
+    if det > 0.0 and a > 0.0 and math.isfinite(det):
+        return [[d / det, -b / det], [-c / det, a / det]]
+    return None
 
 
 def _cholesky(A: np.ndarray) -> Optional[np.ndarray]:
     """Lower Cholesky factor of A, or None when A is not positive definite."""
+    if A.shape[0] == 2:                 # closed form on floats (the same formula)
+        (a, _), (b, d) = A.tolist()
+        if a > 0.0:
+            l00 = math.sqrt(a)
+            l10 = b / l00
+            e = d - l10 * l10
+            if e > 0.0 and math.isfinite(e):
+                return np.array([[l00, 0.0], [l10, math.sqrt(e)]])
+        return None
     try:
         with np.errstate(invalid='ignore'):
             L = _CHOLESKY(A)
@@ -259,8 +311,14 @@ def _cholesky(A: np.ndarray) -> Optional[np.ndarray]:
 
 
 def _symmetric(A: np.ndarray) -> np.ndarray:
-    """(A + A^T) / 2, which for 1x1 is A itself."""
-    if A.shape[0] == 1:
+    """(A + A^T) / 2, which for 1x1 is A itself (2x2: the one off-diagonal pair, the
+    same numbers)."""
+    n = A.shape[0]
+    if n == 1:
+        return A
+    if n == 2:
+        A = A.copy()
+        A[0, 1] = A[1, 0] = 0.5 * (A[0, 1] + A[1, 0])
         return A
     return 0.5 * (A + A.T)
 
@@ -276,6 +334,17 @@ def _svd_sqrt(P: np.ndarray) -> np.ndarray:
     """
     if P.shape[0] == 1:
         return np.sqrt(P)
+    if P.shape[0] == 2:
+        # closed form: the Jacobi rotation U = [[c, -s], [s, c]], tan 2phi =
+        # 2 p01 / (p00 - p11), its eigenvalues on the diagonal of U^T P U
+        (a, b), (_, d) = P.tolist()
+        phi = 0.5 * math.atan2(2.0 * b, a - d)
+        c, s = math.cos(phi), math.sin(phi)
+        cs2 = 2.0 * b * c * s
+        r0 = math.sqrt(max(a * c * c + cs2 + d * s * s, 0.0))
+        r1 = math.sqrt(max(a * s * s - cs2 + d * c * c, 0.0))
+        if math.isfinite(r0 + r1):
+            return np.array([[c * r0, -s * r1], [s * r0, c * r1]])
     lam, U = _EIGH(P)
     return U * np.sqrt(np.maximum(lam, 0.0))
 
@@ -343,6 +412,9 @@ class _CubatureFilter:
             self._w1 = rule.weights.tolist()
             self._wxi1 = self._wxi[0].tolist()
         self._eye = np.eye(n)
+        # predict with fx=identity is P + Q (see identity); False forces the cubature
+        # points (the tests compare both)
+        self._closed_form_identity = True
         self.y = np.zeros(m)           # innovation z - zhat of the last update call
         self.S = self._R.copy()        # its covariance P_zz (R included)
         self.nis = math.nan            # y^T S^-1 y of the last update call
@@ -383,6 +455,21 @@ class _CubatureFilter:
     @R.setter
     def R(self, value):
         self._R = _matrix('R', value, self.m, definite=True)
+
+    def set_noise(self, Q=None, R=None, check: bool = True) -> None:
+        """Set ``Q`` and/or ``R``; with ``check=False`` the arrays are taken as given,
+        without the setters' validation (shape, finite, symmetric, definite): for a
+        caller that builds them so, at every step (the estimators' diagonal noises)."""
+        if check:
+            if Q is not None:
+                self.Q = Q
+            if R is not None:
+                self.R = R
+            return
+        if Q is not None:
+            self._Q = Q
+        if R is not None:
+            self._R = R
 
     @property
     def gate(self) -> Optional[float]:
@@ -460,9 +547,13 @@ class _CubatureFilter:
         :math:`\hat x + \sum_i w_i (\chi^*_i - \chi_i) + \sqrt{P} \sum_i w_i \xi_i`,
         the same sum, which is exact for an identity f). Raises ``ValueError``
         and changes nothing if ``u`` or ``f`` is not finite or of the wrong
-        shape. n = 1 runs the same lines on Python floats (:meth:`_predict_1`).
+        shape. n = 1 runs the same lines on Python floats (:meth:`_predict_1`);
+        ``fx`` = :func:`identity` takes the closed form :math:`P^- = P + Q`.
         """
         u = _inputs(u)
+        if self.fx is identity and self._closed_form_identity:
+            self._P = self._P + self._Q          # x- = x; P + Q of two symmetric: symmetric
+            return
         if self._floats:
             return self._predict_1(u)
         root = self._sqrt(self._P)
@@ -552,6 +643,12 @@ class _CubatureFilter:
         if self.m == 1:                                              # Eq. (25), NIS
             K = Pxz / Pzz
             nis = float(y[0] * y[0] / Pzz[0, 0])
+        elif self.m == 2 and (Si := _inv2_floats(Pzz)) is not None:
+            # K = Pxz Pzz^-1, NIS = y^T Pzz^-1 y with the 2x2 inverse in closed form
+            K = Pxz @ np.array(Si)
+            y0, y1 = y.tolist()
+            (s00, s01), (s10, s11) = Si
+            nis = y0 * (s00 * y0 + s01 * y1) + y1 * (s10 * y0 + s11 * y1)
         else:
             sol = _SOLVE(Pzz, np.hstack((Pxz.T, y[:, None])))
             K = sol[:, :-1].T
@@ -721,7 +818,8 @@ class RECKF(_CubatureFilter):
         if m == 1:
             measured = H.T @ (H / self._R[0, 0])         # H^T R^-1 H, exactly symmetric
         else:
-            measured = _symmetric(H.T @ _SOLVE(self._R, H))
+            R_inv_H = _inv(self._R) @ H if m == 2 else _SOLVE(self._R, H)
+            measured = _symmetric(H.T @ R_inv_H)
         info = P_inv + measured
         theta, capped = self._theta, False
         if theta > 0.0 and self._cap is not None:

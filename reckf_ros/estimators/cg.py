@@ -7,8 +7,9 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from .. import models, parameters
-from ..signals import SpeedObserver
+from ..filters import identity
 from .base import Estimate, _Estimator
+from .cg_speed import GradeSpeedObserver
 from .tyre import RollingRadius, SlipStiffnessScale, free_slip
 
 #: parameters whose change rebuilds the tyre calibrators (their learning restarts)
@@ -36,7 +37,8 @@ class CGEstimator(_Estimator):
 
     1. **observer** (:meth:`_observe`): the specific force freed of the body
        pitch, and the ground speed fused with it
-       (:class:`~reckf_ros.signals.SpeedObserver`);
+       (:class:`~.cg_speed.GradeSpeedObserver`: its offset, which holds
+       the grade, drifts per metre driven);
     2. **time** (:meth:`_Estimator._check_time`): dt, or a restart on a
        stamp that jumps;
     3. **predict** (:meth:`_Estimator._predict_to`): the random walk of a and
@@ -97,8 +99,9 @@ class CGEstimator(_Estimator):
         self._height_active = False
         self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
         self._stiffness_since: Optional[float] = None
+        self._withheld = 0.0                 # speed a replaced IMU run withheld, m/s
         super().__init__(params)
-        self.speed = SpeedObserver.from_params(self.params)
+        self.speed = GradeSpeedObserver.from_params(self.params)
         self._make_calibrators()
 
     # ------------------------------------------------------------ filter
@@ -160,8 +163,7 @@ class CGEstimator(_Estimator):
         p = self.params
         L, g = p['wheelbase'], p['gravity']
 
-        def fx(X, u):
-            return X
+        fx = identity                        # random walks (the core's closed form)
 
         if self._height_active:
             def hx(X, u):
@@ -180,7 +182,7 @@ class CGEstimator(_Estimator):
             qs = [q * q]
             if self.filter.n == 2:
                 qs.append(self.params['cg_height_process_noise'] ** 2)
-            self.filter.Q = np.diag(qs) * dt
+            self.filter.set_noise(Q=np.diag(qs) * dt, check=False)   # diagonal, >= 0
 
     def _make_calibrators(self):
         p = self.params
@@ -243,6 +245,7 @@ class CGEstimator(_Estimator):
     def _restart_time(self, keep_imu=False):
         super()._restart_time(keep_imu)
         self._stiffness_since = None
+        self._withheld = 0.0
         if hasattr(self, 'speed'):
             self.speed.reset()
 
@@ -297,7 +300,9 @@ class CGEstimator(_Estimator):
             return self._emit(t, False, why, slip_front=sample.slip_f, slip_rear=sample.slip_r)
         self._learn_stiffness(t, sample)
         loads = self._invert_loads(sample)
-        self.filter.R = self._adaptive_R(sample, loads)
+        R = self._adaptive_R(sample, loads)
+        # diagonal and > 0 by construction when finite: then taken unchecked
+        self.filter.set_noise(R=R, check=not math.isfinite(R[0, 0] + R[1, 1]))
         ok = self._safe_update(list(loads), [self.mass, a_x])
         if ok:
             self._count_transfer(a_x)
@@ -306,19 +311,41 @@ class CGEstimator(_Estimator):
                           slip_rear=sample.slip_r, speed=sample.v)
 
     def _observe(self, t: float, a_x: float) -> float:
-        """Step 1: the road specific force; the speed observer advanced to ``t``."""
+        r"""Step 1: the road specific force; the speed observer advanced to ``t``.
+
+        The spike check replaces up to ``spike_max_run`` IMU samples in a row
+        by its prediction; when the next sample shows the run was a genuine
+        step (an acceleration step of the drive), the speed the observer did
+        not integrate, :math:`\sum_k (a_k^{raw} - a_k^{used})\,\Delta t_k`, is
+        added to it. Without this every step of 3 m/s^2 held for 3 samples
+        of 10 ms leaves the observer 0.09 m/s behind, a slip error of 0.006 at
+        15 m/s (half a braking slip) that its ground-speed correction takes
+        seconds to remove.
+        """
+        p = self.params
+        raw = a_x if not p['imu_pitch_gradient'] else models.road_specific_force(
+            a_x, p['imu_pitch_gradient'], p['gravity'])
         a_x = self._road_specific_force(a_x)
+        last = self.speed._t
         self.speed.propagate(t, a_x)
+        if self._despike_imu and self.speed.v is not None and last is not None:
+            if raw != a_x:                   # replaced: keep what was withheld
+                self._withheld += (raw - a_x) * max(t - last, 0.0)
+            else:
+                if self._spikes['imu'].changed[0]:
+                    self.speed.v += self._withheld
+                self._withheld = 0.0
         return a_x
 
-    def _omega_at(self, t: float) -> np.ndarray:
+    def _omega_at(self, t: float) -> list:
         """Wheel speeds carried from their stamp to the IMU stamp ``t`` with dw/dt.
 
         A slip compares wheel speed with ground speed; both must be taken at
         the same instant. 7 ms between the two at 4 m/s^2 is 2.8 cm/s, a
         slip error of 0.002 at 15 m/s, a sixth of a braking slip.
         """
-        return self._omega + self._wheel_accel() * (t - self._stamps['wheel_speed'])
+        lead = t - self._stamps['wheel_speed']
+        return [w + acc * lead for w, acc in zip(self._omega, self._wheel_accel())]
 
     def _axle_sample(self, t: float, forces) -> Optional[AxleSample]:
         """Step 4: axle speeds at the IMU stamp, forces, slips; ``None`` below ``min_speed``."""
@@ -326,8 +353,8 @@ class CGEstimator(_Estimator):
         v = self.speed.v
         if not v >= p['min_speed']:
             return None
-        f_fl, f_fr, f_rl, f_rr = forces.tolist()
-        w_fl, w_fr, w_rl, w_rr = self._omega_at(t).tolist()
+        f_fl, f_fr, f_rl, f_rr = forces
+        w_fl, w_fr, w_rl, w_rr = self._omega_at(t)
         w_f, w_r = 0.5 * (w_fl + w_fr), 0.5 * (w_rl + w_rr)
         s_f = models.slip_ratio(w_f, v, self.radius[0].used, p['min_speed'])
         s_r = models.slip_ratio(w_r, v, self.radius[1].used, p['min_speed'])
