@@ -175,6 +175,8 @@ cg_node:
     speed_observer_bias_stddev: 0.05
     # speed observer: random-walk intensity of that offset [m/s^2/sqrt(s)]; default 0.01
     speed_observer_bias_drift: 0.01
+    # speed observer: random walk of that offset per metre driven (the grade changing along the road) [m/s^2/sqrt(m)]; default 0.006
+    speed_observer_grade_drift: 0.006
     # an input older than this (against the IMU stamp) is stale: no update [s]; default 0.1
     max_input_age: 0.1
     # a stamp gap larger than this (or any backwards step) restarts the time handling [s]; default 1.0
