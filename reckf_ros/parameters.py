@@ -211,7 +211,7 @@ _TABLE = [
     _p('spike_smoothing', 0.2, '',
        'weight of the newest sample in the spike check\'s running slope and scale',
        0.0, 1.0, low_open=True),
-    _p('spike_max_run', 3, 'samples',
+    _p('spike_max_run', 1, 'samples',
        'spike check: at most this many samples in a row are replaced; the next is '
        'taken as a new level', 1, 1000),
     _p('torque_spike_floor', 5.0, 'N m', 'spike check: never flag a torque step smaller than this',

@@ -38,8 +38,9 @@ def test_speed_withheld_by_an_imu_run_is_restored():
     left behind."""
     force, seconds = segments(*MIXED)
     samples = list(drive(force, seconds, front_share=lambda t: 0.2))
-    est = CGEstimator({**PROTOCOL, **OFF})
-    unchecked = CGEstimator({**PROTOCOL, **OFF, 'spike_threshold': 1000.0})
+    runs = {'spike_max_run': 3}                     # runs of up to three held samples
+    est = CGEstimator({**PROTOCOL, **OFF, **runs})
+    unchecked = CGEstimator({**PROTOCOL, **OFF, **runs, 'spike_threshold': 1000.0})
     gap, held = [], 0
     for sample in samples:
         run(est, [sample])
