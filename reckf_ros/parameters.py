@@ -211,9 +211,12 @@ _TABLE = [
     _p('spike_smoothing', 0.2, '',
        'weight of the newest sample in the spike check\'s running slope and scale',
        0.0, 1.0, low_open=True),
-    _p('spike_max_run', 1, 'samples',
+    _p('spike_max_run', 3, 'samples',
        'spike check: at most this many samples in a row are replaced; the next is '
        'taken as a new level', 1, 1000),
+    _p('spike_common_channels', 2, 'channels',
+       'spike check: a jump that at least this many wheels make in the same direction in '
+       'one sample is a change (taken at once), not a spike; 0 disables', 0, 4),
     _p('torque_spike_floor', 5.0, 'N m', 'spike check: never flag a torque step smaller than this',
        0.0, 1.0e5),
     _p('wheel_speed_spike_floor', 0.02, 'rad/s',

@@ -223,15 +223,23 @@ class SpikeFilter:
     four wheels at once), channel by channel. ``changed`` flags the channels
     whose replaced run the last sample showed to be a genuine change (a user
     integrating the signal can restore what the run withheld).
+
+    Common mode: a jump that at least ``common`` channels of one sample make
+    in the same direction is a change, not a spike (a torque command reaches
+    all motors together; a loose connector or a bad sample hits one
+    channel), and is taken at once as a new level: a genuine step is not
+    held ``max_run`` samples. ``common`` = 0 (or more than the channels)
+    turns it off.
     """
 
     def __init__(self, threshold: float, floor: float, alpha: float = 0.2, size: int = 1,
-                 max_run: int = 3):
+                 max_run: int = 3, common: int = 2):
         self.threshold = threshold
         self.floor = floor
         self.alpha = alpha
         self.size = size
         self.max_run = max_run
+        self.common = common
         self.spikes = 0                      # samples (channels) replaced
         self.reset()
 
@@ -258,13 +266,17 @@ class SpikeFilter:
         b = 1 - a
         last_y, ds, ss, runs, raws = self._y, self._d, self._s, self._run, self._raw
         flags = [False] * self.size
+        common = self._common_jump(y, c, floor) if warm and self.common > 1 else 0
         for i, yi in enumerate(y):
             last, d, s = last_y[i], ds[i], ss[i]
             pred = last + d
             err = abs(yi - pred)
             cs = c * s
             bound = cs if cs > floor else floor
-            if warm and err > bound:         # far from the prediction
+            if common and err > bound and (yi > pred) == (common > 0):
+                runs[i] = 0                  # a change on several channels: a new level
+                ds[i] = 0.0
+            elif warm and err > bound:       # far from the prediction
                 if runs[i] < max_run:        # a spike: replaced by the prediction
                     raws[i] = yi
                     y[i] = pred
@@ -285,3 +297,16 @@ class SpikeFilter:
                 ss[i] = b * s + a * (err if err < clip else clip)
             last_y[i] = y[i]
         return y, flags
+
+    def _common_jump(self, y, c, floor) -> int:
+        """+1 / -1 when at least ``common`` channels jump beyond their bound
+        upwards / downwards in this sample, else 0."""
+        up = down = 0
+        for yi, last, d, s in zip(y, self._y, self._d, self._s):
+            pred = last + d
+            bound = max(c * s, floor)
+            if yi - pred > bound:
+                up += 1
+            elif pred - yi > bound:
+                down += 1
+        return 1 if up >= self.common else -1 if down >= self.common else 0

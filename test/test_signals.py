@@ -76,3 +76,28 @@ def test_slope_equals_a_least_squares_fit_of_the_last_window_per_channel():
         lo = max(0, k - n + 1)
         ref = [np.polyfit(ts[lo:k + 1] - t, ys[lo:k + 1, c], 1)[0] for c in range(4)]
         assert out == pytest.approx(ref, rel=1e-9, abs=1e-9)
+
+
+def test_spike_filter_takes_a_step_on_several_channels_at_once():
+    """A torque command reaches all four motors together: a step that several
+    channels make in one sample is a change, taken at once; a jump on one
+    channel is still a spike. With the common-mode rule off the step is held
+    ``max_run`` samples."""
+    from reckf_ros.signals import SpikeFilter
+
+    def feed(common, step_channels):
+        f = SpikeFilter(8.0, 5.0, size=4, max_run=3, common=common)
+        rng = np.random.default_rng(0)
+        flags = []
+        for k in range(40):
+            y = 100.0 + rng.normal(0.0, 0.5, 4)
+            if k >= 20:
+                y[step_channels] += 200.0
+            flags.append(f.filter(y)[1])
+        return np.array(flags)
+
+    assert not feed(2, [0, 1, 2, 3])[20:].any()          # step on four: no hold
+    assert not feed(2, [0, 1])[20:].any()                # on one axle: no hold
+    assert feed(0, [0, 1, 2, 3])[20:23].all()            # rule off: held 3 samples
+    single = feed(2, [2])
+    assert single[20:23, 2].all() and not single[20:, [0, 1, 3]].any()

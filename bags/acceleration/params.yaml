@@ -107,8 +107,10 @@ mass_node:
     spike_threshold: 8.0
     # weight of the newest sample in the spike check's running slope and scale; default 0.2
     spike_smoothing: 0.2
-    # spike check: at most this many samples in a row are replaced; the next is taken as a new level [samples]; default 1
-    spike_max_run: 1
+    # spike check: at most this many samples in a row are replaced; the next is taken as a new level [samples]; default 3
+    spike_max_run: 3
+    # spike check: a jump that at least this many wheels make in the same direction in one sample is a change (taken at once), not a spike; 0 disables [channels]; default 2
+    spike_common_channels: 2
     # spike check: never flag a torque step smaller than this [N m]; default 5.0
     torque_spike_floor: 5.0
     # spike check: never flag a wheel-speed step smaller than this [rad/s]; default 0.02
@@ -195,8 +197,10 @@ cg_node:
     spike_threshold: 8.0
     # weight of the newest sample in the spike check's running slope and scale; default 0.2
     spike_smoothing: 0.2
-    # spike check: at most this many samples in a row are replaced; the next is taken as a new level [samples]; default 1
-    spike_max_run: 1
+    # spike check: at most this many samples in a row are replaced; the next is taken as a new level [samples]; default 3
+    spike_max_run: 3
+    # spike check: a jump that at least this many wheels make in the same direction in one sample is a change (taken at once), not a spike; 0 disables [channels]; default 2
+    spike_common_channels: 2
     # spike check: never flag a torque step smaller than this [N m]; default 5.0
     torque_spike_floor: 5.0
     # spike check: never flag a wheel-speed step smaller than this [rad/s]; default 0.02

@@ -210,7 +210,7 @@ class _Estimator:
         p = self.params
         return SpikeFilter(p['spike_threshold'], p[_SPIKE_FLOORS[name]],
                            p['spike_smoothing'], size=1 if name == 'imu' else 4,
-                           max_run=p['spike_max_run'])
+                           max_run=p['spike_max_run'], common=p['spike_common_channels'])
 
     def _despike(self, name: str, values) -> list:
         """Raw sample with isolated spikes replaced (:class:`SpikeFilter`), a list of
@@ -339,9 +339,24 @@ class _Estimator:
     #: state indices whose variance a standstill release raises (default: all)
     _released_states: Optional[Sequence[int]] = None
 
-    def _note_ground_speed(self, t: float, v: float) -> None:
-        """Keep the latest ground speed (the caller stamps ``_stamps['velocity']``)."""
+    def add_velocity(self, t: float, v: float) -> bool:
+        """Ground speed, m/s (the ``velocity`` topic); non-finite is refused.
+
+        A stamp that goes backwards or jumps by more than ``max_time_jump``
+        restarts what integrates it; :meth:`_use_velocity` is what each
+        estimator does with the sample."""
+        if not (math.isfinite(v) and math.isfinite(t)):
+            self.rejected['velocity_non_finite'] += 1
+            return False
+        last = self._stamps.get('velocity')
+        jumped = last is not None and (t < last or t - last > self.params['max_time_jump'])
+        self._use_velocity(t, v, jumped)
+        self._stamps['velocity'] = t
         self._ground_speed = v
+        return True
+
+    def _use_velocity(self, t: float, v: float, jumped: bool) -> None:
+        raise NotImplementedError
 
     def _standstill_speed(self, t: float) -> Optional[float]:
         """|v| for the standstill check: fresh ground speed, else mean wheel speed x R."""

@@ -261,18 +261,11 @@ class CGEstimator(_Estimator):
         self.mass = float(m)
         return True
 
-    def add_velocity(self, t: float, v: float) -> bool:
-        """Ground speed, m/s, fused with the accelerometer for the slips."""
-        if not (math.isfinite(v) and math.isfinite(t)):
-            self.rejected['velocity_non_finite'] += 1
-            return False
-        last = self._stamps.get('velocity')
-        if last is not None and (t < last or t - last > self.params['max_time_jump']):
+    def _use_velocity(self, t: float, v: float, jumped: bool) -> None:
+        """Ground speed, fused with the accelerometer for the slips."""
+        if jumped:
             self.speed.reset()
         self.speed.correct(t, v)
-        self._stamps['velocity'] = t
-        self._note_ground_speed(t, v)
-        return True
 
     # ------------------------------------------------------- the update
     def add_imu(self, t: float, a_x: float) -> Optional[Estimate]:

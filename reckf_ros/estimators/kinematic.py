@@ -41,7 +41,6 @@ the mass filter a pitch-free specific force, :math:`f - \kappa p`.
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

@@ -252,19 +252,12 @@ class MassEstimator(_Estimator):
             self.gyro.reset()
         self._pitch_rate = None
 
-    def add_velocity(self, t: float, v: float) -> bool:
-        """Ground speed, m/s: the kinematic observer's measurement (pitch gain), the drag."""
-        if not (math.isfinite(v) and math.isfinite(t)):
-            self.rejected['velocity_non_finite'] += 1
-            return False
-        last = self._stamps.get('velocity')
-        if last is not None and (t < last or t - last > self.params['max_time_jump']):
+    def _use_velocity(self, t: float, v: float, jumped: bool) -> None:
+        """Ground speed: the kinematic observer's measurement (pitch gain), the drag."""
+        if jumped:
             self.kinematics.reset(keep_gain=True)
         self._v = v
-        self._stamps['velocity'] = t
-        self._note_ground_speed(t, v)
         self.kinematics.correct(t, v)
-        return True
 
     def _speed(self, t: float) -> float:
         ts = self._stamps.get('velocity')
