@@ -10,7 +10,7 @@ as processes with the bag's ``params.yaml`` and the evaluation protocol's
 start values (``-p initial_mass:=800.0``, ``-p initial_front_axle_distance:=
 wheelbase/2``), plays the bag in real time with ``play_bag`` (told which
 subscriptions to wait for, so that discovery loses nothing), listens to
-``mass``, ``cg/front_axle_distance`` and ``/ground_truth/*``, prints a table
+``mass``, ``cg/front_axle_distance``, ``cg/height`` and ``/ground_truth/*``, prints a table
 every 0.5 s, then the final errors and the whole-run RMSE (every estimate
 against the truth in force when it arrived). Every process it started is
 stopped by its PID (SIGINT, a bounded wait, then kill). The ROS graph is
@@ -98,7 +98,7 @@ class Listener:
         from sensor_msgs.msg import Imu
         from std_msgs.msg import Float64
         self.node = node
-        self.mass = self.true_mass = self.a = self.true_a = math.nan
+        self.mass = self.true_mass = self.a = self.true_a = self.h = self.true_h = math.nan
         self.t0 = self.t = None
         # (IMU time of the latest sample seen, estimate, truth in force) per estimate
         self.mass_rows: list[tuple[float, float, float]] = []
@@ -109,6 +109,8 @@ class Listener:
         node.create_subscription(Float64, '/ground_truth/mass', self.true_mass_callback, qos)
         node.create_subscription(Float64, '/ground_truth/front_axle_distance',
                                  self.true_a_callback, qos)
+        node.create_subscription(Float64, 'cg/height', self.h_callback, qos)
+        node.create_subscription(Float64, '/ground_truth/cg_height', self.true_h_callback, qos)
         node.create_subscription(Imu, 'imu', self.imu_callback, qos_profile_sensor_data)
 
     def imu_callback(self, msg):
@@ -125,6 +127,12 @@ class Listener:
         self.a = msg.data
         if math.isfinite(self.true_a) and self.t is not None:
             self.a_rows.append((self.t, msg.data, self.true_a))
+
+    def h_callback(self, msg):
+        self.h = msg.data
+
+    def true_h_callback(self, msg):
+        self.true_h = msg.data
 
     def true_mass_callback(self, msg):
         self.true_mass = msg.data
@@ -144,10 +152,10 @@ class Listener:
     def row(self) -> str:
         t = f'{self.t:7.2f}' if self.t is not None else '      -'
         return (f'{t}  {self.mass:9.1f}  {self.true_mass:9.1f}  '
-                f'{self.a:7.3f}  {self.true_a:7.3f}')
+                f'{self.a:7.3f}  {self.true_a:7.3f}  {self.h:7.3f}  {self.true_h:7.3f}')
 
 
-HEADER = '  t (s)  mass (kg)  true (kg)    a (m)  true (m)'
+HEADER = '  t (s)  mass (kg)  true (kg)    a (m)  true (m)    h (m)  true (m)'
 
 
 def _seconds(value) -> str:
@@ -201,7 +209,8 @@ def run_bag(bag: Path, rate: float, procs: Processes, executor, listener, timeou
     # who listens is known here: let play_bag wait until all of them matched
     # (discovery of a new process can take a few seconds)
     listeners = {'/imu': 3, '/wheel_torque': 2, '/wheel_speed': 2, '/velocity': 2,
-                 '/ground_truth/mass': 1, '/ground_truth/front_axle_distance': 1}
+                 '/ground_truth/mass': 1, '/ground_truth/front_axle_distance': 1,
+                 '/ground_truth/cg_height': 1}
     in_bag = bag_topics(bag)
     expect = [f'{t}={n}' for t, n in listeners.items() if t in in_bag]
     player = procs.start('play_bag', executable('play_bag') + [
@@ -230,6 +239,7 @@ def run_bag(bag: Path, rate: float, procs: Processes, executor, listener, timeou
         'bag': bag.name,
         'mass_final_error_kg': m_final, 'mass_rmse_kg': m_rmse, 'mass_settle_s': m_settle,
         'a_final_error_m': a_final, 'a_rmse_m': a_rmse, 'a_settle_s': a_settle,
+        'h_final_error_m': listener.h - listener.true_h,
         'mass_estimates': len(listener.mass_rows),
         'a_estimates': len(listener.a_rows),
     }
@@ -281,6 +291,7 @@ def main(argv=None) -> int:
               f"({r['mass_estimates']} estimates) | "
               f"a final {r['a_final_error_m']:+7.3f} m, RMSE {r['a_rmse_m']:6.3f} m, "
               f"settled {_seconds(r['a_settle_s'])} ({r['a_estimates']} estimates) | "
+              f"h final {r['h_final_error_m']:+7.3f} m | "
               f"exit codes {r['exit_codes']}")
         ok = ok and all(c == 0 for c in r['exit_codes'].values())
     if codes:
