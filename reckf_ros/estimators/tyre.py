@@ -70,17 +70,17 @@ def speed_factor(slip: float) -> float:
     return 1.0 - slip if slip >= 0.0 else 1.0 / (1.0 + slip)
 
 
-class RollingRadius:
-    """Effective rolling radius of one axle (m), a random walk learned from free rolling."""
+class _ScalarRandomWalk:
+    """A scalar random walk learned by a linear Kalman step with a chi-square gate:
+    what both calibrators share."""
 
-    def __init__(self, nominal: float, rel_stddev: float, rel_process_noise: float,
-                 band: float, gate: float):
-        self.nominal = float(nominal)
+    def __init__(self, value: float, stddev: float, process_noise: float, band: float,
+                 gate: float):
         self.band = band
         self.gate = gate
-        self.q = (rel_process_noise * nominal) ** 2          # m^2 / s
-        self.value = self.nominal
-        self.P = (rel_stddev * nominal) ** 2
+        self.q = process_noise ** 2
+        self.value = float(value)
+        self.P = stddev ** 2
         self.updates = 0
         self.rejections = 0
 
@@ -88,27 +88,13 @@ class RollingRadius:
     def stddev(self) -> float:
         return math.sqrt(self.P)
 
-    @property
-    def in_band(self) -> bool:
-        return abs(self.value / self.nominal - 1.0) <= self.band
-
-    @property
-    def used(self) -> float:
-        """The learned radius while inside its band, else the configured one."""
-        return self.value if self.in_band else self.nominal
-
     def predict(self, dt: float) -> None:
         if self.P > 0.0:
             self.P += self.q * dt
 
-    def update(self, v: float, omega: float, slip: float, speed_var: float) -> bool:
-        """One free-rolling sample: ground speed v (variance ``speed_var``), axle-mean
-        wheel speed omega (rad/s), predicted slip ``slip``. True when applied."""
-        if not self.P > 0.0:
-            return False
-        H = omega * speed_factor(slip)
-        y = v - H * self.value
-        S = H * H * self.P + speed_var
+    def _correct(self, y: float, H: float, R: float) -> bool:
+        """x += K y with S = H P H + R, unless y^2 > gate S (counted); True when applied."""
+        S = H * H * self.P + R
         if y * y > self.gate * S:
             self.rejections += 1
             return False
@@ -119,21 +105,38 @@ class RollingRadius:
         return True
 
 
-class SlipStiffnessScale:
+class RollingRadius(_ScalarRandomWalk):
+    """Effective rolling radius of one axle (m), a random walk learned from free rolling."""
+
+    def __init__(self, nominal: float, rel_stddev: float, rel_process_noise: float,
+                 band: float, gate: float):
+        self.nominal = float(nominal)
+        super().__init__(nominal, rel_stddev * nominal, rel_process_noise * nominal,
+                         band, gate)
+
+    @property
+    def in_band(self) -> bool:
+        return abs(self.value / self.nominal - 1.0) <= self.band
+
+    @property
+    def used(self) -> float:
+        """The learned radius while inside its band, else the configured one."""
+        return self.value if self.in_band else self.nominal
+
+    def update(self, v: float, omega: float, slip: float, speed_var: float) -> bool:
+        """One free-rolling sample: ground speed v (variance ``speed_var``), axle-mean
+        wheel speed omega (rad/s), predicted slip ``slip``. True when applied."""
+        if not self.P > 0.0:
+            return False
+        H = omega * speed_factor(slip)
+        return self._correct(v - H * self.value, H, speed_var)
+
+
+class SlipStiffnessScale(_ScalarRandomWalk):
     """Common scale c of the configured slip stiffnesses, from the sum of the axle loads."""
 
     def __init__(self, stddev: float, process_noise: float, band: float, gate: float):
-        self.band = band
-        self.gate = gate
-        self.q = process_noise ** 2
-        self.value = 1.0
-        self.P = stddev ** 2
-        self.updates = 0
-        self.rejections = 0
-
-    @property
-    def stddev(self) -> float:
-        return math.sqrt(self.P)
+        super().__init__(1.0, stddev, process_noise, band, gate)
 
     @property
     def in_band(self) -> bool:
@@ -143,10 +146,6 @@ class SlipStiffnessScale:
     def used(self) -> float:
         """The learned scale while inside its band, else 1 (the configured stiffnesses)."""
         return self.value if self.in_band else 1.0
-
-    def predict(self, dt: float) -> None:
-        if self.P > 0.0:
-            self.P += self.q * dt
 
     def update(self, weight: float, forces, slips, stiffnesses, rolling_resistance: float,
                slip_vars, weight_var: float) -> bool:
@@ -170,17 +169,7 @@ class SlipStiffnessScale:
             den = c * C * s + f
             dF_ds = F * c * C / (den * den)
             R += dF_ds * dF_ds * s_var
-        var_c = R / (H * H)
-        y = c - self.value
-        S = self.P + var_c
-        if y * y > self.gate * S:
-            self.rejections += 1
-            return False
-        K = self.P / S
-        self.value += K * y
-        self.P *= 1.0 - K
-        self.updates += 1
-        return True
+        return self._correct(c - self.value, 1.0, R / (H * H))
 
 
 def solve_scale(weight: float, forces, slips, stiffnesses, rolling_resistance: float,
