@@ -17,16 +17,6 @@ V = dict(m=1270.0, a=1.015, L=2.91, h=0.55, R=0.31, J=1.2, g=9.81, C=28.0,
          cd=0.30, area=2.2, rho=1.206, froll=0.012)
 
 
-def segments(*pieces):
-    """[(seconds, total ground force N), ...] -> (force(t), duration)."""
-    edges = np.cumsum([p[0] for p in pieces])
-
-    def force(t):
-        i = int(np.searchsorted(edges, t, side='right'))
-        return pieces[min(i, len(pieces) - 1)][1]
-    return force, float(edges[-1])
-
-
 def drive(force, seconds, v0=15.0, dt=0.01, seed=5, a=V['a'], h=V['h'], mass=V['m'],
           radius_scale=1.0, stiffness_scale=1.0, froll=V['froll'], front_share=None,
           wheel_lag=0.0, accel_noise=0.05, wheel_noise=0.002, speed_noise=0.01,

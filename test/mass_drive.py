@@ -16,16 +16,6 @@ import numpy as np
 VEHICLE = dict(R=0.31, J=1.2, g=9.81, cd=0.30, area=2.2, rho=1.206, froll=0.012)
 
 
-def segments(*pieces):
-    """[(seconds, total force N), ...] -> a force function of t (piecewise constant)."""
-    edges = np.cumsum([p[0] for p in pieces])
-
-    def force(t):
-        i = int(np.searchsorted(edges, t, side='right'))
-        return pieces[min(i, len(pieces) - 1)][1]
-    return force, float(edges[-1])
-
-
 def drive(force, seconds, mass=1270.0, dt=0.01, seed=3, v0=0.0, grade=lambda x: 0.0,
           bias=0.0, pitch=0.0, pitch_lag=0.15, accel_noise=0.1, speed_noise=0.02,
           wheel_noise=0.002, radius_scale=1.0, speed_rate=2, gyro_noise=0.002,

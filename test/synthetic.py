@@ -11,6 +11,16 @@ TRUTH = dict(m=1270.0, a=1.015, L=2.91, h=0.55, R=0.31, J=1.2, g=9.81, Cx=28.0,
              cd=0.30, area=2.2, rho=1.206, froll=0.012)
 
 
+def segments(*pieces):
+    """[(seconds, total ground force N), ...] -> (force(t), duration): piecewise constant."""
+    edges = np.cumsum([p[0] for p in pieces])
+
+    def force(t):
+        i = int(np.searchsorted(edges, t, side='right'))
+        return pieces[min(i, len(pieces) - 1)][1]
+    return force, float(edges[-1])
+
+
 def drive(force=2000.0, v0=5.0, seconds=10.0, dt=0.01, seed=1, accel_noise=0.15,
           wheel_noise=0.005, speed_noise=0.02):
     """Yields (t, torques[4], omegas[4], v_measured, a_x_measured, true_v)."""

@@ -4,7 +4,8 @@ Every test here fails when its correction is deleted (checked by deleting it:
 README, 'The estimators').
 """
 
-from cg_drive import MIXED, PROTOCOL, drive, run, segments
+from cg_drive import MIXED, PROTOCOL, drive, run
+from synthetic import segments
 from reckf_ros.estimators import CGEstimator
 from reckf_ros.estimators.cg import AxleSample
 

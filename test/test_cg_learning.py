@@ -7,7 +7,8 @@ removed.
 
 import pytest
 
-from cg_drive import MIXED, PROTOCOL, V, drive, run, segments
+from cg_drive import MIXED, PROTOCOL, V, drive, run
+from synthetic import segments
 from reckf_ros.estimators import CGEstimator
 
 
@@ -82,7 +83,6 @@ def test_learned_value_outside_its_band_warns_and_is_not_used():
 def test_cg_follows_a_load_change_at_a_stop():
     """Cargo behind the rear axle at a 5 s stop: a 1.015 -> 1.25 m, m 1270 -> 1520 kg.
     After the standstill the variance of a is raised again, and a follows."""
-    t_stop = 30.0
     pieces = MIXED[:4] + ((5.0, -1500.0), (6.0, -3000.0), (5.0, 0.0)) + MIXED[:4]
     force, seconds = segments(*pieces)
     t_on = sum(p[0] for p in pieces[:7])

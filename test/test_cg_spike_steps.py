@@ -14,7 +14,8 @@ keep this from reaching the CG (each test fails without its one):
 """
 import numpy as np
 
-from cg_drive import MIXED, PROTOCOL, drive, run, segments
+from cg_drive import MIXED, PROTOCOL, drive, run
+from synthetic import segments
 from reckf_ros.estimators import CGEstimator
 from reckf_ros.signals import SpikeFilter
 

@@ -76,7 +76,8 @@ def test_gate_does_not_lock_out_a_genuine_change():
     estimate follows. With the re-opening (and the scale tracker) off it stays."""
     import sys
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from mass_drive import drive, run, segments
+    from mass_drive import drive, run
+    from synthetic import segments
     force, seconds = segments((1, 0), (19, 2500))
     mass = lambda t: 1270.0 if t < 8.0 else 2000.0           # noqa: E731
     from reckf_ros.estimators import MassEstimator

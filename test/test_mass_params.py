@@ -1,12 +1,11 @@
 """Vehicle values that may be zero (spec), one model per function, tunables in the table."""
-import math
 
 import numpy as np
 import pytest
 
 from reckf_ros import models, parameters
 from reckf_ros.estimators import CGEstimator, MassEstimator
-from synthetic import TRUTH, feed
+from synthetic import feed
 
 ZERO_OK = ('drag_coefficient', 'frontal_area', 'rolling_resistance')
 ZERO_REFUSED = ('wheel_radius', 'wheel_inertia', 'air_density', 'gravity', 'wheelbase',

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from reckf_ros.estimators import MassEstimator
-from mass_drive import drive, run, segments
+from mass_drive import drive, run
+from synthetic import segments
 
 # coast, then driving at several levels with coasts between: changes of
 # excitation, mostly of one sign (balanced +/- forces would hide an offset

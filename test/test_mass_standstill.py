@@ -6,7 +6,8 @@ import pytest
 
 from reckf_ros.estimators import CGEstimator, MassEstimator
 from reckf_ros.signals import StandstillDetector
-from mass_drive import drive, run, segments
+from mass_drive import drive, run
+from synthetic import segments
 
 # accelerate, brake to a stop, stand (load +250 kg at t = 20 s), drive off at 27 s
 FORCE, SECONDS = segments((1, 0), (8, 2500), (6, -2500), (12, -500), (10, 2500), (10, 1500))

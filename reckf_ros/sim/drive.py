@@ -43,7 +43,7 @@ import numpy as np
 from reckf_ros.sim.driver import DrivePlan, Driver
 from reckf_ros.sim.road import GradeProfile
 from reckf_ros.sim.vehicle import (GAMMA, TRUTH_FIELDS, Manoeuvre, Model, Powertrain,
-                                   Truth, VehicleParams, ramp)
+                                   Truth, VehicleParams, ramp, record_truth)
 
 
 @dataclass(frozen=True)
@@ -216,21 +216,7 @@ def simulate_drive(vehicle: VehicleParams, powertrain: Powertrain, plan: DrivePl
                 frac = new
                 model.set_load(*load.combined(vehicle, frac))
         dy, out, jac = model.evaluate(t, y, jacobian=True)
-        rec['t'].append(t)
-        rec['v'].append(y[0])
-        rec['v_dot'].append(dy[0])
-        rec['specific_force'].append(dy[0] + model.g * math.sin(out['theta']))
-        rec['omega'].append(y[1:5].copy())
-        rec['omega_dot'].append(dy[1:5].copy())
-        rec['torque'].append(out['T'])
-        rec['fx'].append(out['fx'])
-        rec['fz'].append(out['fz'])
-        rec['slip'].append(out['s'])
-        rec['rolling_force'].append(out['roll'])
-        rec['drag'].append(out['drag'])
-        rec['load_transfer'].append(y[5])
-        rec['throttle'].append(out['thr'])
-        rec['brake_torque'].append(out['brk'])
+        record_truth(rec, t, y, dy, out, dy[0] + model.g * math.sin(out['theta']))
         rec['x'].append(y[6])
         rec['theta'].append(out['theta'])
         rec['kappa'].append(out['kappa'])

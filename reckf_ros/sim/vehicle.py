@@ -174,6 +174,26 @@ TRUTH_FIELDS = ('t', 'v', 'v_dot', 'specific_force', 'omega', 'omega_dot', 'torq
                 'throttle', 'brake_torque')
 
 
+def record_truth(rec: dict, t: float, y, dy, out: dict, specific_force: float) -> None:
+    """Append one sample of the :data:`TRUTH_FIELDS` (state y, its derivative dy,
+    the model's outputs ``out``) to the lists of ``rec``."""
+    rec['t'].append(t)
+    rec['v'].append(y[0])
+    rec['v_dot'].append(dy[0])
+    rec['specific_force'].append(specific_force)
+    rec['omega'].append(y[1:5].copy())
+    rec['omega_dot'].append(dy[1:5].copy())
+    rec['torque'].append(out['T'])
+    rec['fx'].append(out['fx'])
+    rec['fz'].append(out['fz'])
+    rec['slip'].append(out['s'])
+    rec['rolling_force'].append(out['roll'])
+    rec['drag'].append(out['drag'])
+    rec['load_transfer'].append(y[5])
+    rec['throttle'].append(out['thr'])
+    rec['brake_torque'].append(out['brk'])
+
+
 @dataclass
 class Truth:
     """Truth on the 1 ms record grid (index k <-> t = k * record_dt)."""
@@ -377,21 +397,7 @@ def simulate(vehicle: VehicleParams, powertrain: Powertrain, manoeuvre: Manoeuvr
     for k in range(n_max):
         t = k * record_dt
         dy, out = model.evaluate(t, y)
-        rec['t'].append(t)
-        rec['v'].append(y[0])
-        rec['v_dot'].append(dy[0])
-        rec['specific_force'].append(dy[0] + model.gsin)
-        rec['omega'].append(y[1:5].copy())
-        rec['omega_dot'].append(dy[1:5].copy())
-        rec['torque'].append(out['T'])
-        rec['fx'].append(out['fx'])
-        rec['fz'].append(out['fz'])
-        rec['slip'].append(out['s'])
-        rec['rolling_force'].append(out['roll'])
-        rec['drag'].append(out['drag'])
-        rec['load_transfer'].append(y[5])
-        rec['throttle'].append(out['thr'])
-        rec['brake_torque'].append(out['brk'])
+        record_truth(rec, t, y, dy, out, dy[0] + model.gsin)
         if stop_speed is not None and stop_at is None and y[0] < stop_speed:
             stop_at = -(-k // align) * align
         if k == n_max - 1 or (stop_at is not None and k >= stop_at):
