@@ -26,7 +26,10 @@ waits for those counts instead.
 publisher serves reliable and best-effort subscribers alike), KEEP_LAST with
 a depth of :data:`HISTORY_S` s of that topic's recorded rate at the playback
 rate (at least 100): a reliable subscriber that lags for less than that
-loses nothing.
+loses nothing. At the end the player waits (at most :data:`ACK_TIMEOUT` s)
+until every reliable subscriber has acknowledged every message before it
+destroys its publishers: a publisher deleted with messages still in flight
+takes them with it (the bag's last message, typically).
 
 **Ctrl-C** (SIGINT, or SIGTERM) stops it with exit code 0 every time. rclpy's
 own signal handler is not installed: it shuts the context down from another
@@ -53,6 +56,7 @@ SETTLE = 0.5                 # s the graph must stay unchanged before playing
 MIN_DISCOVERY = 1.0          # s after start before an unchanged graph counts as complete
 HISTORY_S = 5.0              # s of a topic's traffic the publisher's history holds
 MIN_DEPTH = 100
+ACK_TIMEOUT = 5.0            # s the end of playback waits for reliable subscribers' acks
 
 
 def read_raw(bag_dir):
@@ -220,6 +224,17 @@ class Player:
                 return not pending
             time.sleep(0.02)
 
+    def wait_for_acks(self, timeout: float = ACK_TIMEOUT) -> list:
+        """Wait until every reliable subscriber acknowledged all; the topics not acked."""
+        from rclpy.duration import Duration
+        deadline = time.monotonic() + timeout
+        late = []
+        for topic, pub in sorted(self.publishers.items()):
+            left = max(0.0, deadline - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                late.append(topic)
+        return late
+
     def publish_clock(self, t_ns: int) -> None:
         if self.clock_pub is None:
             return
@@ -281,6 +296,9 @@ def play(node, player, opts) -> None:
             player.play_once()
             if not opts.loop or not rclpy.ok(context=node.context):
                 break
+        late = player.wait_for_acks()
+        if late:
+            log.warning(f'not acknowledged within {ACK_TIMEOUT} s: {", ".join(late)}')
         log.info(f'done: {player.published} messages')
     except _rclpy.RCLError:
         # the context was shut down under us (e.g. by another handler): a shutdown
