@@ -18,7 +18,9 @@ at most ``--wait`` seconds, until every subscription to the bag's topics
 that the graph shows has matched one of its publishers, and the graph has
 stopped changing (:data:`SETTLE` s without a new node, subscription or
 match, and at least :data:`MIN_DISCOVERY` s after start, the time discovery
-needs to find the participants already running). It logs the topics it
+needs to find the participants already running; an empty graph is believed
+only after :data:`EMPTY_DISCOVERY` s, since on a loaded machine the first
+participant can take longer than a second to be discovered). It logs the topics it
 waits for, and on timeout the ones still unmatched. With ``--expect`` it
 waits for those counts instead.
 
@@ -54,6 +56,7 @@ from pathlib import Path
 CLOCK_PERIOD = 0.02          # s of wall time between two /clock messages while waiting
 SETTLE = 0.5                 # s the graph must stay unchanged before playing
 MIN_DISCOVERY = 1.0          # s after start before an unchanged graph counts as complete
+EMPTY_DISCOVERY = 3.0        # s after start before a graph without other nodes counts as complete
 HISTORY_S = 5.0              # s of a topic's traffic the publisher's history holds
 MIN_DEPTH = 100
 ACK_TIMEOUT = 5.0            # s the end of playback waits for reliable subscribers' acks
@@ -182,14 +185,16 @@ class Player:
         return wanted, matched, frozenset(nodes)
 
     def wait_for_subscribers(self, timeout: float, expect=None, settle: float = SETTLE,
-                             min_discovery: float = MIN_DISCOVERY, log=None) -> bool:
+                             min_discovery: float = MIN_DISCOVERY,
+                             empty_discovery: float = EMPTY_DISCOVERY, log=None) -> bool:
         """Bounded wait before playing; True when the condition was met.
 
         With ``expect`` ({topic: n}): until each of those topics has n matched
         subscriptions. Without: until every subscription the graph shows on
         the bag's topics has matched, and the graph (nodes, their endpoints,
         subscriptions, matches) has not changed for ``settle`` s, and
-        ``min_discovery`` s have passed since the start.
+        ``min_discovery`` s have passed since the start (``empty_discovery`` s
+        while the graph shows no other node).
         """
         start = time.monotonic()
         deadline = start + timeout
@@ -210,8 +215,9 @@ class Player:
                     last, changed = state, now
                 pending = {t: (matched[t], n) for t, n in wanted.items() if matched[t] < n}
                 unknown = [n for n in nodes if not n[2]]
+                discovery = min_discovery if nodes else empty_discovery
                 if (not pending and not unknown and now - changed >= settle
-                        and now - start >= min_discovery):
+                        and now - start >= discovery):
                     return True
             if log and pending and set(pending) - announced:
                 announced |= set(pending)

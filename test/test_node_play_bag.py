@@ -213,3 +213,57 @@ def test_demo_runs_and_stops_what_it_started(bag):
     assert proc.returncode == 0, out
     assert 'RMSE' in out and 'deceleration' in out, out
     assert "'mass_node': 0" in out and "'cg_node': 0" in out and "'play_bag': 0" in out, out
+
+
+class _FakePublisher:
+    def __init__(self, acked=True):
+        self.acked, self.timeouts = acked, []
+
+    def wait_for_all_acked(self, timeout):
+        self.timeouts.append(timeout.nanoseconds)
+        return self.acked
+
+    def get_subscription_count(self):
+        return 0
+
+
+class _EmptyGraphNode:
+    """A node that sees no other node and no subscription (nothing discovered yet)."""
+    def count_subscribers(self, topic):
+        return 0
+
+    def get_name(self):
+        return 'play_bag'
+
+    def get_namespace(self):
+        return '/'
+
+    def get_node_names_and_namespaces(self):
+        return [('play_bag', '/')]
+
+
+def _player(publishers, node=None):
+    from reckf_ros import play_bag
+    player = play_bag.Player.__new__(play_bag.Player)
+    player.node, player.publishers = node, publishers
+    return player
+
+
+def test_play_bag_end_waits_for_every_reliable_ack():
+    """The end of playback waits for the subscribers' acks on every topic before the
+    publishers go (a deleted publisher takes its unacknowledged messages with it), and
+    names the topics whose acks did not come."""
+    pubs = {'/imu': _FakePublisher(), '/velocity': _FakePublisher(acked=False)}
+    assert _player(pubs).wait_for_acks(timeout=2.0) == ['/velocity']
+    assert all(p.timeouts and 0 < p.timeouts[0] <= 2e9 for p in pubs.values())
+
+
+def test_play_bag_believes_an_empty_graph_only_after_the_longer_discovery_time():
+    """An empty graph after MIN_DISCOVERY may be discovery still running (a loaded
+    machine): the wait goes on to EMPTY_DISCOVERY before playing to nobody."""
+    import time
+    player = _player({'/imu': _FakePublisher()}, node=_EmptyGraphNode())
+    start = time.monotonic()
+    assert player.wait_for_subscribers(10.0, settle=0.05, min_discovery=0.1,
+                                       empty_discovery=0.6)
+    assert 0.6 <= time.monotonic() - start < 5.0
