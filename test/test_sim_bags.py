@@ -120,13 +120,50 @@ def fresh(tmp_path_factory):
     return out
 
 
+def _fields(msg, prefix=''):
+    """(path, value) of every leaf field of a rosbags message, arrays as arrays."""
+    for name in getattr(msg, '__dataclass_fields__', ()):
+        if name == '__msgtype__':
+            continue
+        value = getattr(msg, name)
+        if hasattr(value, '__dataclass_fields__'):
+            yield from _fields(value, f'{prefix}{name}.')
+        elif isinstance(value, list):
+            for i, item in enumerate(value):
+                yield from (_fields(item, f'{prefix}{name}[{i}].')
+                            if hasattr(item, '__dataclass_fields__') else [(f'{prefix}{name}[{i}]', item)])
+        else:
+            yield f'{prefix}{name}', value
+
+
+def assert_same_message(a, b, typestore, rtol=1e-12):
+    """Same topic, type, stamp, strings and integers; floats equal to round-off.
+
+    Byte-identical bags need the same numpy build: its vectorised sin/exp may differ
+    in the last bit between releases (2.4.6 against the one that wrote the fixtures),
+    which moves a float's last byte and nothing else.
+    """
+    assert a[:3] == b[:3]                                # topic, type, log time
+    if a[3] == b[3]:
+        return
+    ma, mb = (typestore.deserialize_cdr(x[3], x[1]) for x in (a, b))
+    fa, fb = list(_fields(ma)), list(_fields(mb))
+    assert [k for k, _ in fa] == [k for k, _ in fb], a[:3]
+    for (key, va), (_, vb) in zip(fa, fb):
+        if isinstance(va, (float, np.ndarray)) and np.asarray(va).dtype.kind == 'f':
+            np.testing.assert_allclose(va, vb, rtol=rtol, atol=1e-12, err_msg=f'{a[:3]} {key}')
+        else:
+            assert np.array_equal(va, vb) if isinstance(va, np.ndarray) else va == vb, (a[:3], key)
+
+
 @pytest.mark.parametrize('name', FIXTURES)
 def test_committed_fixture_equals_a_fresh_simulate_run(name, fresh):
     committed = list(read_raw(BAGS / name))
     regenerated = list(read_raw(fresh[name]))
     assert len(committed) == len(regenerated)
+    ts = bag_io.typestore()
     for a, b in zip(committed, regenerated):
-        assert a == b                                    # topic, type, t, raw bytes
+        assert_same_message(a, b, ts)
     for f in ('params.yaml', 'truth.yaml'):
         assert (BAGS / name / f).read_text() == (fresh[name] / f).read_text(), f
     meta = lambda p: yaml.safe_load((p / 'metadata.yaml').read_text())
@@ -284,3 +321,21 @@ def test_cli_refuses_to_overwrite_and_rejects_unknown_scenarios(tmp_path, capsys
     listed = capsys.readouterr().out
     for name in scenarios.names():
         assert name in listed
+
+
+def test_fixture_comparison_allows_round_off_and_nothing_more():
+    """The fixture check above passes a last-bit difference and fails anything larger."""
+    ts = bag_io.typestore()
+    first = next(m for m in read_raw(BAGS / 'acceleration') if m[0] == '/imu')
+    msg = ts.deserialize_cdr(first[3], first[1])
+    x = msg.linear_acceleration.x
+
+    def with_ax(value):
+        msg.linear_acceleration.x = value
+        return (*first[:3], bytes(ts.serialize_cdr(msg, first[1])))
+
+    assert_same_message(first, with_ax(np.nextafter(x, 1.0)), ts)
+    with pytest.raises(AssertionError):
+        assert_same_message(first, with_ax(x * (1 + 1e-9)), ts)
+    with pytest.raises(AssertionError):
+        assert_same_message(first, (first[0], first[1], first[2] + 1, first[3]), ts)
