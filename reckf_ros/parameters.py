@@ -229,7 +229,8 @@ _TABLE = [
        0.0, 5.0, nodes=(CG,)),
     _p('height_min_accel', 0.5, 'm/s^2',
        'CG height estimated once the accepted CG updates include height_min_updates '
-       'with a_x above this and as many below minus this (load transfer both ways)',
+       'with the ground force per unit mass above this and as many below minus this '
+       '(load transfer both ways)',
        0.0, 100.0, nodes=(CG,)),
     _p('height_min_updates', 100, 'samples',
        'see height_min_accel', 0, 1000000, nodes=(CG,)),
@@ -267,6 +268,18 @@ _TABLE = [
     _p('stiffness_scale_band', 2.0, '',
        'plausible band of the slip-stiffness scale: [1/x, x]; outside: WARN and 1 is used',
        1.0, 100.0, nodes=(CG,), low_open=True),
+    _p('tyre_friction', 1.0, '',
+       'prior of the tyre curve\'s peak friction mu (F_x/F_z = C s / (1 + (C s / 2 mu)^2), '
+       'bending below the slope C at larger slips); .inf: the linear tyre of Eq. (6)',
+       0.0, math.inf, nodes=(CG,), low_open=True),
+    _p('tyre_friction_stddev', 0.3, '',
+       'sqrt(P0) of mu, learned where a slip leaves the linear window; 0 keeps the prior',
+       0.0, 10.0, nodes=(CG,)),
+    _p('tyre_friction_process_noise', 0.001, '1/sqrt(s)',
+       'random-walk intensity of mu (the road changes)', 0.0, 10.0, nodes=(CG,)),
+    _p('tyre_friction_band', 3.0, '',
+       'plausible band of the learned mu: [prior/x, x prior]; outside: WARN and the '
+       'prior is used', 1.0, 100.0, nodes=(CG,), low_open=True),
     _p('calibration_gate', 16.0, '',
        'tyre calibrators refuse a sample whose normalised innovation squared '
        'exceeds this (chi-square, 1 dof)', 0.0, math.inf, nodes=(CG,), low_open=True),

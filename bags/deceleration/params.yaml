@@ -209,7 +209,7 @@ cg_node:
     imu_spike_floor: 0.3
     # sqrt(P0) of the CG height state (cg_height is its prior); 0 keeps h fixed [m]; default 0.1
     cg_height_stddev: 0.1
-    # CG height estimated once the accepted CG updates include height_min_updates with a_x above this and as many below minus this (load transfer both ways) [m/s^2]; default 0.5
+    # CG height estimated once the accepted CG updates include height_min_updates with the ground force per unit mass above this and as many below minus this (load transfer both ways) [m/s^2]; default 0.5
     height_min_accel: 0.5
     # see height_min_accel [samples]; default 100
     height_min_updates: 100
@@ -237,5 +237,13 @@ cg_node:
     stiffness_min_steady: 0.5
     # plausible band of the slip-stiffness scale: [1/x, x]; outside: WARN and 1 is used; default 2.0
     stiffness_scale_band: 2.0
+    # prior of the tyre curve's peak friction mu (F_x/F_z = C s / (1 + (C s / 2 mu)^2), bending below the slope C at larger slips); .inf: the linear tyre of Eq. (6); default 1.0
+    tyre_friction: 1.0
+    # sqrt(P0) of mu, learned where a slip leaves the linear window; 0 keeps the prior; default 0.3
+    tyre_friction_stddev: 0.3
+    # random-walk intensity of mu (the road changes) [1/sqrt(s)]; default 0.001
+    tyre_friction_process_noise: 0.001
+    # plausible band of the learned mu: [prior/x, x prior]; outside: WARN and the prior is used; default 3.0
+    tyre_friction_band: 3.0
     # tyre calibrators refuse a sample whose normalised innovation squared exceeds this (chi-square, 1 dof); default 16.0
     calibration_gate: 16.0

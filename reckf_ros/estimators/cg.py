@@ -10,12 +10,14 @@ from .. import models, parameters
 from ..filters import identity
 from .base import Estimate, _Estimator
 from .cg_speed import GradeSpeedObserver
-from .tyre import RollingRadius, SlipStiffnessScale, free_slip
+from .tyre import (RollingRadius, SlipStiffnessScale, TyreFriction, effective_slip,
+                   effective_slip_derivative, free_slip)
 
 #: parameters whose change rebuilds the tyre calibrators (their learning restarts)
 _TYRE_KEYS = ('wheel_radius', 'radius_prior_stddev', 'radius_process_noise', 'radius_band',
               'stiffness_scale_stddev', 'stiffness_scale_process_noise',
-              'stiffness_scale_band', 'calibration_gate')
+              'stiffness_scale_band', 'calibration_gate', 'tyre_friction',
+              'tyre_friction_stddev', 'tyre_friction_process_noise', 'tyre_friction_band')
 
 
 class AxleSample(NamedTuple):
@@ -35,10 +37,11 @@ class CGEstimator(_Estimator):
 
     The update of one IMU sample (:meth:`add_imu`) runs these named steps:
 
-    1. **observer** (:meth:`_observe`): the specific force freed of the body
-       pitch, and the ground speed fused with it
-       (:class:`~.cg_speed.GradeSpeedObserver`: its offset, which holds
-       the grade, drifts per metre driven);
+    1. **observer** (:meth:`_observe`): the specific force, freed of the
+       grade and the body's pitch by the gyro's angle when the IMU has a gyro
+       (:meth:`_gyro_pitch`; else of the configured pitch gradient), and the
+       ground speed fused with it (:class:`~.cg_speed.GradeSpeedObserver`: its
+       offset, which holds the rest of the grade, drifts per metre driven);
     2. **time** (:meth:`_Estimator._check_time`): dt, or a restart on a
        stamp that jumps;
     3. **predict** (:meth:`_Estimator._predict_to`): the random walk of a and
@@ -53,17 +56,22 @@ class CGEstimator(_Estimator):
        outside [``min_slip``, ``max_slip``], an axle force below
        ``min_axle_force``, or slip and force of opposite sign (a slip that a
        radius or speed error produced, not the force);
-    7. **slip-stiffness scale** (:meth:`_learn_stiffness`): the two loads must
-       add up to the weight (:class:`~.tyre.SlipStiffnessScale`);
+    7. **tyre** (:meth:`_learn_stiffness`): the two loads must add up to the
+       weight: the slip-stiffness scale where both slips are in the linear
+       window (:class:`~.tyre.SlipStiffnessScale`), the curve's bend beyond it
+       (:class:`~.tyre.TyreFriction`);
     8. **load inversion** (:meth:`_invert_loads`): the 'measured' loads, Eq. (6)
-       inverted per axle with the rolling resistance,
+       inverted per axle with the rolling resistance, in the effective slip of
+       the curved tyre (:func:`~.tyre.effective_slip`),
 
        .. math::
-           \tilde F_{zi} = \frac{F_{xi}}{c\,C_{xi} s_i + f_{roll}}, \qquad
+           \tilde F_{zi} = \frac{F_{xi}}{c\,C_{xi} s_{e,i} + f_{roll}}, \qquad
+           s_{e,i} = \frac{s_i}{1 + (c\,C_{xi} s_i / 2\mu)^2}, \qquad
            s_i = \frac{\bar\omega_i R_i - v}{\max(\bar\omega_i R_i, v)}, \qquad i = f, r
 
-       (c the learned stiffness scale, :math:`R_i` the learned radius; the
-       lever of the force from torque stays ``wheel_radius``);
+       (c the learned stiffness scale, :math:`\mu` the learned peak friction,
+       :math:`R_i` the learned radius; the lever of the force from torque
+       stays ``wheel_radius``);
     9. **adaptive R** (:meth:`_adaptive_R`): the measurement noise follows the
        slip's precision,
        :math:`R_i = \sigma_F^2 + (\partial\tilde F_{zi}/\partial s_i)^2 \sigma_{s_i}^2`,
@@ -75,12 +83,14 @@ class CGEstimator(_Estimator):
         loads, the filter's h, Eq. (4)-(5) corrected:
 
         .. math::
-            F_{zf} = \frac{m (g (L - a) - h\,a_x)}{L}, \qquad
-            F_{zr} = \frac{m (g a + h\,a_x)}{L}
+            F_{zf} = \frac{m (g (L - a) - h\,a_G)}{L}, \qquad
+            F_{zr} = \frac{m (g a + h\,a_G)}{L}
 
-        with m the mass estimate. Their difference carries a; its slope
-        against :math:`a_x` (the load transfer :math:`m h a_x / L`) carries h,
-        which is why h moves only once :math:`a_x` has varied (accelerating
+        with m the mass estimate and :math:`a_G` the ground force per unit
+        mass (:meth:`_transfer_accel`; Eq. 4-5 print the accelerometer's
+        :math:`a_x`). Their difference carries a; its slope against
+        :math:`a_G` (the load transfer :math:`m h a_G / L`) carries h, which
+        is why h moves only once the force has changed sign (accelerating
         and braking). ``cg_height`` is h's prior (``cg_height_stddev`` = 0
         keeps it fixed: x = [a]).
 
@@ -100,6 +110,9 @@ class CGEstimator(_Estimator):
         self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
         self._stiffness_since: Optional[float] = None
         self._withheld = 0.0                 # speed a replaced IMU run withheld, m/s
+        self._gyro = None                    # [t, rate, angle] (:meth:`_gyro_pitch`)
+        self._gyro_grade = 0.0               # g sin(angle) taken off a_x, m/s^2
+        self._pitch_rate = None              # (t, rad/s) of the last IMU message
         super().__init__(params)
         self.speed = GradeSpeedObserver.from_params(self.params)
         self._make_calibrators()
@@ -193,6 +206,9 @@ class CGEstimator(_Estimator):
         self.stiffness = SlipStiffnessScale(p['stiffness_scale_stddev'],
                                             p['stiffness_scale_process_noise'],
                                             p['stiffness_scale_band'], p['calibration_gate'])
+        self.friction = TyreFriction(p['tyre_friction'], p['tyre_friction_stddev'],
+                                     p['tyre_friction_process_noise'], p['tyre_friction_band'],
+                                     p['calibration_gate'])
 
     def reset(self):
         """Back to the initial a, h and variances; the tyre calibration starts again too."""
@@ -234,6 +250,11 @@ class CGEstimator(_Estimator):
     def stiffness_scale_stddev(self) -> float:
         return self.stiffness.stddev
 
+    @property
+    def tyre_friction(self) -> float:
+        """Learned peak friction of the tyre curve (inf: the linear tyre)."""
+        return self.friction.friction
+
     def _on_params_changed(self, old):
         self.speed.set_params(self.params)
         if self._height_active and not self.params['cg_height_stddev'] > 0.0:
@@ -246,6 +267,8 @@ class CGEstimator(_Estimator):
         super()._restart_time(keep_imu)
         self._stiffness_since = None
         self._withheld = 0.0
+        self._gyro = None                    # [t, rate, angle]: the gyro's pitch
+        self._pitch_rate = None
         if hasattr(self, 'speed'):
             self.speed.reset()
 
@@ -279,7 +302,7 @@ class CGEstimator(_Estimator):
             return None
         if dt is None:
             return self._emit(t, False, 'time_restart')
-        for calibrator in (*self.radius, self.stiffness):
+        for calibrator in (*self.radius, self.stiffness, self.friction):
             calibrator.predict(dt)
         forces, why = self._predict_to(t, dt, self.params['cg_process_noise'])
         if why:
@@ -287,7 +310,8 @@ class CGEstimator(_Estimator):
         sample = self._axle_sample(t, forces)
         if sample is None:
             return self._emit(t, False, 'low_speed')
-        self._learn_radius(sample, a_x)
+        transfer = self._transfer_accel(sample)
+        self._learn_radius(sample, transfer)
         why = self._gate(sample)
         if why:
             return self._emit(t, False, why, slip_front=sample.slip_f, slip_rear=sample.slip_r)
@@ -296,9 +320,9 @@ class CGEstimator(_Estimator):
         R = self._adaptive_R(sample, loads)
         # diagonal and > 0 by construction when finite: then taken unchecked
         self.filter.set_noise(R=R, check=not math.isfinite(R[0, 0] + R[1, 1]))
-        ok = self._safe_update(list(loads), [self.mass, a_x])
+        ok = self._safe_update(list(loads), [self.mass, transfer])
         if ok:
-            self._count_transfer(a_x)
+            self._count_transfer(transfer)
         return self._emit(t, ok, None if ok else 'filter_failure',
                           load_front=loads[0], load_rear=loads[1], slip_front=sample.slip_f,
                           slip_rear=sample.slip_r, speed=sample.v)
@@ -316,11 +340,19 @@ class CGEstimator(_Estimator):
         seconds to remove.
         """
         p = self.params
-        raw = a_x if not p['imu_pitch_gradient'] else models.road_specific_force(
-            a_x, p['imu_pitch_gradient'], p['gravity'])
-        a_x = self._road_specific_force(a_x)
+        pitch = self._gyro_pitch(t)
+        if pitch is None:
+            raw = a_x if not p['imu_pitch_gradient'] else models.road_specific_force(
+                a_x, p['imu_pitch_gradient'], p['gravity'])
+            a_x = self._road_specific_force(a_x)
+            grade = 0.0
+        else:                                # the gyro's angle holds grade and body pitch
+            raw = a_x
+            a_x = self._despike('imu', (a_x,))[0] if self._despike_imu else a_x
+            grade = p['gravity'] * math.sin(pitch)
         last = self.speed._t
-        self.speed.propagate(t, a_x)
+        self._gyro_grade = grade
+        self.speed.propagate(t, a_x - grade)
         if self._despike_imu and self.speed.v is not None and last is not None:
             if raw != a_x:                   # replaced: keep what was withheld
                 self._withheld += (raw - a_x) * max(t - last, 0.0)
@@ -329,6 +361,45 @@ class CGEstimator(_Estimator):
                     self.speed.v += self._withheld
                 self._withheld = 0.0
         return a_x
+
+    def add_pitch_rate(self, t: float, rate: float) -> bool:
+        """The IMU's pitch rate (angular_velocity.y, rad/s, REP-103), when it has one."""
+        if not (math.isfinite(rate) and math.isfinite(t)):
+            self.rejected['pitch_rate_non_finite'] += 1
+            return False
+        self._pitch_rate = (t, rate)
+        return True
+
+    def _gyro_pitch(self, t: float) -> Optional[float]:
+        r"""The IMU's pitch angle since the gyro's first sample (nose up, rad), or
+        ``None`` without a gyro sample at ``t``.
+
+        The accelerometer reads :math:`\dot v + g\sin(\theta + \varphi)`: the
+        road's grade :math:`\theta` and the body's own pitch :math:`\varphi`
+        (squat, dive, cargo settling at a stop). The gyro sees both turn:
+        :math:`\psi = -\int\omega_y\,dt` (REP-103: :math:`\omega_y > 0` is nose
+        down), so :math:`a_x - g\sin\psi` leaves the speed observer's offset
+        only :math:`g\sin(\theta_0 + \varphi_0)` of the start, the
+        accelerometer's bias and the gyro's bias integrated (slow: its random
+        walk ``speed_observer_bias_drift`` follows them). Without a gyro the
+        offset has to follow every grade change itself, per metre driven
+        (``speed_observer_grade_drift``), and lags it. (The drift per metre is
+        kept with the gyro too: the observer with it had the smaller actual
+        speed error on the drive, README 'CG height'.)
+        """
+        pr = self._pitch_rate
+        if pr is None or pr[0] != t:
+            return None
+        g = self._gyro
+        rate = -pr[1]
+        if g is None:
+            self._gyro = [t, rate, 0.0]
+            return 0.0
+        dt = t - g[0]
+        if dt > 0.0:
+            g[2] += 0.5 * (rate + g[1]) * dt  # trapezoid
+            g[0], g[1] = t, rate
+        return g[2]
 
     def _omega_at(self, t: float) -> list:
         """Wheel speeds carried from their stamp to the IMU stamp ``t`` with dw/dt.
@@ -352,6 +423,22 @@ class CGEstimator(_Estimator):
         s_f = models.slip_ratio(w_f, v, self.radius[0].used, p['min_speed'])
         s_r = models.slip_ratio(w_r, v, self.radius[1].used, p['min_speed'])
         return AxleSample(v, w_f, w_r, f_fl + f_fr, f_rl + f_rr, s_f, s_r)
+
+    def _transfer_accel(self, s: AxleSample) -> float:
+        r"""The load transfer's driver per unit mass: the ground force,
+        :math:`(F_{xf} + F_{xr})/m - f_{roll}\,g`.
+
+        Moments about the contact patches: the axle loads move by
+        :math:`h \sum F_{x,ground} / L`, the ground force being what the tyres
+        push with (force from torque less the rolling resistance). It is
+        :math:`m a_x` + drag of the road specific force :math:`a_x` (drag taken
+        at CG height), and it is what the body does not change: a body-mounted
+        accelerometer reads :math:`a_x (1 + g k)` of its squat and dive (h
+        came out short by the fraction :math:`g k`, 2.6 % at 1.5 deg/g), plus
+        its bias, the cargo's settling at a stop and 0.15 m/s^2 of noise.
+        """
+        p = self.params
+        return (s.force_f + s.force_r) / self.mass - p['rolling_resistance'] * p['gravity']
 
     def _axle_loads_now(self, a_x: float):
         """The model's axle loads at the current estimate (Eq. 4-5)."""
@@ -408,28 +495,44 @@ class CGEstimator(_Estimator):
                      for r in self.radius)
 
     def _learn_stiffness(self, t: float, s: AxleSample) -> None:
-        """Step 7: the common slip-stiffness scale from the sum of the two loads."""
+        """Step 7: the tyre from the sum of the two loads: the common slip-stiffness
+        scale where both slips are in the linear window, the curve's bend
+        (:class:`~.tyre.TyreFriction`) where one leaves it."""
         p = self.params
         # Jensen: E[1/(C s)] > 1/(C E[s]); only precise slips (the radius error is
         # a bias, not noise: it is in R, via the slip variances)
         lim = p['stiffness_max_slip_error'] * s.v / self.speed.speed_stddev
-        hi = p['stiffness_max_slip']     # above: the tyre's secant leaves its slope
-        if not (abs(s.slip_f) * lim >= 1.0 and abs(s.slip_r) * lim >= 1.0
-                and abs(s.slip_f) <= hi and abs(s.slip_r) <= hi):
+        if not (abs(s.slip_f) * lim >= 1.0 and abs(s.slip_r) * lim >= 1.0):
             self._stiffness_since = None
             return
-        if self._stiffness_since is None:
-            self._stiffness_since = t
-        if t - self._stiffness_since < p['stiffness_min_steady']:
+        hi = p['stiffness_max_slip']     # above: the tyre's secant leaves its slope
+        window = 'linear' if abs(s.slip_f) <= hi and abs(s.slip_r) <= hi else 'bend'
+        if self._stiffness_since is None or self._stiffness_since[0] != window:
+            self._stiffness_since = (window, t)
+        if t - self._stiffness_since[1] < p['stiffness_min_steady']:
             return                       # a pedal ramp passes through the window
         g = p['gravity']
-        b = self.speed.b                  # g sin(theta) (+ accelerometer offset)
+        b = self.speed.b + self._gyro_grade   # g sin(theta) (+ accelerometer offset)
         cos_theta = math.sqrt(max(0.0, 1.0 - (b / g) ** 2))
-        self.stiffness.update(self.mass * g * cos_theta, (s.force_f, s.force_r),
-                              (s.slip_f, s.slip_r),
-                              (p['slip_stiffness_front'], p['slip_stiffness_rear']),
-                              p['rolling_resistance'], self._slip_variances(s),
-                              2.0 * p['load_noise_stddev'] ** 2)
+        weight, forces = self.mass * g * cos_theta, (s.force_f, s.force_r)
+        f_roll, slip_vars = p['rolling_resistance'], self._slip_variances(s)
+        weight_var = 2.0 * p['load_noise_stddev'] ** 2
+        if window == 'linear':
+            self.stiffness.update(weight, forces, self._effective_slips(s),
+                                  (p['slip_stiffness_front'], p['slip_stiffness_rear']),
+                                  f_roll, slip_vars, weight_var)
+        else:
+            self.friction.update(weight, forces, (s.slip_f, s.slip_r), self._stiffnesses(),
+                                 f_roll, slip_vars, weight_var)
+
+    def _effective_slips(self, s: AxleSample) -> tuple[float, float]:
+        """The slips of the linear tyre that give the curved tyre's forces
+        (:func:`~.tyre.effective_slip`, the learned bend)."""
+        u = self.friction.used
+        if not u:
+            return s.slip_f, s.slip_r
+        C_f, C_r = self._stiffnesses()
+        return effective_slip(s.slip_f, C_f, u), effective_slip(s.slip_r, C_r, u)
 
     def _stiffnesses(self) -> tuple[float, float]:
         c = self.stiffness.used
@@ -439,8 +542,9 @@ class CGEstimator(_Estimator):
         """Step 8: Eq. (6) inverted per axle, with the rolling resistance."""
         f_roll = self.params['rolling_resistance']
         C_f, C_r = self._stiffnesses()
-        return (models.normal_load_from_slip(s.force_f, s.slip_f, C_f, f_roll),
-                models.normal_load_from_slip(s.force_r, s.slip_r, C_r, f_roll))
+        e_f, e_r = self._effective_slips(s)
+        return (models.normal_load_from_slip(s.force_f, e_f, C_f, f_roll),
+                models.normal_load_from_slip(s.force_r, e_r, C_r, f_roll))
 
     def _adaptive_R(self, s: AxleSample, loads) -> np.ndarray:
         """Step 9: R from the slip's precision (see the class docstring)."""
@@ -448,8 +552,12 @@ class CGEstimator(_Estimator):
         C_f, C_r = self._stiffnesses()
         sv = self.speed.speed_stddev / s.v
         var_f = var_r = sv * sv          # the radius error is a bias common to all samples
-        d_f = loads[0] * C_f / (C_f * s.slip_f + f_roll)
-        d_r = loads[1] * C_r / (C_r * s.slip_r + f_roll)
+        e_f, e_r = self._effective_slips(s)
+        u = self.friction.used
+        d_f = (loads[0] * C_f / (C_f * e_f + f_roll)
+               * effective_slip_derivative(s.slip_f, C_f, u))
+        d_r = (loads[1] * C_r / (C_r * e_r + f_roll)
+               * effective_slip_derivative(s.slip_r, C_r, u))
         return self._R((d_f * d_f * var_f, d_r * d_r * var_r))
 
     # ------------------------------------------------------- diagnostics
@@ -469,6 +577,10 @@ class CGEstimator(_Estimator):
         if not st.in_band:
             out.append(f'learned slip-stiffness scale {st.value:.3f} is outside '
                        f'[1/{st.band:g}, {st.band:g}]; configured stiffnesses used')
+        fr = self.friction
+        if not fr.in_band:
+            out.append(f'learned tyre friction {fr.friction:.3f} is outside '
+                       f'[1/{fr.band:g}, {fr.band:g}] x tyre_friction; tyre_friction used')
         return out
 
     def diagnostics(self, now=None):
@@ -484,8 +596,11 @@ class CGEstimator(_Estimator):
         values['stiffness_scale'] = f'{self.stiffness.value:.6g}'
         values['stiffness_scale_stddev'] = f'{self.stiffness.stddev:.3g}'
         values['stiffness_scale_updates'] = str(self.stiffness.updates)
+        values['tyre_friction'] = f'{self.friction.friction:.6g}'
+        values['tyre_friction_stddev'] = f'{self.friction.friction_stddev:.3g}'
+        values['tyre_friction_updates'] = str(self.friction.updates)
         values['calibration_rejections'] = str(
-            sum(c.rejections for c in (*self.radius, self.stiffness)))
+            sum(c.rejections for c in (*self.radius, self.stiffness, self.friction)))
         warnings = self.calibration_warnings()
         if self.mass is None and level == 'OK':
             level, msg = 'WARN', 'no mass received yet'

@@ -43,6 +43,31 @@ Gerdes, IEEE TCST 13(6), 2005), so the configured values are priors here.
     its variance the sample's slip noise carried through
     :math:`H = dh/dc = -\sum_i F_{xi} C_{xi} s_i / (c C_{xi} s_i + f_{roll})^2`.
 
+    Learned only in the linear window (small slips), where the tyre curve's
+    secant is its slope; beyond it the curve's bend is learned instead:
+:class:`TyreFriction`
+    The tyre curve bends below its slope long before its peak: the Pacejka
+    curve of a 20 %-soft passenger tyre gives 3 % less force than
+    :math:`C_x s` at s = 0.015, 8 % at 0.025 (both within the slips of a
+    hard stop), and the loads inverted with the linear tyre come out as
+    much too low on the axle that slips more. A one-parameter curve with the
+    slope :math:`C_x` at s = 0 and its peak :math:`\mu` (the friction
+    coefficient) at :math:`s^* = 2\mu / C_x`,
+
+    .. math::
+        \frac{F_x}{F_z} = \frac{C_x s}{1 + u\,(C_x s)^2 / 4} = C_x\,s_e,
+        \qquad u = 1/\mu^2,
+
+    is the linear tyre of Eq. (6) in the *effective slip* :math:`s_e`
+    (:func:`effective_slip`), so every inversion keeps its form. (Against the
+    magic formula with shape C = 1.65, E = 0, D = 1 its secant is within 0.6 %
+    up to s = 0.04 at :math:`\mu` = 0.93, whatever :math:`C_x`; the prior
+    :math:`\mu` = 1 is within 1 % of it up to s = 0.02.) The bend is learned where the slips leave the linear window, from
+    the same sum of the loads as c: with u in the state the sum
+    :math:`h(u) = \sum_i F_{xi} / (c C_{xi} s_{e,i}(u) + f_{roll})` is nearly
+    linear in u (an extended Kalman step), its prior ``tyre_friction`` (dry
+    asphalt: 1) \pm ``tyre_friction_stddev``.
+
 Each refuses an update whose normalised innovation squared exceeds ``gate``
 (a chi-square test with one degree of freedom; a wheel-speed or IMU outlier),
 counted in ``rejections``. A learned value outside its plausible band
@@ -63,6 +88,24 @@ def free_slip(slip_force_ratio: float, stiffness: float) -> float:
     rolling resistance, :math:`F_x/F_z - f_{roll}` (:func:`models.normal_load_from_slip`).
     """
     return slip_force_ratio / stiffness
+
+
+def effective_slip(slip: float, stiffness: float, u: float) -> float:
+    r"""The slip of the linear tyre that gives the curved tyre's force (:class:`TyreFriction`).
+
+    .. math:: s_e = \frac{s}{1 + u\,(C_x s)^2 / 4}, \qquad u = 1/\mu^2
+
+    ``stiffness`` is the axle's :math:`C_x` (scaled); ``u`` = 0: the linear
+    tyre, :math:`s_e = s`.
+    """
+    x = stiffness * slip
+    return slip / (1.0 + 0.25 * u * x * x)
+
+
+def effective_slip_derivative(slip: float, stiffness: float, u: float) -> float:
+    """:math:`ds_e/ds` of :func:`effective_slip`."""
+    q = 0.25 * u * (stiffness * slip) ** 2
+    return (1.0 - q) / ((1.0 + q) ** 2)
 
 
 def speed_factor(slip: float) -> float:
@@ -170,6 +213,78 @@ class SlipStiffnessScale(_ScalarRandomWalk):
             dF_ds = F * c * C / (den * den)
             R += dF_ds * dF_ds * s_var
         return self._correct(c - self.value, 1.0, R / (H * H))
+
+
+class TyreFriction(_ScalarRandomWalk):
+    r"""The tyre curve's bend, :math:`u = 1/\mu^2` (:class:`TyreFriction` in the module
+    docstring), from the sum of the axle loads where the slips leave the linear window.
+
+    ``friction`` = inf is the linear tyre (u = 0, nothing learned).
+    """
+
+    def __init__(self, friction: float, stddev: float, process_noise: float, band: float,
+                 gate: float):
+        self.prior = 0.0 if math.isinf(friction) else 1.0 / (friction * friction)
+        learn = stddev > 0.0 and self.prior > 0.0
+        # the friction's stddev and process noise carried to u = 1/mu^2: du = -2 u^1.5 dmu
+        k = 2.0 * self.prior ** 1.5
+        super().__init__(self.prior, k * stddev if learn else 0.0,
+                         k * process_noise if learn else 0.0, band, gate)
+
+    @property
+    def friction(self) -> float:
+        """The learned peak friction coefficient mu (inf: no bend)."""
+        return 1.0 / math.sqrt(self.value) if self.value > 0.0 else math.inf
+
+    @property
+    def friction_stddev(self) -> float:
+        """Its stddev, carried from u: sigma_u / (2 u^1.5)."""
+        return self.stddev / (2.0 * self.value ** 1.5) if self.value > 0.0 else math.inf
+
+    @property
+    def in_band(self) -> bool:
+        if self.prior == 0.0:
+            return self.value == 0.0
+        return self.prior / self.band ** 2 <= self.value <= self.prior * self.band ** 2
+
+    @property
+    def used(self) -> float:
+        """The learned u while its friction is inside the band, else the prior's."""
+        return self.value if self.in_band else self.prior
+
+    def update(self, weight: float, forces, slips, stiffnesses, rolling_resistance: float,
+               slip_vars, weight_var: float) -> bool:
+        r"""One sample beyond the linear window: ``weight`` = m g cos(theta) (variance
+        ``weight_var``), axle forces from torque, slips and their variances, the
+        axles' stiffnesses :math:`c C_{xi}`. True when applied.
+
+        Extended Kalman step on
+        :math:`h(u) = \sum_i F_i / (C_i s_i / (1 + q_i u) + f)`,
+        :math:`q_i = (C_i s_i)^2 / 4`, nearly linear in u (the rolling
+        resistance is small against :math:`C_i s_i` here):
+        :math:`H = \sum_i F_i C_i s_i q_i / ((1 + q_i u)^2 d_i^2)`.
+        """
+        if not self.P > 0.0:
+            return False
+        u, f = self.value, rolling_resistance
+        h = H = 0.0
+        R = weight_var
+        for F, s, C, s_var in zip(forces, slips, stiffnesses, slip_vars):
+            if F * s <= 0.0:
+                return False
+            x = C * s
+            q = 0.25 * x * x
+            e = 1.0 + q * u
+            d = x / e + f
+            if d * F <= 0.0:
+                return False
+            h += F / d
+            H += F * x * q / (e * e * d * d)
+            dF_ds = F * C * (1.0 - q * u) / (e * e * d * d)
+            R += dF_ds * dF_ds * s_var
+        if not H > 0.0:
+            return False
+        return self._correct(weight - h, H, R)
 
 
 def solve_scale(weight: float, forces, slips, stiffnesses, rolling_resistance: float,
