@@ -1,10 +1,8 @@
 """The CG on the ``drive`` scenario, every real-sensor effect on (README table).
 
-Targets of issue 9 that hold are asserted as targets (final a within 2 cm,
-max error of a after 30 s within 3 cm, rolling radius within 0.3 %,
-stiffness scale within 10 % of the simulator's); the one that is missed on
-the full drive (final h) is pinned at today's figure plus a margin, so that
-a change that costs accuracy fails. The truth comes from the bag's ``truth.yaml`` (measurement
+The targets of issue 9 are asserted as targets (final a within 2 cm,
+max error of a after 30 s within 3 cm, final h within 5 cm, rolling radius
+within 0.3 %, stiffness scale within 10 % of the simulator's). The truth comes from the bag's ``truth.yaml`` (measurement
 only; the estimators never read it).
 """
 import numpy as np
@@ -50,14 +48,14 @@ def _max_error_after_30s(res, truth):
 
 
 def test_max_error_of_a_after_30s(drive):
-    """0.029 m (target 0.03) with the offset of the CG's speed observer drifting
-    per metre driven (speed_observer_grade_drift 0.006); 0.080 m with 0."""
+    """0.028 m (target 0.03; seeds 2, 3: 0.029, 0.029 m)."""
     res, truth = drive
     assert _max_error_after_30s(res, truth) < 0.03
 
 
-def test_missed_figures_pinned(drive):
-    """Final h: -0.084 m (target 0.05). Pinned, not a target."""
+def test_final_h(drive):
+    """Final h within 5 cm (issue 9): -0.008 m (seeds 2, 3: -0.001, +0.009 m);
+    -0.084 m before the ground-force driver, the tyre curve and the gyro."""
     res, truth = drive
     h_true = truth['load_change']['after']['cg_height']
-    assert abs(res.cg_estimator.height - h_true) < 0.095
+    assert abs(res.cg_estimator.height - h_true) < 0.05

@@ -18,9 +18,9 @@ MIS_SET = {
 }
 #: (bag, case) -> final error of a, m (README, 'CG with roughly known tyres')
 PINNED = {
-    ('acceleration', 'exact'): +0.0024, ('deceleration', 'exact'): -0.0110,
-    ('acceleration', 'radius+2%'): +0.3372, ('deceleration', 'radius+2%'): -0.0104,
-    ('acceleration', 'stiffness-20%'): +0.1368, ('deceleration', 'stiffness-20%'): -0.0133,
+    ('acceleration', 'exact'): +0.0062, ('deceleration', 'exact'): +0.0075,
+    ('acceleration', 'radius+2%'): +0.3368, ('deceleration', 'radius+2%'): +0.0075,
+    ('acceleration', 'stiffness-20%'): +0.1395, ('deceleration', 'stiffness-20%'): +0.0006,
 }
 
 
@@ -57,3 +57,12 @@ def test_no_stiffness_scale_from_a_pedal_ramp():
     from 14 ramp samples)."""
     cg = _run('deceleration', 'exact').cg_estimator
     assert cg.stiffness.updates == 0 and cg.stiffness_scale == 1.0
+
+
+def test_deceleration_learns_the_tyre_curve_bend():
+    """Exact data: the braking slips (-0.014 / -0.020) leave the linear window and
+    the bend is learned: mu 0.92, the rational curve's match of the simulator's
+    magic formula (D = 1, C = 1.65: 0.93, tyre.py)."""
+    cg = _run('deceleration', 'exact').cg_estimator
+    assert cg.friction.updates > 200
+    assert cg.tyre_friction == pytest.approx(0.93, abs=0.03)
