@@ -372,7 +372,7 @@ class CGEstimator(_Estimator):
 
     def _gyro_pitch(self, t: float) -> Optional[float]:
         r"""The IMU's pitch angle since the gyro's first sample (nose up, rad), or
-        ``None`` without a gyro sample at ``t``.
+        ``None`` without a gyro (an IMU message without its rate holds the angle).
 
         The accelerometer reads :math:`\dot v + g\sin(\theta + \varphi)`: the
         road's grade :math:`\theta` and the body's own pitch :math:`\varphi`
@@ -387,10 +387,9 @@ class CGEstimator(_Estimator):
         kept with the gyro too: the observer with it had the smaller actual
         speed error on the drive, README 'CG height'.)
         """
-        pr = self._pitch_rate
+        pr, g = self._pitch_rate, self._gyro
         if pr is None or pr[0] != t:
-            return None
-        g = self._gyro
+            return None if g is None else g[2]    # a sample without its rate: hold
         rate = -pr[1]
         if g is None:
             self._gyro = [t, rate, 0.0]

@@ -14,6 +14,11 @@ at all at a stop. Here the offset's process noise is
 :math:`\sqrt{m}`, the road's). A lag of :math:`b` behind a grade change is a
 speed error, and at 15 m/s 0.01 m/s of it is a slip error of 0.0007, 10 % of
 a moderate slip: the CG's loads are that far off while the offset lags.
+When the IMU has a gyro the CG estimator takes the gyro's pitch angle off
+the accelerometer before this observer integrates it
+(:meth:`~.cg.CGEstimator._gyro_pitch`), and the offset is left with the
+start's angle and the sensor biases; the drift per metre is kept there too
+(measured, README 'Tyres known only roughly').
 """
 from __future__ import annotations
 
