@@ -32,7 +32,11 @@ filter      rule                                     sqrt(P)    posterior P
 
 Options beyond the spec: ``points=`` (an injectable :class:`PointRule`, as in
 filterpy), ``gate=`` (chi-square threshold on the NIS; ``update`` returns
-False when it refuses), ``vectorized=``, and RECKF's ``inflation_cap=``.
+False when it refuses), ``vectorized=``, ``hx_linear=`` (a measurement
+linear in the state, :math:`h(x, u) = H(u)\,x + c(u)`: the update's
+:math:`\hat z, P_{zz}, P_{xz}` in their exact closed form instead of the
+points; ``hx`` stays the model and must agree with it), and RECKF's
+``inflation_cap=``.
 Counters: ``innovation_rejections`` (updates the gate refused),
 ``robust_capped`` (RECKF updates where the inflation cap clamped the robust
 term) and ``robust_not_pd`` (RECKF updates whose Eq. 27 bracket was not
@@ -372,9 +376,12 @@ class _CubatureFilter:
 
     def __init__(self, fx: Callable, hx: Callable, x0, P0, Q, R,
                  points: Optional[PointRule], gate: Optional[float] = None,
-                 vectorized: bool = False):
+                 vectorized: bool = False, hx_linear: Optional[Callable] = None):
         if not (callable(fx) and callable(hx)):
             raise ValueError('fx and hx must be callable')
+        if hx_linear is not None and not callable(hx_linear):
+            raise ValueError('hx_linear must be callable or None')
+        self.hx_linear = hx_linear
         x0 = np.asarray(x0, dtype=float)
         n = x0.size if x0.ndim <= 1 else -1
         if n < 1:
@@ -602,11 +609,17 @@ class _CubatureFilter:
         nothing on a non-finite or wrongly shaped ``z`` or ``u``, a bad ``h``
         or a non-finite result. n = m = 1 (the paper's mass filter) runs the
         same lines on Python floats (:meth:`_update_1`).
+
+        With ``hx_linear`` (a measurement linear in the state) the moments
+        :math:`\hat z, P_{zz}, P_{xz}` come from their closed form
+        (:meth:`_linear_moments`, exact for a linear h) instead of the points
+        (:meth:`_cubature_moments`); everything after them, gate, gain and
+        the subclass's posterior (RECKF's Eq. 27 included), is the same code.
         """
         z = _vector('z', z, self.m)
         u = _inputs(u)
         try:
-            if self._floats and self.m == 1:
+            if self._floats and self.m == 1 and self.hx_linear is None:
                 y, S, nis, new = self._update_1(float(z[0]), u)
             else:
                 y, S, nis, new = self._update_nm(z, u)
@@ -632,13 +645,10 @@ class _CubatureFilter:
         (y, S, nis, (x, P, K, capped, not_pd)).
         """
         x, P = self._x, self._P
-        root = self._sqrt(P)
-        X = x + self._xi @ root.T                                    # Eq. (20)
-        Z = self._evaluate(self.hx, 'hx', X, u, self.m)              # Eq. (21)
-        zhat = self._w @ Z                                           # Eq. (22)
-        dz = Z - zhat
-        Pzz = self._weighted_cov(dz) + self._R                       # Eq. (23)
-        Pxz = root @ (self._wxi @ dz)                                # Eq. (24)
+        if self.hx_linear is None:
+            zhat, Pzz, Pxz = self._cubature_moments(x, P, u)         # Eq. (20)-(24)
+        else:
+            zhat, Pzz, Pxz = self._linear_moments(x, P, u)
         y = z - zhat
         if self.m == 1:                                              # Eq. (25), NIS
             K = Pxz / Pzz
@@ -661,6 +671,46 @@ class _CubatureFilter:
         if not (_finite(x_new) and _finite(P_new) and min(P_new.diagonal().tolist()) > 0.0):
             raise ValueError('update produced a non-finite or non-positive state; state kept')
         return y, Pzz, nis, (x_new, P_new, K, capped, not_pd)
+
+    def _cubature_moments(self, x: np.ndarray, P: np.ndarray, u):
+        """Predicted measurement, its covariance and the cross-covariance from the
+        cubature points, Eq. (20)-(24): (zhat (m,), P_zz (m, m), P_xz (n, m))."""
+        root = self._sqrt(P)
+        X = x + self._xi @ root.T                                    # Eq. (20)
+        Z = self._evaluate(self.hx, 'hx', X, u, self.m)              # Eq. (21)
+        zhat = self._w @ Z                                           # Eq. (22)
+        dz = Z - zhat
+        Pzz = self._weighted_cov(dz) + self._R                       # Eq. (23)
+        Pxz = root @ (self._wxi @ dz)                                # Eq. (24)
+        return zhat, Pzz, Pxz
+
+    def _linear_moments(self, x: np.ndarray, P: np.ndarray, u):
+        r"""Eq. (22)-(24) for a measurement linear in the state, in closed form.
+
+        With ``hx_linear(u) -> (H, c)`` such that :math:`h(x, u) = H x + c`
+        for every x, the cubature sums are exact: the rule's weights sum to
+        one, its first moments vanish and its second moments are the identity
+        (:math:`\sum_i w_i \xi_i = 0`, :math:`\sum_i w_i \xi_i \xi_i^T = I`,
+        true of every rule here), so with :math:`\chi_i - \hat x^- = \sqrt{P^-}\xi_i`
+
+        .. math::
+            \hat z = H \hat x^- + c, \qquad
+            P_{zz} = H P^- H^T + R, \qquad P_{xz} = P^- H^T
+
+        the same numbers as the point evaluation to round-off
+        (``test/test_filters_paths.py``), without spreading the points.
+        """
+        H, c = self.hx_linear(u)
+        H = np.asarray(H, dtype=float)
+        if H.shape != (self.m, self.n):
+            raise ValueError(f'hx_linear must return H of shape ({self.m}, {self.n}), '
+                             f'got {H.shape}')
+        zhat = H @ x + c                                             # Eq. (22)
+        if zhat.shape != (self.m,) or not (_finite(H) and _finite(zhat)):
+            raise ValueError('hx_linear returned a non-finite or wrongly shaped H or c')
+        Pxz = P @ H.T                                                # Eq. (24)
+        Pzz = _symmetric(H @ Pxz) + self._R                          # Eq. (23)
+        return zhat, Pzz, Pxz
 
     def _update_1(self, z: float, u):
         """:meth:`_update_nm` for n = m = 1, line for line on Python floats."""
@@ -693,9 +743,11 @@ class CKF(_CubatureFilter):
 
     ``CKF(fx, hx, x0, P0, Q, R)`` as ``shared/spec/interface.md`` fixes it;
     optional ``points=`` (a :class:`PointRule`), ``gate=`` (chi-square
-    threshold on the NIS, see :meth:`update`) and ``vectorized=`` (``fx(X, u)``
+    threshold on the NIS, see :meth:`update`), ``vectorized=`` (``fx(X, u)``
     and ``hx(X, u)`` take all points as a (k, n) array and return (k, n) /
-    (k, m)).
+    (k, m)) and ``hx_linear=`` (``hx_linear(u) -> (H, c)`` with
+    :math:`h(x, u) = H x + c` for every x: the update's moments in closed
+    form, see :meth:`_CubatureFilter._linear_moments`).
 
     Square root: Cholesky factor of ``P`` (any square root is valid for this
     rule; the SVD one if Cholesky fails). Posterior covariance:
@@ -705,8 +757,9 @@ class CKF(_CubatureFilter):
     """
 
     def __init__(self, fx, hx, x0, P0, Q, R, points: Optional[PointRule] = None,
-                 gate: Optional[float] = None, vectorized: bool = False):
-        super().__init__(fx, hx, x0, P0, Q, R, points, gate, vectorized)
+                 gate: Optional[float] = None, vectorized: bool = False,
+                 hx_linear: Optional[Callable] = None):
+        super().__init__(fx, hx, x0, P0, Q, R, points, gate, vectorized, hx_linear)
 
     def _default_rule(self, n):
         return SphericalRadialRule(n)
@@ -729,7 +782,8 @@ class RECKF(_CubatureFilter):
 
     ``RECKF(fx, hx, x0, P0, Q, R, rho=..., r=...)`` as
     ``shared/spec/interface.md`` fixes it; optional ``points=``,
-    ``inflation_cap=``, ``gate=`` and ``vectorized=`` (see :class:`CKF`).
+    ``inflation_cap=``, ``gate=``, ``vectorized=`` and ``hx_linear=`` (see
+    :class:`CKF`).
 
     Points: :class:`EmbeddedRule` with free parameter ``rho``; square root
     :math:`U\sqrt{S}` of the SVD :math:`P = U S V^T` (Eq. 13-15, 19-20 as
@@ -768,11 +822,12 @@ class RECKF(_CubatureFilter):
 
     def __init__(self, fx, hx, x0, P0, Q, R, rho: float = 1.5, r: float = math.inf,
                  points: Optional[PointRule] = None, inflation_cap: Optional[float] = None,
-                 gate: Optional[float] = None, vectorized: bool = False):
+                 gate: Optional[float] = None, vectorized: bool = False,
+                 hx_linear: Optional[Callable] = None):
         self._rule_rho = rho
         self.r = r                      # validated by the property setter
         self.inflation_cap = inflation_cap
-        super().__init__(fx, hx, x0, P0, Q, R, points, gate, vectorized)
+        super().__init__(fx, hx, x0, P0, Q, R, points, gate, vectorized, hx_linear)
         self.rho = getattr(self.points, 'rho', None)
 
     @property

@@ -9,6 +9,7 @@ distance a, wheelbase L = a + b, CG height h, longitudinal specific force
 from __future__ import annotations
 
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -66,6 +67,41 @@ def longitudinal_acceleration_inverse_mass(inverse_mass, total_tyre_force, v,
     """
     drag = drag_force(v, drag_coefficient, frontal_area, air_density)
     return (total_tyre_force - drag) * inverse_mass - gravity * rolling_resistance
+
+
+def inverse_mass_regressor(total_tyre_force: float, v: float, drag_coefficient: float,
+                           frontal_area: float, air_density: float,
+                           rolling_resistance: float, gravity: float) -> tuple[float, float]:
+    r"""Eq. (3) in :math:`\mu = 1/m` as slope and intercept: :math:`a_x = k\,\mu + c`.
+
+    .. math:: k = F_{xf} + F_{xr} - \tfrac12 C_D \rho A v_x^2, \qquad c = -g f_{roll}
+
+    :func:`longitudinal_acceleration_inverse_mass` is :math:`k\mu + c`; the
+    mass filter's linear measurement (``hx_linear``) takes the two numbers.
+    """
+    return (total_tyre_force - drag_force(v, drag_coefficient, frontal_area, air_density),
+            -gravity * rolling_resistance)
+
+
+def axle_loads_linear(m: float, a_x: float, wheelbase: float, gravity: float,
+                      cg_height: Optional[float] = None) -> tuple[list, list]:
+    r"""Eq. (4)-(5) as linear in the CG state: ``(H, c)`` with :math:`[F_{zf}, F_{zr}] = H x + c`.
+
+    For x = [a, h] (``cg_height`` None):
+
+    .. math::
+        H = \frac{m}{L}\begin{bmatrix} -g & -a_x \\ g & a_x \end{bmatrix}, \qquad
+        c = \begin{bmatrix} m g \\ 0 \end{bmatrix}
+
+    for x = [a] with h fixed at ``cg_height``:
+    :math:`H = \frac{m}{L}[-g, g]^T`, :math:`c = [m g - m h a_x / L,\; m h a_x / L]`.
+    :func:`axle_loads` is :math:`H x + c` to round-off; lists of floats.
+    """
+    k = m / wheelbase
+    if cg_height is None:
+        return [[-k * gravity, -k * a_x], [k * gravity, k * a_x]], [m * gravity, 0.0]
+    transfer = k * cg_height * a_x
+    return [[-k * gravity], [k * gravity]], [m * gravity - transfer, transfer]
 
 
 def axle_loads(m: float, a: float, a_x: float, wheelbase: float, cg_height: float,

@@ -254,19 +254,47 @@ class SpikeFilter:
 
     def filter(self, y) -> tuple[list, list]:
         """(cleaned values, replaced flags) for one new sample (plain floats:
-        four channels in a Python loop cost less than numpy's call overhead)."""
+        four channels in a Python loop cost less than numpy's call overhead).
+
+        Almost every sample lies within every channel's bound: that case (and
+        the warm-up) takes the short loop below, which is the accepting branch
+        of :meth:`_filter_outliers` for each channel; a sample with a channel
+        beyond its bound goes through :meth:`_filter_outliers` as a whole."""
         y = list(map(float, y))
         if self._y is None:
             self._y = list(y)
             return y, [False] * self.size
         self._count += 1
+        c, floor = self.threshold * 1.25, self.floor
+        last_y, ds, ss = self._y, self._d, self._s
+        if self._count > 5:                  # warm: the scale needs a few samples first
+            for yi, last, d, s in zip(y, last_y, ds, ss):
+                cs = c * s
+                if abs(yi - (last + d)) > (cs if cs > floor else floor):
+                    return self._filter_outliers(y, c, floor)
+        self.changed = [False] * self.size
+        a = self.alpha
+        b = 1 - a
+        runs = self._run
+        for i, yi in enumerate(y):           # accepted: the statistics follow the sample
+            last, d, s = last_y[i], ds[i], ss[i]
+            err = abs(yi - (last + d))
+            runs[i] = 0
+            ds[i] = b * d + a * (yi - last)
+            clip = 3.0 * s + floor
+            ss[i] = b * s + a * (err if err < clip else clip)
+            last_y[i] = yi
+        return y, [False] * self.size
+
+    def _filter_outliers(self, y: list, c: float, floor: float) -> tuple[list, list]:
+        """:meth:`filter` for a warm sample with at least one channel beyond its bound:
+        common-mode change, spike (replaced) or the end of a replaced run, per channel."""
         changed = self.changed = [False] * self.size
-        warm = self._count > 5               # the scale needs a few samples first
-        c, floor, a, max_run = self.threshold * 1.25, self.floor, self.alpha, self.max_run
+        a, max_run = self.alpha, self.max_run
         b = 1 - a
         last_y, ds, ss, runs, raws = self._y, self._d, self._s, self._run, self._raw
         flags = [False] * self.size
-        common = self._common_jump(y, c, floor) if warm and self.common > 1 else 0
+        common = self._common_jump(y, c, floor) if self.common > 1 else 0
         for i, yi in enumerate(y):
             last, d, s = last_y[i], ds[i], ss[i]
             pred = last + d
@@ -276,7 +304,7 @@ class SpikeFilter:
             if common and err > bound and (yi > pred) == (common > 0):
                 runs[i] = 0                  # a change on several channels: a new level
                 ds[i] = 0.0
-            elif warm and err > bound:       # far from the prediction
+            elif err > bound:                # far from the prediction
                 if runs[i] < max_run:        # a spike: replaced by the prediction
                     raws[i] = yi
                     y[i] = pred

@@ -7,7 +7,9 @@
   ValueError and leaves the state as it was;
 * n = 1 runs on Python floats: with the float branch switched off
   (``_floats = False``, the array code every other n runs) the results are
-  the same to round-off, gate and counters included.
+  the same to round-off, gate and counters included;
+* ``hx_linear`` (a measurement linear in the state): the closed-form moments
+  equal the point evaluation to round-off, gate and counters included.
 """
 import math
 
@@ -269,3 +271,75 @@ def test_set_noise_checks_unless_told_not_to():
     Q = np.diag([1e-4, 2e-4])
     f.set_noise(Q=Q)
     np.testing.assert_array_equal(f.Q, Q)
+
+
+def linear_model(n, m, seed):
+    """h(x, u) = H(u) x + c(u), as points (vectorized) and as ``hx_linear``."""
+    rng = np.random.default_rng(seed)
+    H0, H1 = rng.standard_normal((m, n)), rng.standard_normal((m, n))
+    c0 = rng.standard_normal(m)
+
+    def H(u):
+        return H0 + (0.0 if u is None else u[0]) * H1
+
+    def c(u):
+        return c0 * (1.0 if u is None else 1.0 + u[1])
+
+    mod = model(n, m, seed)
+    mod['hx_v'] = lambda X, u: X @ H(u).T + c(u)
+    mod['hx_linear'] = lambda u: (H(u), c(u))
+    return mod
+
+
+LINEAR_CASES = [('ckf', {}), ('ckf', {'gate': 1.0}), ('reckf', {}), ('reckf', {'r': 5.0}),
+                ('reckf', {'r': 1e-3}), ('reckf', {'r': 0.5, 'inflation_cap': 0.5}),
+                ('reckf', {'r': 5.0, 'gate': 1.0})]
+
+
+@pytest.mark.parametrize('cls,kw', LINEAR_CASES,
+                         ids=[f'{c}-' + '-'.join(f'{k}{v:g}' for k, v in kw.items())
+                              for c, kw in LINEAR_CASES])
+@pytest.mark.parametrize('n', [1, 2, 3, 4, 5])
+@pytest.mark.parametrize('m', [1, 2])
+def test_linear_measurement_closed_form_equals_the_points(cls, kw, n, m):
+    """``hx_linear``: zhat, P_zz, P_xz in closed form equal the cubature sums for a
+    linear h (the rules are exact to degree 3: round-off only), so x, P, y, S, NIS,
+    gate decisions and RECKF's Eq. (27) counters equal the point evaluation's,
+    n = 1..5, m = 1..2, 40 steps with inputs that change H and c."""
+    mod = linear_model(n, m, seed=70 + 10 * n + m)
+    calls = []
+
+    def hx_counted(X, u):
+        calls.append(1)
+        return mod['hx_v'](X, u)
+
+    points = CLASSES[cls](mod['fx_v'], mod['hx_v'], mod['x0'], mod['P0'], mod['Q'], mod['R'],
+                          vectorized=True, **kw)
+    closed = CLASSES[cls](mod['fx_v'], hx_counted, mod['x0'], mod['P0'], mod['Q'], mod['R'],
+                          vectorized=True, hx_linear=mod['hx_linear'], **kw)
+    a, b = run(closed, mod), run(points, mod)
+    assert not calls                      # the closed form spreads no points through h
+    # 1e-12 of the largest entry; with r = 5 (no cap) Eq. (27)'s bracket nears
+    # singular and P grows ~100x over the 40 steps, amplifying either path's
+    # round-off to ~6e-11 (the r = 5 rows only)
+    assert_same_runs(a, b, rtol=1e-10 if kw.get('r') == 5.0 else 1e-12)
+    counters = [(f.innovation_rejections, f.robust_capped, f.robust_not_pd)
+                for f in (closed, points)]
+    assert counters[0] == counters[1]
+    if 'gate' in kw:
+        assert 0 < counters[0][0] < len(mod['zs'])       # the gate acted, and not always
+    if kw.get('r') == 1e-3:
+        assert counters[0][2] == len(mod['zs'])          # Eq. (27) bracket not PD each time
+
+
+@pytest.mark.parametrize('bad', ['shape', 'nan', 'inf'])
+def test_linear_measurement_bad_H_raises_and_leaves_state(bad):
+    mod = linear_model(2, 1, seed=5)
+    H = {'shape': np.ones((2, 2)), 'nan': np.array([[np.nan, 1.0]]),
+         'inf': np.array([[np.inf, 1.0]])}[bad]
+    f = RECKF(mod['fx_v'], mod['hx_v'], mod['x0'], mod['P0'], mod['Q'], mod['R'], r=5.0,
+              vectorized=True, hx_linear=lambda u: (H, 0.0))
+    snap = (f.x.copy(), f.P.copy())
+    with pytest.raises(ValueError):
+        f.update(np.zeros(1))
+    assert np.array_equal(f.x, snap[0]) and np.array_equal(f.P, snap[1])

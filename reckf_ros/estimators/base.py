@@ -103,19 +103,27 @@ class _Estimator:
     def _R(self) -> np.ndarray:
         raise NotImplementedError
 
+    def _linear_model(self):
+        """``hx_linear(u) -> (H, c)`` when h is linear in the state (the core's
+        closed-form moments, :meth:`~reckf_ros.filters._CubatureFilter._linear_moments`),
+        else None (the cubature points)."""
+        return None
+
     #: fx(X, u) / hx(X, u) take all cubature points at once (core's vectorized=)
     _vectorized = False
 
     def _init_filter(self, x0, P0) -> None:
         fx, hx = self._models()
         Q = np.zeros((len(x0), len(x0)))
+        linear = self._linear_model()
         if self.params['algorithm'] == 'ckf':
-            self.filter = CKF(fx, hx, x0, P0, Q, self._R(), vectorized=self._vectorized)
+            self.filter = CKF(fx, hx, x0, P0, Q, self._R(), vectorized=self._vectorized,
+                              hx_linear=linear)
         else:
             self.filter = RECKF(fx, hx, x0, P0, Q, self._R(), rho=self.params['cubature_rho'],
                                 r=self._robust_bound(),
                                 inflation_cap=self.params['robust_inflation_cap'],
-                                vectorized=self._vectorized)
+                                vectorized=self._vectorized, hx_linear=linear)
         self._q_dt = 0.0
         self._q_set = None
 

@@ -209,6 +209,21 @@ class MassEstimator(_Estimator):
 
         return fx, hx
 
+    def _linear_model(self):
+        """h is linear in x = [mu, d]: H = [k / m_ref, 1], c = -g f_roll with k the
+        drag-reduced tyre force (:func:`~reckf_ros.models.inverse_mass_regressor`);
+        the filter's moments in closed form, the same numbers as ``hx``'s points."""
+        p = self.params
+        consts = (p['drag_coefficient'], p['frontal_area'], p['air_density'],
+                  p['rolling_resistance'], p['gravity'])
+        regressor = models.inverse_mass_regressor
+
+        def hx_linear(u):
+            k, c = regressor(u[0], u[1], *consts)     # u = [sum of tyre forces, speed]
+            return [[k / self._m_ref, 1.0]], c
+
+        return hx_linear
+
     @property
     def offset(self) -> float:
         """d, m/s^2: accelerometer offset against the configured road load."""
