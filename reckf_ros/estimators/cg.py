@@ -175,6 +175,20 @@ class CGEstimator(_Estimator):
                                                          p['cg_height'], g))
         return fx, hx
 
+    def _linear_model(self):
+        """hx_linear: Eq. (4)-(5) are linear in [a, h] (or in a, h fixed) given
+        u = [m, a_x] (:func:`~reckf_ros.models.axle_loads_linear`): the filter's
+        moments in closed form, the same numbers as ``hx``'s points."""
+        p = self.params
+        L, g = p['wheelbase'], p['gravity']
+        h = None if self._height_active else p['cg_height']
+        linear = models.axle_loads_linear
+
+        def hx_linear(u):
+            return linear(u[0], u[1], L, g, h)
+
+        return hx_linear
+
     def _set_process_noise(self, dt, q):
         # Q = diag(q_a^2, q_h^2) dt (random walks); re-set only when dt changes noticeably
         if abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9):
