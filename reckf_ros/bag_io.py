@@ -238,31 +238,41 @@ def read_messages(bag_dir, topics: Iterable[str] | None = None
             yield conn.topic, conn.msgtype, int(t_ns), ts.deserialize_cdr(raw, conn.msgtype)
 
 
-def read_decoded(bag_dir, topics: Iterable[str] | None = None
+def read_decoded(bag_dir, topics: Iterable[str] | None = None, reader=None
                  ) -> Iterator[tuple[str, str, int, object]]:
     """As :func:`read_messages`, the fixed types through :mod:`reckf_ros.cdr`.
 
     A type without a straight decoder falls back to rosbags. Streams: one
     message in memory at a time (rosbags reads the storage in pages/chunks).
+    ``reader``: an already open rosbags ``Reader`` of the bag to read from
+    (it stays open; opening one parses the metadata, ~0.05 s), else the bag
+    is opened and closed here.
     """
+    if reader is None:
+        with _open(bag_dir) as own:
+            yield from _decoded(own, topics)
+    else:
+        yield from _decoded(reader, topics)
+
+
+def _decoded(reader, topics) -> Iterator[tuple[str, str, int, object]]:
     from .cdr import decoder
     ts = None
-    with _open(bag_dir) as reader:
-        conns = _selected(reader, topics)
-        if not conns:
-            return
-        decoders = {}
-        for c in conns:
-            fn = decoder(c.msgtype)
-            if fn is None:
-                if ts is None:
-                    ts = typestore()
-                    _ensure_types(ts, conns)
-                fn = (lambda raw, _t=c.msgtype: ts.deserialize_cdr(raw, _t))
-            decoders[c.id] = (c.topic, c.msgtype, fn)
-        for conn, t_ns, raw in reader.messages(connections=conns):
-            topic, msgtype, fn = decoders[conn.id]
-            yield topic, msgtype, t_ns, fn(raw)
+    conns = _selected(reader, topics)
+    if not conns:
+        return
+    decoders = {}
+    for c in conns:
+        fn = decoder(c.msgtype)
+        if fn is None:
+            if ts is None:
+                ts = typestore()
+                _ensure_types(ts, conns)
+            fn = (lambda raw, _t=c.msgtype: ts.deserialize_cdr(raw, _t))
+        decoders[c.id] = (c.topic, c.msgtype, fn)
+    for conn, t_ns, raw in reader.messages(connections=conns):
+        topic, msgtype, fn = decoders[conn.id]
+        yield topic, msgtype, t_ns, fn(raw)
 
 
 def stamp_ns(msg) -> int | None:

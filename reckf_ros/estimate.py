@@ -149,8 +149,9 @@ class BagJob:
 
 def _storage(bag: Path) -> str:
     import yaml
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)   # libyaml when installed
     try:
-        meta = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
+        meta = yaml.load((bag / 'metadata.yaml').read_text(encoding='utf-8'), Loader=loader)
         ident = meta['rosbag2_bagfile_information']['storage_identifier']
     except Exception as err:   # noqa: BLE001 - reported as the bag's error
         raise BagError(f'cannot read {bag}/metadata.yaml: {_reason(err)}') from None
@@ -305,18 +306,35 @@ class Recorder:
         self.csv.close()
 
 
-def _check_topics(bag: Path) -> tuple[dict, dict, float]:
-    """({topic: type}, {topic: count}, seconds) of the bag; BagError when inputs are missing."""
+def _open_checked(bag: Path):
+    """(open rosbags Reader, {topic: count}, seconds) of the bag; BagError when it
+    cannot be read or inputs are missing. The caller closes the reader (the
+    replay reads the messages from it: one metadata parse per bag)."""
     from rosbags.rosbag2 import Reader
     try:
-        with Reader(bag) as reader:
-            types = {c.topic: c.msgtype for c in reader.connections}
-            counts: dict[str, int] = {}
-            for c in reader.connections:
-                counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
-            # rosbags' end_time is one ns after the last message
-            seconds = ((reader.end_time - 1 - reader.start_time) * 1e-9
-                       if reader.message_count else 0.0)
+        reader = Reader(bag)
+        reader.open()
+    except Exception as err:   # noqa: BLE001 - a corrupt or unreadable bag
+        raise BagError(f'cannot read {bag}: {_reason(err)}') from None
+    try:
+        types, counts, seconds = _check_topics(reader, bag)
+    except BaseException:
+        reader.close()
+        raise
+    return reader, counts, seconds
+
+
+def _check_topics(reader, bag: Path) -> tuple[dict, dict, float]:
+    """({topic: type}, {topic: count}, seconds) of the open bag; BagError when
+    inputs are missing."""
+    try:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        counts: dict[str, int] = {}
+        for c in reader.connections:
+            counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
+        # rosbags' end_time is one ns after the last message
+        seconds = ((reader.end_time - 1 - reader.start_time) * 1e-9
+                   if reader.message_count else 0.0)
     except Exception as err:   # noqa: BLE001 - a corrupt or unreadable bag
         raise BagError(f'cannot read {bag}: {_reason(err)}') from None
     routed = {t for t in types if t in DEFAULT_ROUTES}
@@ -347,20 +365,23 @@ def estimate_bag(job: BagJob) -> dict:
             raise BagError(f'{bag} is not a rosbag2 directory (no metadata.yaml) '
                            f'and has none inside')
         storage = _storage(bag)
-        _types, counts, seconds = _check_topics(bag)
-        params_file = job.params_file or (bag / 'params.yaml')
-        if not Path(params_file).is_file():
-            if job.params_file:
-                raise BagError(f'params file {params_file} not found')
-            params_file = None                     # the defaults
+        reader, counts, seconds = _open_checked(bag)
         try:
-            mass_p, cg_p = build_params(params_file, protocol=False)
-        except EvaluateError as err:
-            raise BagError(str(err)) from None
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        tmp.mkdir(parents=True)
-        result = _run(bag, tmp / out.name, mass_p, cg_p, counts, job)
+            params_file = job.params_file or (bag / 'params.yaml')
+            if not Path(params_file).is_file():
+                if job.params_file:
+                    raise BagError(f'params file {params_file} not found')
+                params_file = None                     # the defaults
+            try:
+                mass_p, cg_p = build_params(params_file, protocol=False)
+            except EvaluateError as err:
+                raise BagError(str(err)) from None
+            if tmp.exists():
+                shutil.rmtree(tmp)
+            tmp.mkdir(parents=True)
+            result = _run(bag, tmp / out.name, mass_p, cg_p, counts, job, reader, storage)
+        finally:
+            reader.close()
         if out.exists():
             shutil.rmtree(out)
         (tmp / out.name).rename(out)
@@ -383,10 +404,10 @@ def estimate_bag(job: BagJob) -> dict:
     return row
 
 
-def _run(bag: Path, out: Path, mass_p, cg_p, counts, job: BagJob):
-    """Stream the bag through one Replay into the outputs at ``out``; the ReplayResult."""
+def _run(bag: Path, out: Path, mass_p, cg_p, counts, job: BagJob, reader, storage: str):
+    """Stream the bag (from its open ``reader``) through one Replay into the outputs
+    at ``out``, in ``storage``; the ReplayResult."""
     from .bag_io import read_decoded
-    storage = _storage(bag)
     out_bag = OutputBag(out, storage)
     replay_ref: list = []
     rec = Recorder(out / 'estimates.csv', out_bag, lambda: replay_ref[0])
@@ -394,7 +415,7 @@ def _run(bag: Path, out: Path, mass_p, cg_p, counts, job: BagJob):
                     on_imu=rec.on_imu)
     replay_ref.append(replay)
     feed = replay.feed
-    messages = read_decoded(bag, topics=list(TOPICS))
+    messages = read_decoded(bag, topics=list(TOPICS), reader=reader)
     bar = None
     if job.progress:
         from tqdm import tqdm
