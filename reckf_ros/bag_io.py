@@ -55,6 +55,42 @@ def typestore():
     return _TYPESTORE
 
 
+#: the output bags' message types (``estimate``), as their .msg definitions
+OUTPUT_MSGS = {
+    'builtin_interfaces/msg/Time': 'int32 sec\nuint32 nanosec\n',
+    'std_msgs/msg/Header': 'builtin_interfaces/Time stamp\nstring frame_id\n',
+    'std_msgs/msg/Float64': 'float64 data\n',
+    'diagnostic_msgs/msg/KeyValue': 'string key\nstring value\n',
+    'diagnostic_msgs/msg/DiagnosticStatus': (
+        'byte OK=0\nbyte WARN=1\nbyte ERROR=2\nbyte STALE=3\nbyte level\nstring name\n'
+        'string message\nstring hardware_id\ndiagnostic_msgs/KeyValue[] values\n'),
+    'diagnostic_msgs/msg/DiagnosticArray': (
+        'std_msgs/Header header\ndiagnostic_msgs/DiagnosticStatus[] status\n'),
+}
+
+_OUTPUT_TYPESTORE = None
+
+
+def output_typestore():
+    """A typestore of :data:`OUTPUT_MSGS` alone (cached), for writing ``estimate``'s bags.
+
+    Building the Jazzy store imports every ROS 2 distribution's types (~0.1 s
+    of CPU per process, the cost of a short bag's estimation); these six
+    definitions give the same message definitions and RIHS01 type hashes in
+    the written bag (``test/test_output_typestore.py`` compares them).
+    """
+    global _OUTPUT_TYPESTORE
+    if _OUTPUT_TYPESTORE is None:
+        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+        ts = get_typestore(Stores.EMPTY)
+        types = {}
+        for name, text in OUTPUT_MSGS.items():
+            types.update(get_types_from_msg(text, name))
+        ts.register(types)
+        _OUTPUT_TYPESTORE = ts
+    return _OUTPUT_TYPESTORE
+
+
 def _abs(topic: str) -> str:
     return topic if topic.startswith('/') else '/' + topic
 

@@ -170,8 +170,8 @@ class OutputBag:
 
     def __init__(self, path: Path, storage: str):
         from rosbags.rosbag2 import StoragePlugin, Writer
-        from .bag_io import BAG_VERSION, typestore
-        self.ts = typestore()
+        from .bag_io import BAG_VERSION, output_typestore
+        self.ts = output_typestore()
         plugin = StoragePlugin.SQLITE3 if storage == 'sqlite3' else StoragePlugin.MCAP
         self.writer = Writer(path, version=BAG_VERSION, storage_plugin=plugin)
         self.writer.open()
