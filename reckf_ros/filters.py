@@ -288,11 +288,33 @@ def _inv(A: np.ndarray) -> np.ndarray:
 def _inv2_floats(A: np.ndarray) -> Optional[list]:
     """Inverse of a 2x2 positive definite matrix as rows of floats (the adjugate over
     the determinant), or None when it is not positive definite or not finite."""
-    (a, b), (c, d) = A.tolist()
+    return _inv2_rows(A.tolist())
+
+
+def _inv2_rows(A) -> Optional[list]:
+    """:func:`_inv2_floats` of a 2x2 matrix given as rows of floats."""
+    (a, b), (c, d) = A
     det = a * d - b * c
     if det > 0.0 and a > 0.0 and math.isfinite(det):
         return [[d / det, -b / det], [-c / det, a / det]]
     return None
+
+
+def _smallest_eigenvalue_rows(A) -> float:
+    """:func:`_smallest_eigenvalue` of a symmetric 2x2 matrix given as rows of floats."""
+    (a, b), (c, d) = A
+    half_trace = 0.5 * (a + d)
+    det = a * d - b * c
+    return half_trace - math.sqrt(max(half_trace * half_trace - det, 0.0))
+
+
+def _symmetric_rows(A) -> Optional[list]:
+    """:func:`_symmetric` of a 2x2 matrix given as rows of floats (None stays None)."""
+    if A is None:
+        return None
+    (a, b), (c, d) = A
+    off = 0.5 * (b + c)
+    return [[a, off], [off, d]]
 
 
 def _cholesky(A: np.ndarray) -> Optional[np.ndarray]:
@@ -414,6 +436,9 @@ class _CubatureFilter:
         # n = 1 runs predict (and, with m = 1, update) on Python floats, line for
         # line the array code; False forces the array code (the tests compare both)
         self._floats = n == 1
+        # n = 2, m = 1 with hx_linear (the mass filter) updates on Python floats too;
+        # False forces the array code (the tests compare both)
+        self._floats_linear_21 = n == 2 and m == 1
         if n == 1:
             self._xi1 = rule.points[:, 0].tolist()
             self._w1 = rule.weights.tolist()
@@ -507,6 +532,12 @@ class _CubatureFilter:
 
     def _posterior_1(self, P_pred: float, Pxz: float, Pzz: float, K: float):
         """:meth:`_posterior` for n = m = 1 on Python floats."""
+        raise NotImplementedError
+
+    def _posterior_21(self, P_pred, Pxz, Pzz: float, K):
+        """:meth:`_posterior` for n = 2, m = 1 on Python floats: ``P_pred`` rows
+        ((p00, p01), (p10, p11)), ``Pxz`` and ``K`` pairs; P as rows of floats,
+        exactly symmetric."""
         raise NotImplementedError
 
     # -- helpers
@@ -608,7 +639,8 @@ class _CubatureFilter:
         otherwise it returns ``True``. Raises ``ValueError`` and changes
         nothing on a non-finite or wrongly shaped ``z`` or ``u``, a bad ``h``
         or a non-finite result. n = m = 1 (the paper's mass filter) runs the
-        same lines on Python floats (:meth:`_update_1`).
+        same lines on Python floats (:meth:`_update_1`), and so does n = 2, m = 1
+        with ``hx_linear`` (the mass filter, :meth:`_update_linear_21`).
 
         With ``hx_linear`` (a measurement linear in the state) the moments
         :math:`\hat z, P_{zz}, P_{xz}` come from their closed form
@@ -621,6 +653,8 @@ class _CubatureFilter:
         try:
             if self._floats and self.m == 1 and self.hx_linear is None:
                 y, S, nis, new = self._update_1(float(z[0]), u)
+            elif self._floats_linear_21 and self.hx_linear is not None:
+                y, S, nis, new = self._update_linear_21(float(z[0]), u)
             else:
                 y, S, nis, new = self._update_nm(z, u)
         except np.linalg.LinAlgError as err:
@@ -712,6 +746,35 @@ class _CubatureFilter:
         Pzz = _symmetric(H @ Pxz) + self._R                          # Eq. (23)
         return zhat, Pzz, Pxz
 
+    def _update_linear_21(self, z: float, u):
+        """:meth:`_update_nm` with :meth:`_linear_moments` for n = 2, m = 1, line for
+        line on Python floats (``H = [h0, h1]``, ``P`` symmetric 2x2)."""
+        H, c = self.hx_linear(u)
+        H = np.asarray(H, dtype=float)
+        if H.shape != (1, 2):
+            raise ValueError(f'hx_linear must return H of shape (1, 2), got {H.shape}')
+        (h0, h1), = H.tolist()
+        c = c if c.__class__ is float else float(np.reshape(c, -1)[0])
+        x0, x1 = self._x.tolist()
+        (p00, p01), (p10, p11) = self._P.tolist()
+        zhat = h0 * x0 + h1 * x1 + c                                 # Eq. (22)
+        if not math.isfinite(zhat):
+            raise ValueError('hx_linear returned a non-finite H or c')
+        pxz0, pxz1 = p00 * h0 + p01 * h1, p10 * h0 + p11 * h1        # Eq. (24): P H^T
+        Pzz = h0 * pxz0 + h1 * pxz1 + float(self._R[0, 0])           # Eq. (23)
+        y = z - zhat
+        K0, K1, nis = pxz0 / Pzz, pxz1 / Pzz, y * y / Pzz            # Eq. (25), NIS
+        if self._refuses(nis):
+            return np.array([y]), np.array([[Pzz]]), nis, None
+        x_new = [x0 + K0 * y, x1 + K1 * y]                           # Eq. (26)
+        P_new, capped, not_pd = self._posterior_21(((p00, p01), (p10, p11)), (pxz0, pxz1),
+                                                   Pzz, (K0, K1))    # Eq. (27) / CKF
+        (a, b), (_, d) = P_new                                       # symmetric by construction
+        if not (math.isfinite(x_new[0] + x_new[1] + a + b + d) and a > 0.0 and d > 0.0):
+            raise ValueError('update produced a non-finite or non-positive state; state kept')
+        return (np.array([y]), np.array([[Pzz]]), nis,
+                (np.array(x_new), np.array(P_new), np.array([[K0], [K1]]), capped, not_pd))
+
     def _update_1(self, z: float, u):
         """:meth:`_update_nm` for n = m = 1, line for line on Python floats."""
         x, P = float(self._x[0]), float(self._P[0, 0])
@@ -775,6 +838,11 @@ class CKF(_CubatureFilter):
 
     def _posterior_1(self, P_pred, Pxz, Pzz, K):
         return P_pred - K * Pxz, False, False
+
+    def _posterior_21(self, P_pred, Pxz, Pzz, K):
+        (p00, p01), (p10, p11) = P_pred
+        off = 0.5 * ((p01 - K[0] * Pxz[1]) + (p10 - K[1] * Pxz[0]))     # P - K Pxz^T, symmetrised
+        return [[p00 - K[0] * Pxz[0], off], [off, p11 - K[1] * Pxz[1]]], False, False
 
 
 class RECKF(_CubatureFilter):
@@ -888,6 +956,38 @@ class RECKF(_CubatureFilter):
                 return _inv(bracket), capped, False
             return _inv(info), capped, True
         return _inv(info), capped, False
+
+    def _posterior_21(self, P_pred, Pxz, Pzz, K):
+        # _posterior line for line (n = 2, m = 1 < n: a set cap switches theta off)
+        P_inv = _inv2_rows(P_pred)
+        if P_inv is None:                                # not PD: as the array code does
+            return self._posterior_21_arrays(P_pred, Pxz, Pzz, K)
+        (i00, i01), (i10, i11) = P_inv
+        h0, h1 = Pxz[0] * i00 + Pxz[1] * i10, Pxz[0] * i01 + Pxz[1] * i11   # H = Pxz^T P^-1
+        r = float(self._R[0, 0])
+        g0, g1 = h0 / r, h1 / r
+        info = ((i00 + h0 * g0, i01 + h0 * g1), (i10 + h1 * g0, i11 + h1 * g1))  # P^-1 + H^T R^-1 H
+        theta, capped, not_pd = self._theta, False, False
+        if theta > 0.0 and self._cap is not None:
+            theta, capped = 0.0, True                    # rank(H^T R^-1 H) = 1 < n
+        if theta > 0.0:
+            (a, b), (c, d) = info
+            bracket = ((a - theta, b), (c, d - theta))
+            if _smallest_eigenvalue_rows(bracket) > 0.0:
+                info = bracket
+            else:
+                not_pd = True                            # the r = inf posterior
+        P = _inv2_rows(info)
+        if P is None:
+            return self._posterior_21_arrays(P_pred, Pxz, Pzz, K)
+        return _symmetric_rows(P), capped, not_pd
+
+    def _posterior_21_arrays(self, P_pred, Pxz, Pzz, K):
+        """:meth:`_posterior_21` through the array code (a matrix the closed form cannot
+        invert)."""
+        P, capped, not_pd = self._posterior(np.array(P_pred), np.array([[Pxz[0]], [Pxz[1]]]),
+                                            np.array([[Pzz]]), np.array([[K[0]], [K[1]]]))
+        return _symmetric(P).tolist(), capped, not_pd
 
     def _posterior_1(self, P_pred, Pxz, Pzz, K):
         P_inv = 1.0 / P_pred
