@@ -300,6 +300,25 @@ def _inv2_rows(A) -> Optional[list]:
     return None
 
 
+def _mul22(A, B) -> list:
+    """A B of two 2x2 matrices given as rows of floats (numpy's products, term for term)."""
+    (a, b), (c, d) = A
+    (e, f), (g, h) = B
+    return [[a * e + b * g, a * f + b * h], [c * e + d * g, c * f + d * h]]
+
+
+def _mul22_t(A, B) -> list:
+    """A B^T of two 2x2 matrices given as rows of floats."""
+    (a, b), (c, d) = A
+    (e, f), (g, h) = B
+    return [[a * e + b * f, a * g + b * h], [c * e + d * f, c * g + d * h]]
+
+
+def _transpose22(A) -> list:
+    (a, b), (c, d) = A
+    return [[a, c], [b, d]]
+
+
 def _smallest_eigenvalue_rows(A) -> float:
     """:func:`_smallest_eigenvalue` of a symmetric 2x2 matrix given as rows of floats."""
     (a, b), (c, d) = A
@@ -439,6 +458,8 @@ class _CubatureFilter:
         # n = 2, m = 1 with hx_linear (the mass filter) updates on Python floats too;
         # False forces the array code (the tests compare both)
         self._floats_linear_21 = n == 2 and m == 1
+        # and n = m = 2 with hx_linear (the CG filter with its height)
+        self._floats_linear_22 = n == 2 and m == 2
         if n == 1:
             self._xi1 = rule.points[:, 0].tolist()
             self._w1 = rule.weights.tolist()
@@ -532,6 +553,10 @@ class _CubatureFilter:
 
     def _posterior_1(self, P_pred: float, Pxz: float, Pzz: float, K: float):
         """:meth:`_posterior` for n = m = 1 on Python floats."""
+        raise NotImplementedError
+
+    def _posterior_22(self, P_pred, Pxz, Pzz, K):
+        """:meth:`_posterior` for n = m = 2 on Python floats (2x2 matrices as rows)."""
         raise NotImplementedError
 
     def _posterior_21(self, P_pred, Pxz, Pzz: float, K):
@@ -639,8 +664,9 @@ class _CubatureFilter:
         otherwise it returns ``True``. Raises ``ValueError`` and changes
         nothing on a non-finite or wrongly shaped ``z`` or ``u``, a bad ``h``
         or a non-finite result. n = m = 1 (the paper's mass filter) runs the
-        same lines on Python floats (:meth:`_update_1`), and so does n = 2, m = 1
-        with ``hx_linear`` (the mass filter, :meth:`_update_linear_21`).
+        same lines on Python floats (:meth:`_update_1`), and so do n = 2, m = 1
+        and n = m = 2 with ``hx_linear`` (the mass filter,
+        :meth:`_update_linear_21`; the CG filter, :meth:`_update_linear_22`).
 
         With ``hx_linear`` (a measurement linear in the state) the moments
         :math:`\hat z, P_{zz}, P_{xz}` come from their closed form
@@ -655,6 +681,8 @@ class _CubatureFilter:
                 y, S, nis, new = self._update_1(float(z[0]), u)
             elif self._floats_linear_21 and self.hx_linear is not None:
                 y, S, nis, new = self._update_linear_21(float(z[0]), u)
+            elif self._floats_linear_22 and self.hx_linear is not None:
+                y, S, nis, new = self._update_linear_22(z.tolist(), u)
             else:
                 y, S, nis, new = self._update_nm(z, u)
         except np.linalg.LinAlgError as err:
@@ -775,6 +803,43 @@ class _CubatureFilter:
         return (np.array([y]), np.array([[Pzz]]), nis,
                 (np.array(x_new), np.array(P_new), np.array([[K0], [K1]]), capped, not_pd))
 
+    def _update_linear_22(self, z: list, u):
+        """:meth:`_update_nm` with :meth:`_linear_moments` for n = m = 2, line for line
+        on Python floats (2x2 matrices as rows, :func:`_mul22`); falls back to the
+        array code when P_zz is not positive definite."""
+        H, c = self.hx_linear(u)
+        H = np.asarray(H, dtype=float)
+        if H.shape != (2, 2):
+            raise ValueError(f'hx_linear must return H of shape (2, 2), got {H.shape}')
+        H = H.tolist()
+        c0, c1 = np.asarray(c, dtype=float).reshape(2).tolist()
+        x0, x1 = self._x.tolist()
+        P = self._P.tolist()
+        zhat = [H[0][0] * x0 + H[0][1] * x1 + c0, H[1][0] * x0 + H[1][1] * x1 + c1]  # Eq. (22)
+        if not math.isfinite(zhat[0] + zhat[1]):
+            raise ValueError('hx_linear returned a non-finite H or c')
+        Pxz = _mul22_t(P, H)                                         # Eq. (24): P H^T
+        (a, b), (c_, d) = _symmetric_rows(_mul22(H, Pxz))
+        (r00, r01), (r10, r11) = self._R.tolist()
+        Pzz = [[a + r00, b + r01], [c_ + r10, d + r11]]              # Eq. (23)
+        Si = _inv2_rows(Pzz)
+        if Si is None:                                               # as the array code
+            return self._update_nm(np.array(z), u)
+        y0, y1 = z[0] - zhat[0], z[1] - zhat[1]
+        K = _mul22(Pxz, Si)                                          # Eq. (25), NIS
+        (s00, s01), (s10, s11) = Si
+        nis = y0 * (s00 * y0 + s01 * y1) + y1 * (s10 * y0 + s11 * y1)
+        y = np.array([y0, y1])
+        if self._refuses(nis):
+            return y, np.array(Pzz), nis, None
+        x_new = [x0 + (K[0][0] * y0 + K[0][1] * y1), x1 + (K[1][0] * y0 + K[1][1] * y1)]  # (26)
+        P_new, capped, not_pd = self._posterior_22(P, Pxz, Pzz, K)   # Eq. (27) / CKF
+        (a, b), (_, d) = P_new = _symmetric_rows(P_new)
+        if not (math.isfinite(x_new[0] + x_new[1] + a + b + d) and a > 0.0 and d > 0.0):
+            raise ValueError('update produced a non-finite or non-positive state; state kept')
+        return (y, np.array(Pzz), nis,
+                (np.array(x_new), np.array(P_new), np.array(K), capped, not_pd))
+
     def _update_1(self, z: float, u):
         """:meth:`_update_nm` for n = m = 1, line for line on Python floats."""
         x, P = float(self._x[0]), float(self._P[0, 0])
@@ -838,6 +903,11 @@ class CKF(_CubatureFilter):
 
     def _posterior_1(self, P_pred, Pxz, Pzz, K):
         return P_pred - K * Pxz, False, False
+
+    def _posterior_22(self, P_pred, Pxz, Pzz, K):
+        (p00, p01), (p10, p11) = P_pred
+        (k00, k01), (k10, k11) = _mul22_t(K, Pxz)                     # K Pxz^T
+        return [[p00 - k00, p01 - k01], [p10 - k10, p11 - k11]], False, False
 
     def _posterior_21(self, P_pred, Pxz, Pzz, K):
         (p00, p01), (p10, p11) = P_pred
@@ -981,6 +1051,40 @@ class RECKF(_CubatureFilter):
         if P is None:
             return self._posterior_21_arrays(P_pred, Pxz, Pzz, K)
         return _symmetric_rows(P), capped, not_pd
+
+    def _posterior_22(self, P_pred, Pxz, Pzz, K):
+        # _posterior line for line, n = m = 2
+        P_inv = _inv2_rows(P_pred)
+        R_inv = _inv2_rows(self._R.tolist())
+        if P_inv is None or R_inv is None:               # as the array code does
+            return self._posterior_22_arrays(P_pred, Pxz, Pzz, K)
+        H = _mul22(_transpose22(Pxz), P_inv)             # statistically linearised h
+        measured = _symmetric_rows(_mul22(_transpose22(H), _mul22(R_inv, H)))  # H^T R^-1 H
+        (i00, i01), (i10, i11) = P_inv
+        (m00, m01), (m10, m11) = measured
+        info = [[i00 + m00, i01 + m01], [i10 + m10, i11 + m11]]
+        theta, capped, not_pd = self._theta, False, False
+        if theta > 0.0 and self._cap is not None:
+            limit = self._cap * max(_smallest_eigenvalue_rows(measured), 0.0)
+            if theta > limit:
+                theta, capped = limit, True
+        if theta > 0.0:
+            (a, b), (c, d) = info
+            bracket = [[a - theta, b], [c, d - theta]]
+            if _smallest_eigenvalue_rows(bracket) > 0.0:
+                info = bracket
+            else:
+                not_pd = True                            # the r = inf posterior
+        P = _inv2_rows(info)
+        if P is None:
+            return self._posterior_22_arrays(P_pred, Pxz, Pzz, K)
+        return P, capped, not_pd
+
+    def _posterior_22_arrays(self, P_pred, Pxz, Pzz, K):
+        """:meth:`_posterior_22` through the array code."""
+        P, capped, not_pd = self._posterior(np.array(P_pred), np.array(Pxz), np.array(Pzz),
+                                            np.array(K))
+        return P.tolist(), capped, not_pd
 
     def _posterior_21_arrays(self, P_pred, Pxz, Pzz, K):
         """:meth:`_posterior_21` through the array code (a matrix the closed form cannot

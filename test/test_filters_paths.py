@@ -348,20 +348,25 @@ def test_linear_measurement_bad_H_raises_and_leaves_state(bad):
 @pytest.mark.parametrize('cls,kw', LINEAR_CASES,
                          ids=[f'{c}-' + '-'.join(f'{k}{v:g}' for k, v in kw.items())
                               for c, kw in LINEAR_CASES])
-def test_linear_n2_m1_float_branch_equals_array_code(cls, kw):
-    """n = 2, m = 1 with ``hx_linear`` (the mass filter) runs on Python floats: with
-    that branch off (``_floats_linear_21 = False``) the array code gives the same
-    run to round-off, gate and counters included."""
-    mod = linear_model(2, 1, seed=91)
+@pytest.mark.parametrize('m', [1, 2])
+def test_linear_n2_float_branches_equal_array_code(cls, kw, m):
+    """n = 2 with ``hx_linear`` runs on Python floats for m = 1 (the mass filter)
+    and m = 2 (the CG filter with its height): with those branches off
+    (``_floats_linear_21/22 = False``) the array code gives the same run to
+    round-off, gate and counters included."""
+    mod = linear_model(2, m, seed=91 + m)
     fast, slow = (CLASSES[cls](mod['fx_v'], mod['hx_v'], mod['x0'], mod['P0'], mod['Q'],
                                mod['R'], vectorized=True, hx_linear=mod['hx_linear'], **kw)
                   for _ in range(2))
-    assert fast._floats_linear_21
-    slow._floats_linear_21 = False
+    flag = f'_floats_linear_2{m}'
+    assert getattr(fast, flag)
+    setattr(slow, flag, False)
     a, b = run(fast, mod), run(slow, mod)
     assert_same_runs(a, b, rtol=1e-12)
     counters = [(f.innovation_rejections, f.robust_capped, f.robust_not_pd) for f in (fast, slow)]
     assert counters[0] == counters[1]
+    if 'gate' in kw:
+        assert 0 < counters[0][0] < len(mod['zs'])       # the gate acted, and not always
     if kw.get('r') == 1e-3:
         assert counters[0][2] == len(mod['zs'])
     if 'inflation_cap' in kw:
