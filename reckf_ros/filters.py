@@ -750,7 +750,8 @@ class _CubatureFilter:
         r"""Eq. (22)-(24) for a measurement linear in the state, in closed form.
 
         With ``hx_linear(u) -> (H, c)`` such that :math:`h(x, u) = H x + c`
-        for every x, the cubature sums are exact: the rule's weights sum to
+        for every x (``u`` as ``hx`` gets it; H (m, n) and c (m,) arrays or
+        lists, c may be a number), the cubature sums are exact: the rule's weights sum to
         one, its first moments vanish and its second moments are the identity
         (:math:`\sum_i w_i \xi_i = 0`, :math:`\sum_i w_i \xi_i \xi_i^T = I`,
         true of every rule here), so with :math:`\chi_i - \hat x^- = \sqrt{P^-}\xi_i`
@@ -774,15 +775,24 @@ class _CubatureFilter:
         Pzz = _symmetric(H @ Pxz) + self._R                          # Eq. (23)
         return zhat, Pzz, Pxz
 
+    def _linear_rows(self, u) -> tuple[list, list]:
+        """``hx_linear(u)`` for the float branches: H as m rows of n numbers and c as
+        m numbers (lists are taken as they are, arrays and a scalar c converted);
+        ``ValueError`` for another shape."""
+        H, c = self.hx_linear(u)
+        if H.__class__ is not list:
+            H = np.asarray(H, dtype=float).tolist()
+        if c.__class__ is not list:
+            c = np.broadcast_to(np.asarray(c, dtype=float), (self.m,)).tolist()
+        m, n = self.m, self.n
+        if not (len(H) == m and len(c) == m and all(len(row) == n for row in H)):
+            raise ValueError(f'hx_linear must return H of shape ({m}, {n}) and c of ({m},)')
+        return H, c
+
     def _update_linear_21(self, z: float, u):
         """:meth:`_update_nm` with :meth:`_linear_moments` for n = 2, m = 1, line for
         line on Python floats (``H = [h0, h1]``, ``P`` symmetric 2x2)."""
-        H, c = self.hx_linear(u)
-        H = np.asarray(H, dtype=float)
-        if H.shape != (1, 2):
-            raise ValueError(f'hx_linear must return H of shape (1, 2), got {H.shape}')
-        (h0, h1), = H.tolist()
-        c = c if c.__class__ is float else float(np.reshape(c, -1)[0])
+        ((h0, h1),), (c,) = self._linear_rows(u)
         x0, x1 = self._x.tolist()
         (p00, p01), (p10, p11) = self._P.tolist()
         zhat = h0 * x0 + h1 * x1 + c                                 # Eq. (22)
@@ -807,12 +817,7 @@ class _CubatureFilter:
         """:meth:`_update_nm` with :meth:`_linear_moments` for n = m = 2, line for line
         on Python floats (2x2 matrices as rows, :func:`_mul22`); falls back to the
         array code when P_zz is not positive definite."""
-        H, c = self.hx_linear(u)
-        H = np.asarray(H, dtype=float)
-        if H.shape != (2, 2):
-            raise ValueError(f'hx_linear must return H of shape (2, 2), got {H.shape}')
-        H = H.tolist()
-        c0, c1 = np.asarray(c, dtype=float).reshape(2).tolist()
+        H, (c0, c1) = self._linear_rows(u)
         x0, x1 = self._x.tolist()
         P = self._P.tolist()
         zhat = [H[0][0] * x0 + H[0][1] * x1 + c0, H[1][0] * x0 + H[1][1] * x1 + c1]  # Eq. (22)

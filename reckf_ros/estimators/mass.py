@@ -219,8 +219,9 @@ class MassEstimator(_Estimator):
         regressor = models.inverse_mass_regressor
 
         def hx_linear(u):
-            k, c = regressor(u[0], u[1], *consts)     # u = [sum of tyre forces, speed]
-            return [[k / self._m_ref, 1.0]], c
+            force, v = u.tolist()                    # u = [sum of tyre forces, speed]
+            k, c = regressor(force, v, *consts)
+            return [[k / self._m_ref, 1.0]], [c]
 
         return hx_linear
 
