@@ -185,7 +185,8 @@ class CGEstimator(_Estimator):
         linear = models.axle_loads_linear
 
         def hx_linear(u):
-            return linear(u[0], u[1], L, g, h)
+            m, a_x = u.tolist()                      # Python floats for the float update
+            return linear(m, a_x, L, g, h)
 
         return hx_linear
 
