@@ -42,9 +42,6 @@ the mass filter a pitch-free specific force, :math:`f - \kappa p`.
 from __future__ import annotations
 
 
-import numpy as np
-
-
 class KinematicObserver:
     """Linear KF on [v, c, kappa] (speed, grade + bias offset, pitch gain)."""
 
@@ -151,6 +148,10 @@ class KinematicObserver:
 __all__ = ['KinematicObserver']
 
 
+def _diag3(a: float, b: float, c: float) -> list:
+    return [[a, 0.0, 0.0], [0.0, b, 0.0], [0.0, 0.0, c]]
+
+
 class GyroPitchObserver:
     r"""The body's pitch gain from the IMU's pitch rate (gyro y), when the IMU has one.
 
@@ -182,8 +183,10 @@ class GyroPitchObserver:
         self.gain_stddev = gain_stddev
         self.gravity = gravity
         self.updates = 0
-        self.x = np.zeros(3)
-        self.P = np.diag([1.0, 0.01, (gain_stddev / gravity) ** 2])
+        # x and P as plain floats (lists, as KinematicObserver's): a 3x3 numpy
+        # round trip per sample cost more than the filter's arithmetic
+        self.x = [0.0, 0.0, 0.0]
+        self.P = _diag3(1.0, 0.01, (gain_stddev / gravity) ** 2)
         self._reset_angle()
 
     def _reset_angle(self) -> None:
@@ -193,9 +196,9 @@ class GyroPitchObserver:
 
     def reset(self) -> None:
         """Restart the angle (time jump); the gain and its variance are kept."""
-        k, pk = self.x[2], self.P[2, 2]
-        self.x = np.array([0.0, 0.0, k])
-        self.P = np.diag([1.0, 0.01, pk])
+        k, pk = self.x[2], self.P[2][2]
+        self.x = [0.0, 0.0, k]
+        self.P = _diag3(1.0, 0.01, pk)
         self._reset_angle()
 
     @property
@@ -204,7 +207,7 @@ class GyroPitchObserver:
 
     @property
     def gain_variance(self) -> float:
-        return self.gravity ** 2 * float(self.P[2, 2])
+        return self.gravity ** 2 * float(self.P[2][2])
 
     def step(self, t: float, pitch_rate: float, p: float) -> None:
         """One gyro sample (rad/s, REP-103 y) and the pitch regressor p at its stamp."""
@@ -223,8 +226,8 @@ class GyroPitchObserver:
         # x <- F x, P <- F P F^T + Q with F = [[1, dt, 0], [0, 1, 0], [0, 0, 1]], then
         # the update with H = [1, 0, p]; written out on floats (F only adds dt x row 1
         # to row 0: a 3x3 numpy product per sample cost more than the filter)
-        x0, x1, x2 = self.x.tolist()
-        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self.P.tolist()
+        x0, x1, x2 = self.x
+        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self.P
         x0 += dt * x1
         r0 = (p00 + dt * p10, p01 + dt * p11, p02 + dt * p12)       # row 0 of F P
         P = [[r0[0] + dt * r0[1] + (self.gyro_noise * dt) ** 2, r0[1], r0[2]],
@@ -234,6 +237,6 @@ class GyroPitchObserver:
         PH = [row[0] + p * row[2] for row in P]
         s = PH[0] + p * PH[2] + self.model_error ** 2
         K = [v / s for v in PH]
-        self.x = np.array([x0 + K[0] * y, x1 + K[1] * y, x2 + K[2] * y])
-        self.P = np.array([[P[i][j] - K[i] * PH[j] for j in range(3)] for i in range(3)])
+        self.x = [x0 + K[0] * y, x1 + K[1] * y, x2 + K[2] * y]
+        self.P = [[pij - ki * hj for pij, hj in zip(row, PH)] for row, ki in zip(P, K)]
         self.updates += 1
