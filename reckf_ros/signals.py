@@ -265,25 +265,21 @@ class SpikeFilter:
             self._y = list(y)
             return y, [False] * self.size
         self._count += 1
-        c, floor = self.threshold * 1.25, self.floor
-        last_y, ds, ss = self._y, self._d, self._s
-        if self._count > 5:                  # warm: the scale needs a few samples first
-            for yi, last, d, s in zip(y, last_y, ds, ss):
-                cs = c * s
-                if abs(yi - (last + d)) > (cs if cs > floor else floor):
-                    return self._filter_outliers(y, c, floor)
-        self.changed = [False] * self.size
-        a = self.alpha
+        warm = self._count > 5               # the scale needs a few samples first
+        c, floor, a = self.threshold * 1.25, self.floor, self.alpha
         b = 1 - a
-        runs = self._run
-        for i, yi in enumerate(y):           # accepted: the statistics follow the sample
-            last, d, s = last_y[i], ds[i], ss[i]
+        new_d, new_s = [], []
+        for yi, last, d, s in zip(y, self._y, self._d, self._s):
             err = abs(yi - (last + d))
-            runs[i] = 0
-            ds[i] = b * d + a * (yi - last)
-            clip = 3.0 * s + floor
-            ss[i] = b * s + a * (err if err < clip else clip)
-            last_y[i] = yi
+            cs = c * s
+            if warm and err > (cs if cs > floor else floor):
+                return self._filter_outliers(y, c, floor)
+            clip = 3.0 * s + floor           # accepted: the statistics follow the sample
+            new_d.append(b * d + a * (yi - last))
+            new_s.append(b * s + a * (err if err < clip else clip))
+        self._d, self._s, self._y = new_d, new_s, y.copy()
+        self._run = [0] * self.size
+        self.changed = [False] * self.size
         return y, [False] * self.size
 
     def _filter_outliers(self, y: list, c: float, floor: float) -> tuple[list, list]:
