@@ -458,7 +458,9 @@ class _CubatureFilter:
         # n = 2, m = 1 with hx_linear (the mass filter) updates on Python floats too;
         # False forces the array code (the tests compare both)
         self._floats_linear_21 = n == 2 and m == 1
-        # and n = m = 2 with hx_linear (the CG filter with its height)
+        # and n = 1, m = 2 / n = m = 2 with hx_linear (the CG filter without / with its
+        # height)
+        self._floats_linear_12 = n == 1 and m == 2
         self._floats_linear_22 = n == 2 and m == 2
         if n == 1:
             self._xi1 = rule.points[:, 0].tolist()
@@ -557,6 +559,11 @@ class _CubatureFilter:
 
     def _posterior_22(self, P_pred, Pxz, Pzz, K):
         """:meth:`_posterior` for n = m = 2 on Python floats (2x2 matrices as rows)."""
+        raise NotImplementedError
+
+    def _posterior_12(self, P_pred: float, Pxz, Pzz, K) -> tuple:
+        """:meth:`_posterior` for n = 1, m = 2 on Python floats (``Pxz``, ``K`` pairs,
+        ``Pzz`` rows); P a float."""
         raise NotImplementedError
 
     def _posterior_21(self, P_pred, Pxz, Pzz: float, K):
@@ -664,9 +671,10 @@ class _CubatureFilter:
         otherwise it returns ``True``. Raises ``ValueError`` and changes
         nothing on a non-finite or wrongly shaped ``z`` or ``u``, a bad ``h``
         or a non-finite result. n = m = 1 (the paper's mass filter) runs the
-        same lines on Python floats (:meth:`_update_1`), and so do n = 2, m = 1
-        and n = m = 2 with ``hx_linear`` (the mass filter,
-        :meth:`_update_linear_21`; the CG filter, :meth:`_update_linear_22`).
+        same lines on Python floats (:meth:`_update_1`), and so do n = 2, m = 1,
+        n = 1, m = 2 and n = m = 2 with ``hx_linear`` (the mass filter,
+        :meth:`_update_linear_21`; the CG filter, :meth:`_update_linear_12`
+        and :meth:`_update_linear_22`).
 
         With ``hx_linear`` (a measurement linear in the state) the moments
         :math:`\hat z, P_{zz}, P_{xz}` come from their closed form
@@ -683,6 +691,8 @@ class _CubatureFilter:
                 y, S, nis, new = self._update_linear_21(float(z[0]), u)
             elif self._floats_linear_22 and self.hx_linear is not None:
                 y, S, nis, new = self._update_linear_22(z.tolist(), u)
+            elif self._floats_linear_12 and self.hx_linear is not None:
+                y, S, nis, new = self._update_linear_12(z.tolist(), u)
             else:
                 y, S, nis, new = self._update_nm(z, u)
         except np.linalg.LinAlgError as err:
@@ -813,6 +823,36 @@ class _CubatureFilter:
         return (np.array([y]), np.array([[Pzz]]), nis,
                 (np.array(x_new), np.array(P_new), np.array([[K0], [K1]]), capped, not_pd))
 
+    def _update_linear_12(self, z: list, u):
+        """:meth:`_update_nm` with :meth:`_linear_moments` for n = 1, m = 2, line for
+        line on Python floats (``H = [[h0], [h1]]``); falls back to the array code
+        when P_zz is not positive definite."""
+        ((h0,), (h1,)), (c0, c1) = self._linear_rows(u)
+        x, p = float(self._x[0]), float(self._P[0, 0])
+        zhat = [h0 * x + c0, h1 * x + c1]                            # Eq. (22)
+        if not math.isfinite(zhat[0] + zhat[1]):
+            raise ValueError('hx_linear returned a non-finite H or c')
+        Pxz = [p * h0, p * h1]                                       # Eq. (24): P H^T
+        off = 0.5 * (h0 * Pxz[1] + h1 * Pxz[0])
+        (r00, r01), (r10, r11) = self._R.tolist()
+        Pzz = [[h0 * Pxz[0] + r00, off + r01], [off + r10, h1 * Pxz[1] + r11]]  # Eq. (23)
+        Si = _inv2_rows(Pzz)
+        if Si is None:                                               # as the array code
+            return self._update_nm(np.array(z), u)
+        y0, y1 = z[0] - zhat[0], z[1] - zhat[1]
+        (s00, s01), (s10, s11) = Si
+        K = [Pxz[0] * s00 + Pxz[1] * s10, Pxz[0] * s01 + Pxz[1] * s11]  # Eq. (25), NIS
+        nis = y0 * (s00 * y0 + s01 * y1) + y1 * (s10 * y0 + s11 * y1)
+        y = np.array([y0, y1])
+        if self._refuses(nis):
+            return y, np.array(Pzz), nis, None
+        x_new = x + (K[0] * y0 + K[1] * y1)                          # Eq. (26)
+        P_new, capped, not_pd = self._posterior_12(p, Pxz, Pzz, K)   # Eq. (27) / CKF
+        if not (math.isfinite(x_new) and math.isfinite(P_new) and P_new > 0.0):
+            raise ValueError('update produced a non-finite or non-positive state; state kept')
+        return (y, np.array(Pzz), nis,
+                (np.array([x_new]), np.array([[P_new]]), np.array([K]), capped, not_pd))
+
     def _update_linear_22(self, z: list, u):
         """:meth:`_update_nm` with :meth:`_linear_moments` for n = m = 2, line for line
         on Python floats (2x2 matrices as rows, :func:`_mul22`); falls back to the
@@ -908,6 +948,9 @@ class CKF(_CubatureFilter):
 
     def _posterior_1(self, P_pred, Pxz, Pzz, K):
         return P_pred - K * Pxz, False, False
+
+    def _posterior_12(self, P_pred, Pxz, Pzz, K):
+        return P_pred - (K[0] * Pxz[0] + K[1] * Pxz[1]), False, False   # P - K Pxz^T
 
     def _posterior_22(self, P_pred, Pxz, Pzz, K):
         (p00, p01), (p10, p11) = P_pred
@@ -1084,6 +1127,30 @@ class RECKF(_CubatureFilter):
         if P is None:
             return self._posterior_22_arrays(P_pred, Pxz, Pzz, K)
         return P, capped, not_pd
+
+    def _posterior_12(self, P_pred, Pxz, Pzz, K):
+        # _posterior line for line, n = 1, m = 2 (1x1: the reciprocal is the inverse)
+        R_inv = _inv2_rows(self._R.tolist())
+        if R_inv is None:                                # as the array code does
+            P, capped, not_pd = self._posterior(np.array([[P_pred]]), np.array([Pxz]),
+                                                np.array(Pzz), np.array([K]))
+            return float(P[0, 0]), capped, not_pd
+        P_inv = 1.0 / P_pred
+        h0, h1 = Pxz[0] * P_inv, Pxz[1] * P_inv          # H = Pxz^T P^-1
+        (a, b), (c, d) = R_inv
+        measured = h0 * (a * h0 + b * h1) + h1 * (c * h0 + d * h1)   # H^T R^-1 H
+        info = P_inv + measured
+        theta, capped = self._theta, False
+        if theta > 0.0 and self._cap is not None:
+            limit = self._cap * max(measured, 0.0)
+            if theta > limit:
+                theta, capped = limit, True
+        if theta > 0.0:
+            bracket = info - theta
+            if bracket > 0.0:
+                return 1.0 / bracket, capped, False
+            return 1.0 / info, capped, True
+        return 1.0 / info, capped, False
 
     def _posterior_22_arrays(self, P_pred, Pxz, Pzz, K):
         """:meth:`_posterior_22` through the array code."""

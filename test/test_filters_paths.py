@@ -348,17 +348,17 @@ def test_linear_measurement_bad_H_raises_and_leaves_state(bad):
 @pytest.mark.parametrize('cls,kw', LINEAR_CASES,
                          ids=[f'{c}-' + '-'.join(f'{k}{v:g}' for k, v in kw.items())
                               for c, kw in LINEAR_CASES])
-@pytest.mark.parametrize('m', [1, 2])
-def test_linear_n2_float_branches_equal_array_code(cls, kw, m):
-    """n = 2 with ``hx_linear`` runs on Python floats for m = 1 (the mass filter)
-    and m = 2 (the CG filter with its height): with those branches off
-    (``_floats_linear_21/22 = False``) the array code gives the same run to
-    round-off, gate and counters included."""
-    mod = linear_model(2, m, seed=91 + m)
+@pytest.mark.parametrize('n,m', [(2, 1), (1, 2), (2, 2)])
+def test_linear_float_branches_equal_array_code(cls, kw, n, m):
+    """``hx_linear`` runs on Python floats for n = 2, m = 1 (the mass filter),
+    n = 1, m = 2 and n = m = 2 (the CG filter without / with its height): with
+    those branches off (``_floats_linear_<n><m> = False``) the array code gives
+    the same run to round-off, gate and counters included."""
+    mod = linear_model(n, m, seed=91 + 10 * n + m)
     fast, slow = (CLASSES[cls](mod['fx_v'], mod['hx_v'], mod['x0'], mod['P0'], mod['Q'],
                                mod['R'], vectorized=True, hx_linear=mod['hx_linear'], **kw)
                   for _ in range(2))
-    flag = f'_floats_linear_2{m}'
+    flag = f'_floats_linear_{n}{m}'
     assert getattr(fast, flag)
     setattr(slow, flag, False)
     a, b = run(fast, mod), run(slow, mod)
