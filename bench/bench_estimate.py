@@ -18,7 +18,8 @@ velocity 50 Hz, truth 10 Hz; written once, cached in ``--bag-dir``):
    less sensitive to other sessions' load than wall time), on the same bag: reading the
    raw bytes; reading + straight decoding (``bag_io.read_decoded``); the
    replay (feeders + both estimators) over the decoded messages in memory;
-   the two estimators alone, fed plain floats (their own step); the rest of
+   the two estimators alone, fed plain floats (their own step; the IMU's pitch
+   rate included when it has a gyro, as the feeder passes it); the rest of
    ``estimate`` (recording: CSV, output bag, diagnostics) as the difference.
 3. **memory** of ``estimate`` on a ``--long`` s drive (default 3600 s) and on
    the short one: peak RSS of each (flat in the bag's length if equal).
@@ -123,7 +124,11 @@ def breakdown(bag: Path) -> dict:
     for topic, _t, m in msgs:
         t = stamp_seconds(m.header.stamp) if hasattr(m, 'header') else 0.0
         if topic == '/imu':
-            plain.append((0, t, m.linear_acceleration.x))
+            # the pitch rate too when the IMU has a gyro (as MessageFeeder.imu gives it):
+            # the mass estimator's gyro observer is the estimators' own work
+            cov = m.angular_velocity_covariance
+            rate = m.angular_velocity.y if len(cov) and cov[0] != -1.0 else None
+            plain.append((0, t, (m.linear_acceleration.x, rate)))
         elif topic == '/wheel_torque':
             plain.append((1, t, joint_values(m, joints, 'effort')))
         elif topic == '/wheel_speed':
@@ -135,9 +140,13 @@ def breakdown(bag: Path) -> dict:
     t0 = time.process_time()
     for k, t, v in plain:
         if k == 0:
-            e = me.add_imu(t, v)
+            a_x, rate = v
+            if rate is not None:
+                me.add_pitch_rate(t, rate)
+                ce.add_pitch_rate(t, rate)
+            e = me.add_imu(t, a_x)
             ce.add_mass(t, e.value)
-            ce.add_imu(t, v)
+            ce.add_imu(t, a_x)
         elif k == 1:
             me.add_wheel_torque(t, v)
             ce.add_wheel_torque(t, v)

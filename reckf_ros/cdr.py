@@ -277,6 +277,9 @@ def decode(msgtype: str, raw):
     return fn(raw)
 
 
+_PACK_F64_LE = struct.Struct('<d').pack
+
+
 def encode_float64(value: float) -> bytes:
     """``std_msgs/msg/Float64`` as little-endian CDR (what rosbags serializes)."""
-    return b'\x00\x01\x00\x00' + struct.pack('<d', value)
+    return b'\x00\x01\x00\x00' + _PACK_F64_LE(value)

@@ -181,19 +181,20 @@ class OutputBag:
 
     def write_rows(self, rows) -> None:
         """Rows of (t_ns, mass or None, a or None, b, h): one message per value, in time order."""
-        conns = self._float_conns
+        ids = [c.id for c in self._float_conns]
+        mass_id, a_id, b_id, h_id = ids
         enc = cdr.encode_float64
-        out = []
+        out = []                                   # (connection id, t_ns, CDR bytes)
         for t_ns, mass, a, b, h in rows:
             if mass is not None:
-                out.append((conns[0], t_ns, enc(mass)))
+                out.append((mass_id, t_ns, enc(mass)))
             if a is not None:
-                out += ((conns[1], t_ns, enc(a)), (conns[2], t_ns, enc(b)),
-                        (conns[3], t_ns, enc(h)))
+                out += ((a_id, t_ns, enc(a)), (b_id, t_ns, enc(b)), (h_id, t_ns, enc(h)))
         if not self._write_many_sqlite(out):
+            conns = dict(zip(ids, self._float_conns))
             write = self.writer.write
-            for conn, t_ns, data in out:
-                write(conn, t_ns, data)
+            for conn_id, t_ns, data in out:
+                write(conns[conn_id], t_ns, data)
 
     _SQL = 'INSERT INTO messages (topic_id, timestamp, data) VALUES(?, ?, ?)'
 
@@ -207,8 +208,8 @@ class OutputBag:
                 or not hasattr(w, 'counts') or not hasattr(w, 'min_timestamp')
                 or getattr(w.compression_mode, 'name', 'NONE') == 'MESSAGE'):
             return False
-        cursor.executemany(self._SQL, [(c.id, t, d) for c, t, d in out])
-        for conn_id, n in Counter(c.id for c, _t, _d in out).items():
+        cursor.executemany(self._SQL, out)
+        for conn_id, n in Counter(row[0] for row in out).items():
             w.counts[conn_id] += n
         w.min_timestamp = min(w.min_timestamp, out[0][1])
         w.max_timestamp = max(w.max_timestamp, out[-1][1])
