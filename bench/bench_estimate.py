@@ -13,7 +13,8 @@ velocity 50 Hz, truth 10 Hz; written once, cached in ``--bag-dir``):
    ``Typestore.deserialize_cdr``), in this process; (b) ``estimate BAG
    --workers 1`` end to end in a fresh subprocess (interpreter start and
    imports included), wall time and peak RSS. Reported: the medians and the
-   ratio of the medians, and the best of each.
+   ratio of the medians, the best of each, and the median of each repeat's
+   ratio to the rosbags run beside it (paired: the load cancels best).
 2. **where the time goes**, in this process's CPU time (``process_time``:
    less sensitive to other sessions' load than wall time), on the same bag: reading the
    raw bytes; reading + straight decoding (``bag_io.read_decoded``); the
@@ -264,7 +265,14 @@ def main(argv=None) -> int:
             'estimate_cpu_s': [r['cpu_s'] for r in est],
             'estimate_peak_rss_mb': [r['max_rss_mb'] for r in est],
             'median_ratio': e_med / d_med, 'median_cpu_ratio': cpu_ratio,
-            'best_ratio': min(r['process_wall_s'] for r in est) / min(des)}
+            'best_ratio': min(r['process_wall_s'] for r in est) / min(des),
+            # each repeat's estimate over the rosbags run just before it: the two
+            # see about the same load of a shared machine, which then cancels
+            'median_paired_cpu_ratio': statistics.median(
+                r['cpu_s'] / c for r, c in zip(est, des_cpu)),
+            'median_paired_ratio': statistics.median(
+                r['process_wall_s'] / d for r, d in zip(est, des)),
+            'load_after': os.getloadavg()}
         runs_d = ', '.join(f'{x:.2f}' for x in des)
         runs_e = ', '.join(f'{r["process_wall_s"]:.2f}' for r in est)
         rss = max(r['max_rss_mb'] for r in est)
@@ -276,6 +284,10 @@ def main(argv=None) -> int:
               f'{res["ratio"]["best_ratio"]:.2f} x; CPU time: median {cpu_ratio:.2f} x '
               f'(estimate {statistics.median(r["cpu_s"] for r in est):.2f} s, rosbags '
               f'{statistics.median(des_cpu):.2f} s)')
+        print(f'  paired (each repeat against the rosbags run beside it): median '
+              f'{res["ratio"]["median_paired_ratio"]:.2f} x wall, '
+              f'{res["ratio"]["median_paired_cpu_ratio"]:.2f} x CPU; load average '
+              f'{res["load_before"][0]:.2f} before, {res["ratio"]["load_after"][0]:.2f} after')
 
         # 2. where the time goes
         b = breakdown(bag)
