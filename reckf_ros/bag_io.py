@@ -284,31 +284,31 @@ def read_decoded(bag_dir, topics: Iterable[str] | None = None, reader=None
     (it stays open; opening one parses the metadata, ~0.05 s), else the bag
     is opened and closed here.
     """
-    if reader is None:
-        with _open(bag_dir) as own:
-            yield from _decoded(own, topics)
-    else:
-        yield from _decoded(reader, topics)
-
-
-def _decoded(reader, topics) -> Iterator[tuple[str, str, int, object]]:
     from .cdr import decoder
-    ts = None
-    conns = _selected(reader, topics)
-    if not conns:
-        return
-    decoders = {}
-    for c in conns:
-        fn = decoder(c.msgtype)
-        if fn is None:
-            if ts is None:
-                ts = typestore()
-                _ensure_types(ts, conns)
-            fn = (lambda raw, _t=c.msgtype: ts.deserialize_cdr(raw, _t))
-        decoders[c.id] = (c.topic, c.msgtype, fn)
-    for conn, t_ns, raw in reader.messages(connections=conns):
-        topic, msgtype, fn = decoders[conn.id]
-        yield topic, msgtype, t_ns, fn(raw)
+    own = reader is None
+    if own:
+        reader = _open(bag_dir)
+        reader.open()
+    try:
+        conns = _selected(reader, topics)
+        if not conns:
+            return
+        ts = None
+        decoders = {}
+        for c in conns:
+            fn = decoder(c.msgtype)
+            if fn is None:
+                if ts is None:
+                    ts = typestore()
+                    _ensure_types(ts, conns)
+                fn = (lambda raw, _t=c.msgtype: ts.deserialize_cdr(raw, _t))
+            decoders[c.id] = (c.topic, c.msgtype, fn)
+        for conn, t_ns, raw in reader.messages(connections=conns):
+            topic, msgtype, fn = decoders[conn.id]
+            yield topic, msgtype, t_ns, fn(raw)
+    finally:
+        if own:
+            reader.close()
 
 
 def stamp_ns(msg) -> int | None:
