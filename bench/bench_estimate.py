@@ -13,12 +13,14 @@ velocity 50 Hz, truth 10 Hz; written once, cached in ``--bag-dir``):
    ``Typestore.deserialize_cdr``), in this process; (b) ``estimate BAG
    --workers 1`` end to end in a fresh subprocess (interpreter start and
    imports included), wall time and peak RSS. Reported: the medians and the
-   ratio of the medians, and the best of each.
+   ratio of the medians, the best of each, and the median of each repeat's
+   ratio to the rosbags run beside it (paired: the load cancels best).
 2. **where the time goes**, in this process's CPU time (``process_time``:
    less sensitive to other sessions' load than wall time), on the same bag: reading the
    raw bytes; reading + straight decoding (``bag_io.read_decoded``); the
    replay (feeders + both estimators) over the decoded messages in memory;
-   the two estimators alone, fed plain floats (their own step); the rest of
+   the two estimators alone, fed plain floats (their own step; the IMU's pitch
+   rate included when it has a gyro, as the feeder passes it); the rest of
    ``estimate`` (recording: CSV, output bag, diagnostics) as the difference.
 3. **memory** of ``estimate`` on a ``--long`` s drive (default 3600 s) and on
    the short one: peak RSS of each (flat in the bag's length if equal).
@@ -123,7 +125,11 @@ def breakdown(bag: Path) -> dict:
     for topic, _t, m in msgs:
         t = stamp_seconds(m.header.stamp) if hasattr(m, 'header') else 0.0
         if topic == '/imu':
-            plain.append((0, t, m.linear_acceleration.x))
+            # the pitch rate too when the IMU has a gyro (as MessageFeeder.imu gives it):
+            # the mass estimator's gyro observer is the estimators' own work
+            cov = m.angular_velocity_covariance
+            rate = m.angular_velocity.y if len(cov) and cov[0] != -1.0 else None
+            plain.append((0, t, (m.linear_acceleration.x, rate)))
         elif topic == '/wheel_torque':
             plain.append((1, t, joint_values(m, joints, 'effort')))
         elif topic == '/wheel_speed':
@@ -135,9 +141,13 @@ def breakdown(bag: Path) -> dict:
     t0 = time.process_time()
     for k, t, v in plain:
         if k == 0:
-            e = me.add_imu(t, v)
+            a_x, rate = v
+            if rate is not None:
+                me.add_pitch_rate(t, rate)
+                ce.add_pitch_rate(t, rate)
+            e = me.add_imu(t, a_x)
             ce.add_mass(t, e.value)
-            ce.add_imu(t, v)
+            ce.add_imu(t, a_x)
         elif k == 1:
             me.add_wheel_torque(t, v)
             ce.add_wheel_torque(t, v)
@@ -255,7 +265,14 @@ def main(argv=None) -> int:
             'estimate_cpu_s': [r['cpu_s'] for r in est],
             'estimate_peak_rss_mb': [r['max_rss_mb'] for r in est],
             'median_ratio': e_med / d_med, 'median_cpu_ratio': cpu_ratio,
-            'best_ratio': min(r['process_wall_s'] for r in est) / min(des)}
+            'best_ratio': min(r['process_wall_s'] for r in est) / min(des),
+            # each repeat's estimate over the rosbags run just before it: the two
+            # see about the same load of a shared machine, which then cancels
+            'median_paired_cpu_ratio': statistics.median(
+                r['cpu_s'] / c for r, c in zip(est, des_cpu)),
+            'median_paired_ratio': statistics.median(
+                r['process_wall_s'] / d for r, d in zip(est, des)),
+            'load_after': os.getloadavg()}
         runs_d = ', '.join(f'{x:.2f}' for x in des)
         runs_e = ', '.join(f'{r["process_wall_s"]:.2f}' for r in est)
         rss = max(r['max_rss_mb'] for r in est)
@@ -267,6 +284,10 @@ def main(argv=None) -> int:
               f'{res["ratio"]["best_ratio"]:.2f} x; CPU time: median {cpu_ratio:.2f} x '
               f'(estimate {statistics.median(r["cpu_s"] for r in est):.2f} s, rosbags '
               f'{statistics.median(des_cpu):.2f} s)')
+        print(f'  paired (each repeat against the rosbags run beside it): median '
+              f'{res["ratio"]["median_paired_ratio"]:.2f} x wall, '
+              f'{res["ratio"]["median_paired_cpu_ratio"]:.2f} x CPU; load average '
+              f'{res["load_before"][0]:.2f} before, {res["ratio"]["load_after"][0]:.2f} after')
 
         # 2. where the time goes
         b = breakdown(bag)

@@ -149,8 +149,9 @@ class BagJob:
 
 def _storage(bag: Path) -> str:
     import yaml
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)   # libyaml when installed
     try:
-        meta = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
+        meta = yaml.load((bag / 'metadata.yaml').read_text(encoding='utf-8'), Loader=loader)
         ident = meta['rosbag2_bagfile_information']['storage_identifier']
     except Exception as err:   # noqa: BLE001 - reported as the bag's error
         raise BagError(f'cannot read {bag}/metadata.yaml: {_reason(err)}') from None
@@ -169,8 +170,8 @@ class OutputBag:
 
     def __init__(self, path: Path, storage: str):
         from rosbags.rosbag2 import StoragePlugin, Writer
-        from .bag_io import BAG_VERSION, typestore
-        self.ts = typestore()
+        from .bag_io import BAG_VERSION, output_typestore
+        self.ts = output_typestore()
         plugin = StoragePlugin.SQLITE3 if storage == 'sqlite3' else StoragePlugin.MCAP
         self.writer = Writer(path, version=BAG_VERSION, storage_plugin=plugin)
         self.writer.open()
@@ -180,19 +181,20 @@ class OutputBag:
 
     def write_rows(self, rows) -> None:
         """Rows of (t_ns, mass or None, a or None, b, h): one message per value, in time order."""
-        conns = self._float_conns
+        ids = [c.id for c in self._float_conns]
+        mass_id, a_id, b_id, h_id = ids
         enc = cdr.encode_float64
-        out = []
+        out = []                                   # (connection id, t_ns, CDR bytes)
         for t_ns, mass, a, b, h in rows:
             if mass is not None:
-                out.append((conns[0], t_ns, enc(mass)))
+                out.append((mass_id, t_ns, enc(mass)))
             if a is not None:
-                out += ((conns[1], t_ns, enc(a)), (conns[2], t_ns, enc(b)),
-                        (conns[3], t_ns, enc(h)))
+                out += ((a_id, t_ns, enc(a)), (b_id, t_ns, enc(b)), (h_id, t_ns, enc(h)))
         if not self._write_many_sqlite(out):
+            conns = dict(zip(ids, self._float_conns))
             write = self.writer.write
-            for conn, t_ns, data in out:
-                write(conn, t_ns, data)
+            for conn_id, t_ns, data in out:
+                write(conns[conn_id], t_ns, data)
 
     _SQL = 'INSERT INTO messages (topic_id, timestamp, data) VALUES(?, ?, ?)'
 
@@ -206,8 +208,8 @@ class OutputBag:
                 or not hasattr(w, 'counts') or not hasattr(w, 'min_timestamp')
                 or getattr(w.compression_mode, 'name', 'NONE') == 'MESSAGE'):
             return False
-        cursor.executemany(self._SQL, [(c.id, t, d) for c, t, d in out])
-        for conn_id, n in Counter(c.id for c, _t, _d in out).items():
+        cursor.executemany(self._SQL, out)
+        for conn_id, n in Counter(row[0] for row in out).items():
             w.counts[conn_id] += n
         w.min_timestamp = min(w.min_timestamp, out[0][1])
         w.max_timestamp = max(w.max_timestamp, out[-1][1])
@@ -305,18 +307,35 @@ class Recorder:
         self.csv.close()
 
 
-def _check_topics(bag: Path) -> tuple[dict, dict, float]:
-    """({topic: type}, {topic: count}, seconds) of the bag; BagError when inputs are missing."""
+def _open_checked(bag: Path):
+    """(open rosbags Reader, {topic: count}, seconds) of the bag; BagError when it
+    cannot be read or inputs are missing. The caller closes the reader (the
+    replay reads the messages from it: one metadata parse per bag)."""
     from rosbags.rosbag2 import Reader
     try:
-        with Reader(bag) as reader:
-            types = {c.topic: c.msgtype for c in reader.connections}
-            counts: dict[str, int] = {}
-            for c in reader.connections:
-                counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
-            # rosbags' end_time is one ns after the last message
-            seconds = ((reader.end_time - 1 - reader.start_time) * 1e-9
-                       if reader.message_count else 0.0)
+        reader = Reader(bag)
+        reader.open()
+    except Exception as err:   # noqa: BLE001 - a corrupt or unreadable bag
+        raise BagError(f'cannot read {bag}: {_reason(err)}') from None
+    try:
+        types, counts, seconds = _check_topics(reader, bag)
+    except BaseException:
+        reader.close()
+        raise
+    return reader, counts, seconds
+
+
+def _check_topics(reader, bag: Path) -> tuple[dict, dict, float]:
+    """({topic: type}, {topic: count}, seconds) of the open bag; BagError when
+    inputs are missing."""
+    try:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        counts: dict[str, int] = {}
+        for c in reader.connections:
+            counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
+        # rosbags' end_time is one ns after the last message
+        seconds = ((reader.end_time - 1 - reader.start_time) * 1e-9
+                   if reader.message_count else 0.0)
     except Exception as err:   # noqa: BLE001 - a corrupt or unreadable bag
         raise BagError(f'cannot read {bag}: {_reason(err)}') from None
     routed = {t for t in types if t in DEFAULT_ROUTES}
@@ -347,20 +366,23 @@ def estimate_bag(job: BagJob) -> dict:
             raise BagError(f'{bag} is not a rosbag2 directory (no metadata.yaml) '
                            f'and has none inside')
         storage = _storage(bag)
-        _types, counts, seconds = _check_topics(bag)
-        params_file = job.params_file or (bag / 'params.yaml')
-        if not Path(params_file).is_file():
-            if job.params_file:
-                raise BagError(f'params file {params_file} not found')
-            params_file = None                     # the defaults
+        reader, counts, seconds = _open_checked(bag)
         try:
-            mass_p, cg_p = build_params(params_file, protocol=False)
-        except EvaluateError as err:
-            raise BagError(str(err)) from None
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        tmp.mkdir(parents=True)
-        result = _run(bag, tmp / out.name, mass_p, cg_p, counts, job)
+            params_file = job.params_file or (bag / 'params.yaml')
+            if not Path(params_file).is_file():
+                if job.params_file:
+                    raise BagError(f'params file {params_file} not found')
+                params_file = None                     # the defaults
+            try:
+                mass_p, cg_p = build_params(params_file, protocol=False)
+            except EvaluateError as err:
+                raise BagError(str(err)) from None
+            if tmp.exists():
+                shutil.rmtree(tmp)
+            tmp.mkdir(parents=True)
+            result = _run(bag, tmp / out.name, mass_p, cg_p, counts, job, reader, storage)
+        finally:
+            reader.close()
         if out.exists():
             shutil.rmtree(out)
         (tmp / out.name).rename(out)
@@ -383,10 +405,10 @@ def estimate_bag(job: BagJob) -> dict:
     return row
 
 
-def _run(bag: Path, out: Path, mass_p, cg_p, counts, job: BagJob):
-    """Stream the bag through one Replay into the outputs at ``out``; the ReplayResult."""
+def _run(bag: Path, out: Path, mass_p, cg_p, counts, job: BagJob, reader, storage: str):
+    """Stream the bag (from its open ``reader``) through one Replay into the outputs
+    at ``out``, in ``storage``; the ReplayResult."""
     from .bag_io import read_decoded
-    storage = _storage(bag)
     out_bag = OutputBag(out, storage)
     replay_ref: list = []
     rec = Recorder(out / 'estimates.csv', out_bag, lambda: replay_ref[0])
@@ -394,7 +416,7 @@ def _run(bag: Path, out: Path, mass_p, cg_p, counts, job: BagJob):
                     on_imu=rec.on_imu)
     replay_ref.append(replay)
     feed = replay.feed
-    messages = read_decoded(bag, topics=list(TOPICS))
+    messages = read_decoded(bag, topics=list(TOPICS), reader=reader)
     bar = None
     if job.progress:
         from tqdm import tqdm

@@ -32,7 +32,11 @@ filter      rule                                     sqrt(P)    posterior P
 
 Options beyond the spec: ``points=`` (an injectable :class:`PointRule`, as in
 filterpy), ``gate=`` (chi-square threshold on the NIS; ``update`` returns
-False when it refuses), ``vectorized=``, and RECKF's ``inflation_cap=``.
+False when it refuses), ``vectorized=``, ``hx_linear=`` (a measurement
+linear in the state, :math:`h(x, u) = H(u)\,x + c(u)`: the update's
+:math:`\hat z, P_{zz}, P_{xz}` in their exact closed form instead of the
+points; ``hx`` stays the model and must agree with it), and RECKF's
+``inflation_cap=``.
 Counters: ``innovation_rejections`` (updates the gate refused),
 ``robust_capped`` (RECKF updates where the inflation cap clamped the robust
 term) and ``robust_not_pd`` (RECKF updates whose Eq. 27 bracket was not
@@ -284,11 +288,52 @@ def _inv(A: np.ndarray) -> np.ndarray:
 def _inv2_floats(A: np.ndarray) -> Optional[list]:
     """Inverse of a 2x2 positive definite matrix as rows of floats (the adjugate over
     the determinant), or None when it is not positive definite or not finite."""
-    (a, b), (c, d) = A.tolist()
+    return _inv2_rows(A.tolist())
+
+
+def _inv2_rows(A) -> Optional[list]:
+    """:func:`_inv2_floats` of a 2x2 matrix given as rows of floats."""
+    (a, b), (c, d) = A
     det = a * d - b * c
     if det > 0.0 and a > 0.0 and math.isfinite(det):
         return [[d / det, -b / det], [-c / det, a / det]]
     return None
+
+
+def _mul22(A, B) -> list:
+    """A B of two 2x2 matrices given as rows of floats (numpy's products, term for term)."""
+    (a, b), (c, d) = A
+    (e, f), (g, h) = B
+    return [[a * e + b * g, a * f + b * h], [c * e + d * g, c * f + d * h]]
+
+
+def _mul22_t(A, B) -> list:
+    """A B^T of two 2x2 matrices given as rows of floats."""
+    (a, b), (c, d) = A
+    (e, f), (g, h) = B
+    return [[a * e + b * f, a * g + b * h], [c * e + d * f, c * g + d * h]]
+
+
+def _transpose22(A) -> list:
+    (a, b), (c, d) = A
+    return [[a, c], [b, d]]
+
+
+def _smallest_eigenvalue_rows(A) -> float:
+    """:func:`_smallest_eigenvalue` of a symmetric 2x2 matrix given as rows of floats."""
+    (a, b), (c, d) = A
+    half_trace = 0.5 * (a + d)
+    det = a * d - b * c
+    return half_trace - math.sqrt(max(half_trace * half_trace - det, 0.0))
+
+
+def _symmetric_rows(A) -> Optional[list]:
+    """:func:`_symmetric` of a 2x2 matrix given as rows of floats (None stays None)."""
+    if A is None:
+        return None
+    (a, b), (c, d) = A
+    off = 0.5 * (b + c)
+    return [[a, off], [off, d]]
 
 
 def _cholesky(A: np.ndarray) -> Optional[np.ndarray]:
@@ -372,9 +417,12 @@ class _CubatureFilter:
 
     def __init__(self, fx: Callable, hx: Callable, x0, P0, Q, R,
                  points: Optional[PointRule], gate: Optional[float] = None,
-                 vectorized: bool = False):
+                 vectorized: bool = False, hx_linear: Optional[Callable] = None):
         if not (callable(fx) and callable(hx)):
             raise ValueError('fx and hx must be callable')
+        if hx_linear is not None and not callable(hx_linear):
+            raise ValueError('hx_linear must be callable or None')
+        self.hx_linear = hx_linear
         x0 = np.asarray(x0, dtype=float)
         n = x0.size if x0.ndim <= 1 else -1
         if n < 1:
@@ -407,6 +455,13 @@ class _CubatureFilter:
         # n = 1 runs predict (and, with m = 1, update) on Python floats, line for
         # line the array code; False forces the array code (the tests compare both)
         self._floats = n == 1
+        # n = 2, m = 1 with hx_linear (the mass filter) updates on Python floats too;
+        # False forces the array code (the tests compare both)
+        self._floats_linear_21 = n == 2 and m == 1
+        # and n = 1, m = 2 / n = m = 2 with hx_linear (the CG filter without / with its
+        # height)
+        self._floats_linear_12 = n == 1 and m == 2
+        self._floats_linear_22 = n == 2 and m == 2
         if n == 1:
             self._xi1 = rule.points[:, 0].tolist()
             self._w1 = rule.weights.tolist()
@@ -500,6 +555,21 @@ class _CubatureFilter:
 
     def _posterior_1(self, P_pred: float, Pxz: float, Pzz: float, K: float):
         """:meth:`_posterior` for n = m = 1 on Python floats."""
+        raise NotImplementedError
+
+    def _posterior_22(self, P_pred, Pxz, Pzz, K):
+        """:meth:`_posterior` for n = m = 2 on Python floats (2x2 matrices as rows)."""
+        raise NotImplementedError
+
+    def _posterior_12(self, P_pred: float, Pxz, Pzz, K) -> tuple:
+        """:meth:`_posterior` for n = 1, m = 2 on Python floats (``Pxz``, ``K`` pairs,
+        ``Pzz`` rows); P a float."""
+        raise NotImplementedError
+
+    def _posterior_21(self, P_pred, Pxz, Pzz: float, K):
+        """:meth:`_posterior` for n = 2, m = 1 on Python floats: ``P_pred`` rows
+        ((p00, p01), (p10, p11)), ``Pxz`` and ``K`` pairs; P as rows of floats,
+        exactly symmetric."""
         raise NotImplementedError
 
     # -- helpers
@@ -601,13 +671,28 @@ class _CubatureFilter:
         otherwise it returns ``True``. Raises ``ValueError`` and changes
         nothing on a non-finite or wrongly shaped ``z`` or ``u``, a bad ``h``
         or a non-finite result. n = m = 1 (the paper's mass filter) runs the
-        same lines on Python floats (:meth:`_update_1`).
+        same lines on Python floats (:meth:`_update_1`), and so do n = 2, m = 1,
+        n = 1, m = 2 and n = m = 2 with ``hx_linear`` (the mass filter,
+        :meth:`_update_linear_21`; the CG filter, :meth:`_update_linear_12`
+        and :meth:`_update_linear_22`).
+
+        With ``hx_linear`` (a measurement linear in the state) the moments
+        :math:`\hat z, P_{zz}, P_{xz}` come from their closed form
+        (:meth:`_linear_moments`, exact for a linear h) instead of the points
+        (:meth:`_cubature_moments`); everything after them, gate, gain and
+        the subclass's posterior (RECKF's Eq. 27 included), is the same code.
         """
         z = _vector('z', z, self.m)
         u = _inputs(u)
         try:
-            if self._floats and self.m == 1:
+            if self._floats and self.m == 1 and self.hx_linear is None:
                 y, S, nis, new = self._update_1(float(z[0]), u)
+            elif self._floats_linear_21 and self.hx_linear is not None:
+                y, S, nis, new = self._update_linear_21(float(z[0]), u)
+            elif self._floats_linear_22 and self.hx_linear is not None:
+                y, S, nis, new = self._update_linear_22(z.tolist(), u)
+            elif self._floats_linear_12 and self.hx_linear is not None:
+                y, S, nis, new = self._update_linear_12(z.tolist(), u)
             else:
                 y, S, nis, new = self._update_nm(z, u)
         except np.linalg.LinAlgError as err:
@@ -632,13 +717,10 @@ class _CubatureFilter:
         (y, S, nis, (x, P, K, capped, not_pd)).
         """
         x, P = self._x, self._P
-        root = self._sqrt(P)
-        X = x + self._xi @ root.T                                    # Eq. (20)
-        Z = self._evaluate(self.hx, 'hx', X, u, self.m)              # Eq. (21)
-        zhat = self._w @ Z                                           # Eq. (22)
-        dz = Z - zhat
-        Pzz = self._weighted_cov(dz) + self._R                       # Eq. (23)
-        Pxz = root @ (self._wxi @ dz)                                # Eq. (24)
+        if self.hx_linear is None:
+            zhat, Pzz, Pxz = self._cubature_moments(x, P, u)         # Eq. (20)-(24)
+        else:
+            zhat, Pzz, Pxz = self._linear_moments(x, P, u)
         y = z - zhat
         if self.m == 1:                                              # Eq. (25), NIS
             K = Pxz / Pzz
@@ -661,6 +743,147 @@ class _CubatureFilter:
         if not (_finite(x_new) and _finite(P_new) and min(P_new.diagonal().tolist()) > 0.0):
             raise ValueError('update produced a non-finite or non-positive state; state kept')
         return y, Pzz, nis, (x_new, P_new, K, capped, not_pd)
+
+    def _cubature_moments(self, x: np.ndarray, P: np.ndarray, u):
+        """Predicted measurement, its covariance and the cross-covariance from the
+        cubature points, Eq. (20)-(24): (zhat (m,), P_zz (m, m), P_xz (n, m))."""
+        root = self._sqrt(P)
+        X = x + self._xi @ root.T                                    # Eq. (20)
+        Z = self._evaluate(self.hx, 'hx', X, u, self.m)              # Eq. (21)
+        zhat = self._w @ Z                                           # Eq. (22)
+        dz = Z - zhat
+        Pzz = self._weighted_cov(dz) + self._R                       # Eq. (23)
+        Pxz = root @ (self._wxi @ dz)                                # Eq. (24)
+        return zhat, Pzz, Pxz
+
+    def _linear_moments(self, x: np.ndarray, P: np.ndarray, u):
+        r"""Eq. (22)-(24) for a measurement linear in the state, in closed form.
+
+        With ``hx_linear(u) -> (H, c)`` such that :math:`h(x, u) = H x + c`
+        for every x (``u`` as ``hx`` gets it; H (m, n) and c (m,) arrays or
+        lists, c may be a number), the cubature sums are exact: the rule's weights sum to
+        one, its first moments vanish and its second moments are the identity
+        (:math:`\sum_i w_i \xi_i = 0`, :math:`\sum_i w_i \xi_i \xi_i^T = I`,
+        true of every rule here), so with :math:`\chi_i - \hat x^- = \sqrt{P^-}\xi_i`
+
+        .. math::
+            \hat z = H \hat x^- + c, \qquad
+            P_{zz} = H P^- H^T + R, \qquad P_{xz} = P^- H^T
+
+        the same numbers as the point evaluation to round-off
+        (``test/test_filters_paths.py``), without spreading the points.
+        """
+        H, c = self.hx_linear(u)
+        H = np.asarray(H, dtype=float)
+        if H.shape != (self.m, self.n):
+            raise ValueError(f'hx_linear must return H of shape ({self.m}, {self.n}), '
+                             f'got {H.shape}')
+        zhat = H @ x + c                                             # Eq. (22)
+        if zhat.shape != (self.m,) or not (_finite(H) and _finite(zhat)):
+            raise ValueError('hx_linear returned a non-finite or wrongly shaped H or c')
+        Pxz = P @ H.T                                                # Eq. (24)
+        Pzz = _symmetric(H @ Pxz) + self._R                          # Eq. (23)
+        return zhat, Pzz, Pxz
+
+    def _linear_rows(self, u) -> tuple[list, list]:
+        """``hx_linear(u)`` for the float branches: H as m rows of n numbers and c as
+        m numbers (lists are taken as they are, arrays and a scalar c converted);
+        ``ValueError`` for another shape."""
+        H, c = self.hx_linear(u)
+        if H.__class__ is not list:
+            H = np.asarray(H, dtype=float).tolist()
+        if c.__class__ is not list:
+            c = np.broadcast_to(np.asarray(c, dtype=float), (self.m,)).tolist()
+        m, n = self.m, self.n
+        if not (len(H) == m and len(c) == m and all(len(row) == n for row in H)):
+            raise ValueError(f'hx_linear must return H of shape ({m}, {n}) and c of ({m},)')
+        return H, c
+
+    def _update_linear_21(self, z: float, u):
+        """:meth:`_update_nm` with :meth:`_linear_moments` for n = 2, m = 1, line for
+        line on Python floats (``H = [h0, h1]``, ``P`` symmetric 2x2)."""
+        ((h0, h1),), (c,) = self._linear_rows(u)
+        x0, x1 = self._x.tolist()
+        (p00, p01), (p10, p11) = self._P.tolist()
+        zhat = h0 * x0 + h1 * x1 + c                                 # Eq. (22)
+        if not math.isfinite(zhat):
+            raise ValueError('hx_linear returned a non-finite H or c')
+        pxz0, pxz1 = p00 * h0 + p01 * h1, p10 * h0 + p11 * h1        # Eq. (24): P H^T
+        Pzz = h0 * pxz0 + h1 * pxz1 + float(self._R[0, 0])           # Eq. (23)
+        y = z - zhat
+        K0, K1, nis = pxz0 / Pzz, pxz1 / Pzz, y * y / Pzz            # Eq. (25), NIS
+        if self._refuses(nis):
+            return np.array([y]), np.array([[Pzz]]), nis, None
+        x_new = [x0 + K0 * y, x1 + K1 * y]                           # Eq. (26)
+        P_new, capped, not_pd = self._posterior_21(((p00, p01), (p10, p11)), (pxz0, pxz1),
+                                                   Pzz, (K0, K1))    # Eq. (27) / CKF
+        (a, b), (_, d) = P_new                                       # symmetric by construction
+        if not (math.isfinite(x_new[0] + x_new[1] + a + b + d) and a > 0.0 and d > 0.0):
+            raise ValueError('update produced a non-finite or non-positive state; state kept')
+        return (np.array([y]), np.array([[Pzz]]), nis,
+                (np.array(x_new), np.array(P_new), np.array([[K0], [K1]]), capped, not_pd))
+
+    def _update_linear_12(self, z: list, u):
+        """:meth:`_update_nm` with :meth:`_linear_moments` for n = 1, m = 2, line for
+        line on Python floats (``H = [[h0], [h1]]``); falls back to the array code
+        when P_zz is not positive definite."""
+        ((h0,), (h1,)), (c0, c1) = self._linear_rows(u)
+        x, p = float(self._x[0]), float(self._P[0, 0])
+        zhat = [h0 * x + c0, h1 * x + c1]                            # Eq. (22)
+        if not math.isfinite(zhat[0] + zhat[1]):
+            raise ValueError('hx_linear returned a non-finite H or c')
+        Pxz = [p * h0, p * h1]                                       # Eq. (24): P H^T
+        off = 0.5 * (h0 * Pxz[1] + h1 * Pxz[0])
+        (r00, r01), (r10, r11) = self._R.tolist()
+        Pzz = [[h0 * Pxz[0] + r00, off + r01], [off + r10, h1 * Pxz[1] + r11]]  # Eq. (23)
+        Si = _inv2_rows(Pzz)
+        if Si is None:                                               # as the array code
+            return self._update_nm(np.array(z), u)
+        y0, y1 = z[0] - zhat[0], z[1] - zhat[1]
+        (s00, s01), (s10, s11) = Si
+        K = [Pxz[0] * s00 + Pxz[1] * s10, Pxz[0] * s01 + Pxz[1] * s11]  # Eq. (25), NIS
+        nis = y0 * (s00 * y0 + s01 * y1) + y1 * (s10 * y0 + s11 * y1)
+        y = np.array([y0, y1])
+        if self._refuses(nis):
+            return y, np.array(Pzz), nis, None
+        x_new = x + (K[0] * y0 + K[1] * y1)                          # Eq. (26)
+        P_new, capped, not_pd = self._posterior_12(p, Pxz, Pzz, K)   # Eq. (27) / CKF
+        if not (math.isfinite(x_new) and math.isfinite(P_new) and P_new > 0.0):
+            raise ValueError('update produced a non-finite or non-positive state; state kept')
+        return (y, np.array(Pzz), nis,
+                (np.array([x_new]), np.array([[P_new]]), np.array([K]), capped, not_pd))
+
+    def _update_linear_22(self, z: list, u):
+        """:meth:`_update_nm` with :meth:`_linear_moments` for n = m = 2, line for line
+        on Python floats (2x2 matrices as rows, :func:`_mul22`); falls back to the
+        array code when P_zz is not positive definite."""
+        H, (c0, c1) = self._linear_rows(u)
+        x0, x1 = self._x.tolist()
+        P = self._P.tolist()
+        zhat = [H[0][0] * x0 + H[0][1] * x1 + c0, H[1][0] * x0 + H[1][1] * x1 + c1]  # Eq. (22)
+        if not math.isfinite(zhat[0] + zhat[1]):
+            raise ValueError('hx_linear returned a non-finite H or c')
+        Pxz = _mul22_t(P, H)                                         # Eq. (24): P H^T
+        (a, b), (c_, d) = _symmetric_rows(_mul22(H, Pxz))
+        (r00, r01), (r10, r11) = self._R.tolist()
+        Pzz = [[a + r00, b + r01], [c_ + r10, d + r11]]              # Eq. (23)
+        Si = _inv2_rows(Pzz)
+        if Si is None:                                               # as the array code
+            return self._update_nm(np.array(z), u)
+        y0, y1 = z[0] - zhat[0], z[1] - zhat[1]
+        K = _mul22(Pxz, Si)                                          # Eq. (25), NIS
+        (s00, s01), (s10, s11) = Si
+        nis = y0 * (s00 * y0 + s01 * y1) + y1 * (s10 * y0 + s11 * y1)
+        y = np.array([y0, y1])
+        if self._refuses(nis):
+            return y, np.array(Pzz), nis, None
+        x_new = [x0 + (K[0][0] * y0 + K[0][1] * y1), x1 + (K[1][0] * y0 + K[1][1] * y1)]  # (26)
+        P_new, capped, not_pd = self._posterior_22(P, Pxz, Pzz, K)   # Eq. (27) / CKF
+        (a, b), (_, d) = P_new = _symmetric_rows(P_new)
+        if not (math.isfinite(x_new[0] + x_new[1] + a + b + d) and a > 0.0 and d > 0.0):
+            raise ValueError('update produced a non-finite or non-positive state; state kept')
+        return (y, np.array(Pzz), nis,
+                (np.array(x_new), np.array(P_new), np.array(K), capped, not_pd))
 
     def _update_1(self, z: float, u):
         """:meth:`_update_nm` for n = m = 1, line for line on Python floats."""
@@ -693,9 +916,11 @@ class CKF(_CubatureFilter):
 
     ``CKF(fx, hx, x0, P0, Q, R)`` as ``shared/spec/interface.md`` fixes it;
     optional ``points=`` (a :class:`PointRule`), ``gate=`` (chi-square
-    threshold on the NIS, see :meth:`update`) and ``vectorized=`` (``fx(X, u)``
+    threshold on the NIS, see :meth:`update`), ``vectorized=`` (``fx(X, u)``
     and ``hx(X, u)`` take all points as a (k, n) array and return (k, n) /
-    (k, m)).
+    (k, m)) and ``hx_linear=`` (``hx_linear(u) -> (H, c)`` with
+    :math:`h(x, u) = H x + c` for every x: the update's moments in closed
+    form, see :meth:`_CubatureFilter._linear_moments`).
 
     Square root: Cholesky factor of ``P`` (any square root is valid for this
     rule; the SVD one if Cholesky fails). Posterior covariance:
@@ -705,8 +930,9 @@ class CKF(_CubatureFilter):
     """
 
     def __init__(self, fx, hx, x0, P0, Q, R, points: Optional[PointRule] = None,
-                 gate: Optional[float] = None, vectorized: bool = False):
-        super().__init__(fx, hx, x0, P0, Q, R, points, gate, vectorized)
+                 gate: Optional[float] = None, vectorized: bool = False,
+                 hx_linear: Optional[Callable] = None):
+        super().__init__(fx, hx, x0, P0, Q, R, points, gate, vectorized, hx_linear)
 
     def _default_rule(self, n):
         return SphericalRadialRule(n)
@@ -723,13 +949,27 @@ class CKF(_CubatureFilter):
     def _posterior_1(self, P_pred, Pxz, Pzz, K):
         return P_pred - K * Pxz, False, False
 
+    def _posterior_12(self, P_pred, Pxz, Pzz, K):
+        return P_pred - (K[0] * Pxz[0] + K[1] * Pxz[1]), False, False   # P - K Pxz^T
+
+    def _posterior_22(self, P_pred, Pxz, Pzz, K):
+        (p00, p01), (p10, p11) = P_pred
+        (k00, k01), (k10, k11) = _mul22_t(K, Pxz)                     # K Pxz^T
+        return [[p00 - k00, p01 - k01], [p10 - k10, p11 - k11]], False, False
+
+    def _posterior_21(self, P_pred, Pxz, Pzz, K):
+        (p00, p01), (p10, p11) = P_pred
+        off = 0.5 * ((p01 - K[0] * Pxz[1]) + (p10 - K[1] * Pxz[0]))     # P - K Pxz^T, symmetrised
+        return [[p00 - K[0] * Pxz[0], off], [off, p11 - K[1] * Pxz[1]]], False, False
+
 
 class RECKF(_CubatureFilter):
     r"""Robust embedded cubature Kalman filter (the paper's RECKF).
 
     ``RECKF(fx, hx, x0, P0, Q, R, rho=..., r=...)`` as
     ``shared/spec/interface.md`` fixes it; optional ``points=``,
-    ``inflation_cap=``, ``gate=`` and ``vectorized=`` (see :class:`CKF`).
+    ``inflation_cap=``, ``gate=``, ``vectorized=`` and ``hx_linear=`` (see
+    :class:`CKF`).
 
     Points: :class:`EmbeddedRule` with free parameter ``rho``; square root
     :math:`U\sqrt{S}` of the SVD :math:`P = U S V^T` (Eq. 13-15, 19-20 as
@@ -768,11 +1008,12 @@ class RECKF(_CubatureFilter):
 
     def __init__(self, fx, hx, x0, P0, Q, R, rho: float = 1.5, r: float = math.inf,
                  points: Optional[PointRule] = None, inflation_cap: Optional[float] = None,
-                 gate: Optional[float] = None, vectorized: bool = False):
+                 gate: Optional[float] = None, vectorized: bool = False,
+                 hx_linear: Optional[Callable] = None):
         self._rule_rho = rho
         self.r = r                      # validated by the property setter
         self.inflation_cap = inflation_cap
-        super().__init__(fx, hx, x0, P0, Q, R, points, gate, vectorized)
+        super().__init__(fx, hx, x0, P0, Q, R, points, gate, vectorized, hx_linear)
         self.rho = getattr(self.points, 'rho', None)
 
     @property
@@ -833,6 +1074,96 @@ class RECKF(_CubatureFilter):
                 return _inv(bracket), capped, False
             return _inv(info), capped, True
         return _inv(info), capped, False
+
+    def _posterior_21(self, P_pred, Pxz, Pzz, K):
+        # _posterior line for line (n = 2, m = 1 < n: a set cap switches theta off)
+        P_inv = _inv2_rows(P_pred)
+        if P_inv is None:                                # not PD: as the array code does
+            return self._posterior_21_arrays(P_pred, Pxz, Pzz, K)
+        (i00, i01), (i10, i11) = P_inv
+        h0, h1 = Pxz[0] * i00 + Pxz[1] * i10, Pxz[0] * i01 + Pxz[1] * i11   # H = Pxz^T P^-1
+        r = float(self._R[0, 0])
+        g0, g1 = h0 / r, h1 / r
+        info = ((i00 + h0 * g0, i01 + h0 * g1), (i10 + h1 * g0, i11 + h1 * g1))  # P^-1 + H^T R^-1 H
+        theta, capped, not_pd = self._theta, False, False
+        if theta > 0.0 and self._cap is not None:
+            theta, capped = 0.0, True                    # rank(H^T R^-1 H) = 1 < n
+        if theta > 0.0:
+            (a, b), (c, d) = info
+            bracket = ((a - theta, b), (c, d - theta))
+            if _smallest_eigenvalue_rows(bracket) > 0.0:
+                info = bracket
+            else:
+                not_pd = True                            # the r = inf posterior
+        P = _inv2_rows(info)
+        if P is None:
+            return self._posterior_21_arrays(P_pred, Pxz, Pzz, K)
+        return _symmetric_rows(P), capped, not_pd
+
+    def _posterior_22(self, P_pred, Pxz, Pzz, K):
+        # _posterior line for line, n = m = 2
+        P_inv = _inv2_rows(P_pred)
+        R_inv = _inv2_rows(self._R.tolist())
+        if P_inv is None or R_inv is None:               # as the array code does
+            return self._posterior_22_arrays(P_pred, Pxz, Pzz, K)
+        H = _mul22(_transpose22(Pxz), P_inv)             # statistically linearised h
+        measured = _symmetric_rows(_mul22(_transpose22(H), _mul22(R_inv, H)))  # H^T R^-1 H
+        (i00, i01), (i10, i11) = P_inv
+        (m00, m01), (m10, m11) = measured
+        info = [[i00 + m00, i01 + m01], [i10 + m10, i11 + m11]]
+        theta, capped, not_pd = self._theta, False, False
+        if theta > 0.0 and self._cap is not None:
+            limit = self._cap * max(_smallest_eigenvalue_rows(measured), 0.0)
+            if theta > limit:
+                theta, capped = limit, True
+        if theta > 0.0:
+            (a, b), (c, d) = info
+            bracket = [[a - theta, b], [c, d - theta]]
+            if _smallest_eigenvalue_rows(bracket) > 0.0:
+                info = bracket
+            else:
+                not_pd = True                            # the r = inf posterior
+        P = _inv2_rows(info)
+        if P is None:
+            return self._posterior_22_arrays(P_pred, Pxz, Pzz, K)
+        return P, capped, not_pd
+
+    def _posterior_12(self, P_pred, Pxz, Pzz, K):
+        # _posterior line for line, n = 1, m = 2 (1x1: the reciprocal is the inverse)
+        R_inv = _inv2_rows(self._R.tolist())
+        if R_inv is None:                                # as the array code does
+            P, capped, not_pd = self._posterior(np.array([[P_pred]]), np.array([Pxz]),
+                                                np.array(Pzz), np.array([K]))
+            return float(P[0, 0]), capped, not_pd
+        P_inv = 1.0 / P_pred
+        h0, h1 = Pxz[0] * P_inv, Pxz[1] * P_inv          # H = Pxz^T P^-1
+        (a, b), (c, d) = R_inv
+        measured = h0 * (a * h0 + b * h1) + h1 * (c * h0 + d * h1)   # H^T R^-1 H
+        info = P_inv + measured
+        theta, capped = self._theta, False
+        if theta > 0.0 and self._cap is not None:
+            limit = self._cap * max(measured, 0.0)
+            if theta > limit:
+                theta, capped = limit, True
+        if theta > 0.0:
+            bracket = info - theta
+            if bracket > 0.0:
+                return 1.0 / bracket, capped, False
+            return 1.0 / info, capped, True
+        return 1.0 / info, capped, False
+
+    def _posterior_22_arrays(self, P_pred, Pxz, Pzz, K):
+        """:meth:`_posterior_22` through the array code."""
+        P, capped, not_pd = self._posterior(np.array(P_pred), np.array(Pxz), np.array(Pzz),
+                                            np.array(K))
+        return P.tolist(), capped, not_pd
+
+    def _posterior_21_arrays(self, P_pred, Pxz, Pzz, K):
+        """:meth:`_posterior_21` through the array code (a matrix the closed form cannot
+        invert)."""
+        P, capped, not_pd = self._posterior(np.array(P_pred), np.array([[Pxz[0]], [Pxz[1]]]),
+                                            np.array([[Pzz]]), np.array([[K[0]], [K[1]]]))
+        return _symmetric(P).tolist(), capped, not_pd
 
     def _posterior_1(self, P_pred, Pxz, Pzz, K):
         P_inv = 1.0 / P_pred
