@@ -180,7 +180,7 @@ class CGEstimator(_Estimator):
 
         if self._height_active:
             def hx(X, u):
-                # u = [mass, a_x]; X[:, 0] = a, X[:, 1] = h
+                # u = [mass, a_G] (:meth:`_transfer_accel`); X[:, 0] = a, X[:, 1] = h
                 return np.column_stack(models.axle_loads(u[0], X[:, 0], u[1], L, X[:, 1], g))
         else:
             def hx(X, u):
@@ -190,7 +190,7 @@ class CGEstimator(_Estimator):
 
     def _linear_model(self):
         """hx_linear: Eq. (4)-(5) are linear in [a, h] (or in a, h fixed) given
-        u = [m, a_x] (:func:`~reckf_ros.models.axle_loads_linear`): the filter's
+        u = [m, a_G] (:func:`~reckf_ros.models.axle_loads_linear`): the filter's
         moments in closed form, the same numbers as ``hx``'s points."""
         p = self.params
         L, g = p['wheelbase'], p['gravity']
@@ -198,8 +198,8 @@ class CGEstimator(_Estimator):
         linear = models.axle_loads_linear
 
         def hx_linear(u):
-            m, a_x = u.tolist()                      # Python floats for the float update
-            return linear(m, a_x, L, g, h)
+            m, a_g = u.tolist()                      # Python floats for the float update
+            return linear(m, a_g, L, g, h)
 
         return hx_linear
 
