@@ -1139,18 +1139,7 @@ class RECKF(_CubatureFilter):
         h0, h1 = Pxz[0] * P_inv, Pxz[1] * P_inv          # H = Pxz^T P^-1
         (a, b), (c, d) = R_inv
         measured = h0 * (a * h0 + b * h1) + h1 * (c * h0 + d * h1)   # H^T R^-1 H
-        info = P_inv + measured
-        theta, capped = self._theta, False
-        if theta > 0.0 and self._cap is not None:
-            limit = self._cap * max(measured, 0.0)
-            if theta > limit:
-                theta, capped = limit, True
-        if theta > 0.0:
-            bracket = info - theta
-            if bracket > 0.0:
-                return 1.0 / bracket, capped, False
-            return 1.0 / info, capped, True
-        return 1.0 / info, capped, False
+        return self._scalar_bracket(P_inv, measured)
 
     def _posterior_22_arrays(self, P_pred, Pxz, Pzz, K):
         """:meth:`_posterior_22` through the array code."""
@@ -1165,10 +1154,9 @@ class RECKF(_CubatureFilter):
                                             np.array([[Pzz]]), np.array([[K[0]], [K[1]]]))
         return _symmetric(P).tolist(), capped, not_pd
 
-    def _posterior_1(self, P_pred, Pxz, Pzz, K):
-        P_inv = 1.0 / P_pred
-        H = Pxz * P_inv
-        measured = H * H / float(self._R[0, 0])
+    def _scalar_bracket(self, P_inv: float, measured: float) -> tuple:
+        """Eq. (27) for n = 1 on floats: P = (P⁻⁻¹ + HᵀR⁻¹H − θ)⁻¹, θ = r⁻² (capped at
+        ``inflation_cap`` × HᵀR⁻¹H); the bracket not positive: the CKF posterior."""
         info = P_inv + measured
         theta, capped = self._theta, False
         if theta > 0.0 and self._cap is not None:
@@ -1181,3 +1169,9 @@ class RECKF(_CubatureFilter):
                 return 1.0 / bracket, capped, False
             return 1.0 / info, capped, True
         return 1.0 / info, capped, False
+
+    def _posterior_1(self, P_pred, Pxz, Pzz, K):
+        P_inv = 1.0 / P_pred
+        H = Pxz * P_inv
+        measured = H * H / float(self._R[0, 0])
+        return self._scalar_bracket(P_inv, measured)

@@ -275,8 +275,13 @@ class _Estimator:
         return True
 
     def add_pitch_rate(self, t: float, rate: float) -> bool:
-        """The IMU's pitch rate (rad/s), when its message has one; unused here."""
-        return False
+        """The IMU's pitch rate (angular_velocity.y, rad/s, REP-103), when its message
+        has one: kept with its stamp for the IMU sample of the same stamp."""
+        if not (math.isfinite(rate) and math.isfinite(t)):
+            self.rejected['pitch_rate_non_finite'] += 1
+            return False
+        self._pitch_rate = (t, rate)
+        return True
 
     def _wheel_accel(self) -> Optional[list]:
         return self._slope.value

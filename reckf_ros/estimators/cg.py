@@ -377,14 +377,6 @@ class CGEstimator(_Estimator):
                 self._withheld = 0.0
         return a_x
 
-    def add_pitch_rate(self, t: float, rate: float) -> bool:
-        """The IMU's pitch rate (angular_velocity.y, rad/s, REP-103), when it has one."""
-        if not (math.isfinite(rate) and math.isfinite(t)):
-            self.rejected['pitch_rate_non_finite'] += 1
-            return False
-        self._pitch_rate = (t, rate)
-        return True
-
     def _gyro_pitch(self, t: float) -> Optional[float]:
         r"""The IMU's pitch angle since the gyro's first sample (nose up, rad), or
         ``None`` without a gyro (an IMU message without its rate holds the angle).

@@ -84,14 +84,6 @@ class MassEstimator(_Estimator):
         return GyroPitchObserver(p['gyro_noise_stddev'], p['road_pitch_rate_change'],
                                  p['pitch_model_error'], p['pitch_gain_stddev'], p['gravity'])
 
-    def add_pitch_rate(self, t: float, rate: float) -> bool:
-        """The IMU's pitch rate (angular_velocity.y, rad/s, REP-103), when it has one."""
-        if not (math.isfinite(rate) and math.isfinite(t)):
-            self.rejected['pitch_rate_non_finite'] += 1
-            return False
-        self._pitch_rate = (t, rate)
-        return True
-
     def _pitch(self) -> tuple[float, float, float]:
         """(applied gain, its variance, regressor p): from the gyro when the IMU has
         one, else from the ground speed; shrunk by significance
