@@ -113,3 +113,34 @@ def test_truncated_or_foreign_bytes_are_refused(msgtype):
         cdr.decode(msgtype, b'\x07\x07' + raw[2:])          # no CDR encapsulation
     with pytest.raises(KeyError):
         cdr.decode('sensor_msgs/msg/NavSatFix', raw)
+
+
+def test_read_decoded_turns_a_bad_message_into_a_cdr_error():
+    """read_decoded keeps cdr.decoder's check: a truncated or foreign message of a
+    fixed type is a CdrError naming the type, as the decoder alone gives."""
+    from types import SimpleNamespace as NS
+    from reckf_ros.bag_io import read_decoded
+    ts, messages = edge_messages()
+    good = {t: bytes(ts.serialize_cdr(m, t)) for t, m in reversed(messages)}
+    conns = [NS(id=i, topic=f'/t{i}', msgtype=t) for i, t in enumerate(sorted(good))]
+
+    class Reader:
+        connections = conns
+
+        def __init__(self, bad):
+            self.bad = bad
+
+        def messages(self, connections):
+            for c in connections:
+                yield c, 1, good[c.msgtype]
+                yield c, 2, self.bad(good[c.msgtype])
+    for bad in (lambda raw: raw[:len(raw) // 2], lambda raw: b'\x00\x01' + raw[2:7]):
+        for c in conns:
+            it = read_decoded(None, topics=[c.topic], reader=Reader(bad))
+            topic, msgtype, _t, msg = next(it)
+            same(msg, ts.deserialize_cdr(good[msgtype], msgtype))
+            with pytest.raises(cdr.CdrError) as info:
+                next(it)
+            with pytest.raises(cdr.CdrError) as alone:
+                cdr.decode(msgtype, bad(good[msgtype]))
+            assert str(info.value) == str(alone.value)
