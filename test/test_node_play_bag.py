@@ -54,7 +54,7 @@ def test_play_bag_feeds_mass_node_with_clock(ros, bag):
     ros.wait(lambda: node.mass_pub.get_subscription_count() >= 1, 10.0, 'listener matched')
     n_imu = sum(1 for m in messages if m.topic == 'imu')
     duration = messages[-1].t - messages[0].t
-    rate = 4.0
+    rate = 2.0      # best-effort IMU at 200 Hz: at 4x, two busy loops beside it dropped 3 %
     proc = start_play_bag(path, '--rate', rate, '--clock', '--expect', '/imu=1', '--wait', 15)
     try:
         finished = ros.spin_until(lambda: proc.poll() is not None, timeout=duration / rate + 30)
