@@ -18,8 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from reckf_ros.evaluate import evaluate_bag
-from reckf_ros.parameters import coerce
+from reckf_ros.evaluate import evaluate_bag, parse_sets
 from reckf_ros.replay import TRUTH_A
 
 
@@ -65,10 +64,7 @@ def main(argv=None) -> int:
     ap.add_argument('--algorithm', default='reckf')
     ap.add_argument('--json', action='store_true')
     a = ap.parse_args(argv)
-    sets = {}
-    for item in a.set:
-        k, v = item.split('=', 1)
-        sets[k] = coerce(k, v)
+    sets = parse_sets(a.set)
     for bag in a.bags:
         s = score(bag, sets, a.algorithm)
         if a.json:

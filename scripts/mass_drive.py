@@ -18,8 +18,7 @@ import sys
 
 import numpy as np
 
-from reckf_ros.evaluate import evaluate_bag
-from reckf_ros.parameters import coerce
+from reckf_ros.evaluate import evaluate_bag, parse_sets
 
 
 def score(bag, sets=None, algorithm='reckf') -> dict:
@@ -71,10 +70,7 @@ def main(argv=None) -> int:
     ap.add_argument('--algorithm', default='reckf')
     ap.add_argument('--json', action='store_true')
     a = ap.parse_args(argv)
-    sets = {}
-    for item in a.set:
-        k, v = item.split('=', 1)
-        sets[k] = coerce(k, v)
+    sets = parse_sets(a.set)
     s = score(a.bag, sets, a.algorithm)
     if a.json:
         print(json.dumps(s))
