@@ -336,6 +336,19 @@ def _symmetric_rows(A) -> Optional[list]:
     return [[a, off], [off, d]]
 
 
+def _bracket_rows(info, theta: float) -> tuple:
+    """Eq. (27)'s bracket for n = 2 as rows of floats: (info - theta I, False) when it
+    is positive definite, else (info, True) (the r = inf posterior); theta <= 0:
+    (info, False)."""
+    if theta > 0.0:
+        (a, b), (c, d) = info
+        bracket = [[a - theta, b], [c, d - theta]]
+        if _smallest_eigenvalue_rows(bracket) > 0.0:
+            return bracket, False
+        return info, True
+    return info, False
+
+
 def _cholesky(A: np.ndarray) -> Optional[np.ndarray]:
     """Lower Cholesky factor of A, or None when A is not positive definite."""
     if A.shape[0] == 2:                 # closed form on floats (the same formula)
@@ -1085,16 +1098,10 @@ class RECKF(_CubatureFilter):
         r = float(self._R[0, 0])
         g0, g1 = h0 / r, h1 / r
         info = ((i00 + h0 * g0, i01 + h0 * g1), (i10 + h1 * g0, i11 + h1 * g1))  # P^-1 + H^T R^-1 H
-        theta, capped, not_pd = self._theta, False, False
+        theta, capped = self._theta, False
         if theta > 0.0 and self._cap is not None:
             theta, capped = 0.0, True                    # rank(H^T R^-1 H) = 1 < n
-        if theta > 0.0:
-            (a, b), (c, d) = info
-            bracket = ((a - theta, b), (c, d - theta))
-            if _smallest_eigenvalue_rows(bracket) > 0.0:
-                info = bracket
-            else:
-                not_pd = True                            # the r = inf posterior
+        info, not_pd = _bracket_rows(info, theta)
         P = _inv2_rows(info)
         if P is None:
             return self._posterior_21_arrays(P_pred, Pxz, Pzz, K)
@@ -1111,18 +1118,12 @@ class RECKF(_CubatureFilter):
         (i00, i01), (i10, i11) = P_inv
         (m00, m01), (m10, m11) = measured
         info = [[i00 + m00, i01 + m01], [i10 + m10, i11 + m11]]
-        theta, capped, not_pd = self._theta, False, False
+        theta, capped = self._theta, False
         if theta > 0.0 and self._cap is not None:
             limit = self._cap * max(_smallest_eigenvalue_rows(measured), 0.0)
             if theta > limit:
                 theta, capped = limit, True
-        if theta > 0.0:
-            (a, b), (c, d) = info
-            bracket = [[a - theta, b], [c, d - theta]]
-            if _smallest_eigenvalue_rows(bracket) > 0.0:
-                info = bracket
-            else:
-                not_pd = True                            # the r = inf posterior
+        info, not_pd = _bracket_rows(info, theta)
         P = _inv2_rows(info)
         if P is None:
             return self._posterior_22_arrays(P_pred, Pxz, Pzz, K)
