@@ -404,8 +404,11 @@ def load_params_file(path, node: str) -> dict[str, Any]:
     wildcard section; later sections override earlier ones.
     """
     import yaml
+    # libyaml's parser when PyYAML has it (15 x faster than the pure-Python one;
+    # the same safe constructor either way)
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
     with open(path, encoding='utf-8') as fh:
-        doc = yaml.safe_load(fh) or {}
+        doc = yaml.load(fh, Loader=loader) or {}
     out: dict[str, Any] = {}
     for key in ('/**', node, '/' + node):
         section = doc.get(key) or {}
