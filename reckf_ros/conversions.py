@@ -89,6 +89,11 @@ class MessageFeeder:
         self.estimator.reject(err.reason)
         raise err
 
+    def _refuse_wheels(self, err: InputError):
+        # counted with the wheel inputs (which two estimators of a replay may share)
+        self.estimator.reject_wheels(err.reason)
+        raise err
+
     def wheel_torque(self, msg) -> bool:
         # len(), not truth: rosbags gives numpy arrays, whose truth is ambiguous
         if len(msg.effort) == 0:
@@ -96,7 +101,7 @@ class MessageFeeder:
         try:
             values = joint_values(msg, self.joints, 'effort')
         except InputError as err:
-            self._refuse(err)
+            self._refuse_wheels(err)
         return self.estimator.add_wheel_torque(stamp_seconds(msg.header.stamp), values)
 
     def wheel_speed(self, msg) -> bool:
@@ -105,7 +110,7 @@ class MessageFeeder:
         try:
             values = joint_values(msg, self.joints, 'velocity')
         except InputError as err:
-            self._refuse(err)
+            self._refuse_wheels(err)
         return self.estimator.add_wheel_speed(stamp_seconds(msg.header.stamp), values)
 
     def imu(self, msg) -> Optional[Estimate]:

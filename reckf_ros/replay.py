@@ -8,7 +8,11 @@ feeds them ``(topic, t_ns, msg)`` tuples in log-time order:
 
 - ``/wheel_torque``, ``/wheel_speed``, ``/velocity`` go to both estimators
   (a ``/joint_states`` topic carrying effort and velocity goes to both
-  JointState inputs, as a remapped node would see it);
+  JointState inputs, as a remapped node would see it); when the two
+  estimators condition the wheels alike they share one
+  :class:`~reckf_ros.estimators.wheels.WheelInputs`, and a wheel message
+  goes through the first feeder only (the same numbers, computed once; a
+  refusal counts for both);
 - on each ``/imu`` the mass feeder runs first; its estimate goes to the CG
   estimator (``add_mass``, as cg_node receives mass_node's output), then the
   CG feeder runs;
@@ -56,6 +60,8 @@ DEFAULT_ROUTES: dict[str, tuple[str, ...]] = {
     '/imu': ('imu',),
     '/velocity': ('velocity',),
 }
+
+_WHEEL_KINDS = ('wheel_torque', 'wheel_speed')
 
 #: the topics a replay reads (for a bag reader's ``topics=`` filter)
 TOPICS = tuple(DEFAULT_ROUTES) + TRUTHS
@@ -202,6 +208,8 @@ class Replay:
             mass_params['algorithm'] = cg_params['algorithm'] = algorithm
         self.mass_estimator = MassEstimator(mass_params)
         self.cg_estimator = CGEstimator(cg_params)
+        # one WheelInputs for both when they condition the wheels alike: fed once
+        self.cg_estimator.share_wheels_with(self.mass_estimator)
         self.mass_feeder = MessageFeeder(self.mass_estimator)
         self.cg_feeder = MessageFeeder(self.cg_estimator)
         self.feeders = (self.mass_feeder, self.cg_feeder)
@@ -228,17 +236,24 @@ class Replay:
         if steps is None:
             steps = self._steps[topic] = self._plan(topic)
         if steps.__class__ is tuple:
-            for kind, methods in steps:
+            for kind, methods, of_wheels in steps:
                 if methods is None:
                     self._imu(msg)
                     continue
+                fed = None
                 for feeder, method in methods:      # _guarded, inlined (hot path)
+                    wheels = feeder.estimator.wheels
+                    if of_wheels:
+                        if wheels is fed:
+                            continue                # shared wheel inputs: fed once
+                        fed = wheels
                     try:
                         method(msg)
-                    except InputError:
-                        self.errors += 1            # counted by the estimator already
+                    except InputError:              # counted by the estimator already
+                        self.errors += len(self._receivers(feeder, of_wheels))
                     except Exception as err:   # noqa: BLE001 - mirrors node_common's guard
-                        feeder.estimator.reject(f'{kind}_exception')
+                        for other in self._receivers(feeder, of_wheels):
+                            other.estimator.reject(f'{kind}_exception')
                         self.failures.append((feeder.estimator.node, kind, repr(err)))
                 if self.record_inputs:
                     _record(self.inputs, kind, msg, self.joints)
@@ -247,16 +262,25 @@ class Replay:
             times.append(_seconds(t_ns))
             values.append(float(msg.data))
 
+    def _receivers(self, feeder, of_wheels: bool) -> list:
+        """The feeders a message given to ``feeder`` counts for: itself, and for a
+        wheel input each other feeder whose estimator shares its wheel inputs."""
+        wheels = feeder.estimator.wheels
+        return [f for f in self.feeders
+                if f is feeder or (of_wheels and f.estimator.wheels is wheels)]
+
     def _plan(self, topic: str):
-        """What a topic's messages go to: a tuple ((kind, [(feeder, bound method)],
-        or None for the IMU), ...), a list [its truth series], or [] (ignored)."""
+        """What a topic's messages go to: a tuple ((kind, [(feeder, bound method)]
+        or None for the IMU, whether it is a wheel input), ...), a list [its truth
+        series], or [] (ignored)."""
         name = _normalise(topic)
         kinds = self.routes.get(name)
         if kinds is None:
             series = self.truth.get(name)
             return [series] if series is not None else []
         return tuple((kind, None if kind == 'imu' else
-                      [(f, getattr(f, kind)) for f in self.feeders]) for kind in kinds)
+                      [(f, getattr(f, kind)) for f in self.feeders], kind in _WHEEL_KINDS)
+                     for kind in kinds)
 
     def _imu(self, msg) -> None:
         # mass_node first; its estimate is what cg_node receives on 'mass'

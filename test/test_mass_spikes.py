@@ -71,8 +71,8 @@ def test_wheel_spikes_counted_and_replaced(cls):
         est.add_wheel_torque(t, tq)
         est.add_wheel_speed(t, w)
         if k in (50, 120):
-            assert abs(est._torque[1] - 150.0) < 10.0
-            assert abs(est._omega[2] - (30.0 + 0.05 * k)) < 0.05
+            assert abs(est.wheels.torque[1] - 150.0) < 10.0
+            assert abs(est.wheels.omega[2] - (30.0 + 0.05 * k)) < 0.05
     assert est.rejected['wheel_torque_spike'] == 2
     assert est.rejected['wheel_speed_spike'] == 2
     _, _, values = est.diagnostics()

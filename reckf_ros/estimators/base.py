@@ -38,12 +38,12 @@ import numpy as np
 
 from .. import models, parameters
 from ..filters import CKF, RECKF
-from ..signals import CausalSlope, SpikeFilter, StandstillDetector
+from ..signals import SpikeFilter, StandstillDetector
+from . import wheels as wheels_mod
+from .wheels import WheelInputs
 
 _FILTER_KEYS = ('algorithm', 'cubature_rho')
-#: raw inputs checked for isolated spikes, with the parameter of their floor
-_SPIKE_FLOORS = {'wheel_torque': 'torque_spike_floor', 'wheel_speed': 'wheel_speed_spike_floor',
-                 'imu': 'imu_spike_floor'}
+_WHEEL_INPUTS = ('wheel_torque', 'wheel_speed')
 
 
 @dataclass
@@ -70,7 +70,7 @@ class _Estimator:
     def __init__(self, params: Optional[Mapping[str, Any]] = None):
         self.params = parameters.resolve(self.node, params)
         self.filter = None
-        self.rejected: Counter = Counter()   # inputs refused, by reason
+        self._rejected: Counter = Counter()  # inputs refused, by reason (and the wheels')
         self.skipped: Counter = Counter()    # IMU samples without update, by reason
         self.updates = 0
         self.resets = 0
@@ -78,15 +78,12 @@ class _Estimator:
         self._reset_unreported = False
         self._stamps: dict[str, float] = {}
         self._last_imu_t: Optional[float] = None
-        self._slope = CausalSlope(self.params['wheel_accel_window'], size=4)
-        self._torque_prev = None             # (stamp, torques) of the sample before
-        self._torque: Optional[np.ndarray] = None
-        self._omega: Optional[np.ndarray] = None
+        self.wheels = WheelInputs(self.params)
         self._ground_speed: Optional[float] = None
         self.standstill = StandstillDetector(self.params['standstill_speed'],
                                              self.params['standstill_min_duration'])
         self.standstill_releases = 0
-        self._spikes = {name: self._spike_filter(name) for name in _SPIKE_FLOORS}
+        self._spikes = {'imu': self._spike_filter('imu')}
         self._refusals = 0                   # innovation-gate refusals in a row
         self.gate_reopened = 0               # updates applied past the gate after refusals
         self._nis_median = 0.455             # running median of the NIS (chi2_1: 0.455)
@@ -164,6 +161,7 @@ class _Estimator:
 
     def reset(self) -> None:
         """Back to the initial value and variance (the ``~/reset`` service)."""
+        self.wheels = self.wheels.detach()
         self._init_filter(*self._initial_state())
         self.updates = 0
         self._restart_time()
@@ -172,7 +170,7 @@ class _Estimator:
         """The filter failed (non-finite result): start again, and say so."""
         self.resets += 1
         self._reset_unreported = True
-        self.rejected[reason] += 1
+        self._rejected[reason] += 1
         self.reset()
 
     # ------------------------------------------------------- parameters
@@ -203,9 +201,9 @@ class _Estimator:
                 self.filter.inflation_cap = new['robust_inflation_cap']
             self._q_dt = 0.0
             self._q_set = None
-        if new['wheel_accel_window'] != old['wheel_accel_window']:
-            self._slope = CausalSlope(new['wheel_accel_window'], size=4)
-        self._spikes = {name: self._spike_filter(name) for name in _SPIKE_FLOORS}
+        self.wheels = self.wheels.detach()
+        self.wheels.configure(new)
+        self._spikes = {'imu': self._spike_filter('imu')}
         self.standstill.speed_threshold = new['standstill_speed']
         self.standstill.min_duration = new['standstill_min_duration']
         self._on_params_changed(old)
@@ -215,106 +213,76 @@ class _Estimator:
 
     # ------------------------------------------------------------ inputs
     def _spike_filter(self, name: str) -> SpikeFilter:
-        p = self.params
-        return SpikeFilter(p['spike_threshold'], p[_SPIKE_FLOORS[name]],
-                           p['spike_smoothing'], size=1 if name == 'imu' else 4,
-                           max_run=p['spike_max_run'], common=p['spike_common_channels'])
+        return wheels_mod.spike_filter(self.params, f'{name}_spike_floor', 1)
 
     def _despike(self, name: str, values) -> list:
         """Raw sample with isolated spikes replaced (:class:`SpikeFilter`), a list of
         floats; each replaced channel is counted as ``rejected.<name>_spike``."""
         out, flags = self._spikes[name].filter(values)
         if True in flags:
-            self.rejected[f'{name}_spike'] += sum(flags)
+            self._rejected[f'{name}_spike'] += sum(flags)
         return out
+
+    @property
+    def rejected(self) -> Counter:
+        """Inputs refused, by reason: this estimator's own and its wheel inputs'."""
+        return self._rejected + self.wheels.rejected
 
     def reject(self, reason: str) -> None:
         """Count an input refused before it reached the estimator (e.g. by a node)."""
-        self.rejected[reason] += 1
+        self._rejected[reason] += 1
 
-    @staticmethod
-    def _wheels(values: Sequence[float]) -> Optional[list]:
-        """The four values as a list of floats, or None (not four, or not finite)."""
-        try:
-            if len(values) != 4:
-                return None
-            out = list(map(float, values))
-        except (TypeError, ValueError):
-            return None
-        # one check of the sum; the exact one only when it fails (it may overflow)
-        if not math.isfinite(sum(out)) and not all(map(math.isfinite, out)):
-            return None
-        return out
+    def share_wheels_with(self, other: '_Estimator') -> bool:
+        """Use ``other``'s wheel inputs (:class:`WheelInputs`: one object for the two
+        estimators of an offline replay, fed once) when both condition the wheels
+        alike and neither has had a wheel sample yet; True when shared."""
+        mine, theirs = self.wheels, other.wheels
+        if mine is theirs:
+            return True
+        if mine.stamps or theirs.stamps or mine.rejected or not theirs.same_conditioning(self.params):
+            return False
+        self.wheels = theirs.share()
+        return True
+
+    def reject_wheels(self, reason: str) -> None:
+        """Count a wheel message refused before it reached the estimator."""
+        self.wheels.reject(reason)
 
     def add_wheel_torque(self, t: float, torques: Sequence[float]) -> bool:
         """Four wheel torques, N m (FL, FR, RL, RR); positive drives."""
-        a = self._wheels(torques)
-        if a is None or not math.isfinite(t):
-            self.rejected['wheel_torque_non_finite'] += 1
-            return False
-        last = self._stamps.get('wheel_torque')
-        fresh = last is not None and last < t <= last + self.params['max_time_jump']
-        self._torque_prev = (last, self._torque) if fresh and self._torque is not None else None
-        self._torque = self._despike('wheel_torque', a)
-        self._stamps['wheel_torque'] = t
-        return True
+        return self.wheels.add_torque(t, torques)
 
     def add_wheel_speed(self, t: float, omegas: Sequence[float]) -> bool:
         """Four wheel speeds, rad/s (FL, FR, RL, RR); also feeds the differentiator."""
-        a = self._wheels(omegas)
-        if a is None or not math.isfinite(t):
-            self.rejected['wheel_speed_non_finite'] += 1
-            return False
-        last = self._stamps.get('wheel_speed')
-        if last is not None and (t < last or t - last > self.params['max_time_jump']):
-            self._slope.reset()
-        a = self._despike('wheel_speed', a)
-        self._omega = a
-        self._stamps['wheel_speed'] = t
-        self._slope.add(t, a)
-        return True
+        return self.wheels.add_speed(t, omegas)
 
     def add_pitch_rate(self, t: float, rate: float) -> bool:
         """The IMU's pitch rate (angular_velocity.y, rad/s, REP-103), when its message
         has one: kept with its stamp for the IMU sample of the same stamp."""
         if not (math.isfinite(rate) and math.isfinite(t)):
-            self.rejected['pitch_rate_non_finite'] += 1
+            self._rejected['pitch_rate_non_finite'] += 1
             return False
         self._pitch_rate = (t, rate)
         return True
 
-    def _wheel_accel(self) -> Optional[list]:
-        return self._slope.value
+    @property
+    def _omega(self) -> Optional[list]:
+        return self.wheels.omega
 
-    def _torque_at(self, t: float) -> list:
-        """Wheel torques carried from their stamp to the IMU stamp ``t`` with their
-        slope (backward difference of the last two samples: over the few
-        milliseconds carried its noise is 1 N m a wheel): the accelerometer answers to the force of
-        its own instant. During a pedal ramp of 530 N m/s per wheel a torque
-        7 ms old is 15 kN/s x 7 ms = 100 N short, 0.08 m/s^2 of the 1270 kg car,
-        which a filter with an offset state takes for one."""
-        prev = self._torque_prev
-        if prev is None:
-            return self._torque
-        t_prev, tq_prev = prev
-        t_now = self._stamps['wheel_torque']
-        k = (t - t_now) / (t_now - t_prev)
-        return [a + k * (a - b) for a, b in zip(self._torque, tq_prev)]
+    def _wheel_accel(self) -> Optional[list]:
+        return self.wheels.accel
 
     def _tyre_forces(self, t: Optional[float] = None) -> Optional[list]:
-        """The four tyre forces of Eq. (1)-(2) (:func:`models.tyre_force`), floats."""
-        accel = self._wheel_accel()
-        if accel is None or self._torque is None:
-            return None
-        p = self.params
-        torque = self._torque if t is None else self._torque_at(t)
-        R, J = p['wheel_radius'], p['wheel_inertia']
-        force = models.tyre_force
-        return [force(tq, acc, R, J) for tq, acc in zip(torque, accel)]
+        """The four tyre forces of Eq. (1)-(2) (:meth:`WheelInputs.tyre_forces`), floats."""
+        return self.wheels.tyre_forces(t)
+
+    def _stamp(self, name: str) -> Optional[float]:
+        """Stamp of the last accepted sample of input ``name``, or None."""
+        return self.wheels.stamps.get(name) if name in _WHEEL_INPUTS else self._stamps.get(name)
 
     def _stale(self, t: float, names: Sequence[str]) -> Optional[str]:
         for name in names:
-            ts = self._stamps.get(name)
+            ts = self._stamp(name)
             if ts is None:
                 return f'no_{name}'
             if t - ts > self.params['max_input_age']:
@@ -327,7 +295,8 @@ class _Estimator:
         needed = self._needed_inputs()
         if now is None:
             return math.inf
-        ages = [now - self._stamps[n] if n in self._stamps else math.inf for n in needed]
+        stamps = [self._stamp(n) for n in needed]
+        ages = [math.inf if ts is None else now - ts for ts in stamps]
         ages.append(now - self._last_imu_t if self._last_imu_t is not None else math.inf)
         return max(ages)
 
@@ -359,7 +328,7 @@ class _Estimator:
         restarts what integrates it; :meth:`_use_velocity` is what each
         estimator does with the sample."""
         if not (math.isfinite(v) and math.isfinite(t)):
-            self.rejected['velocity_non_finite'] += 1
+            self._rejected['velocity_non_finite'] += 1
             return False
         last = self._stamps.get('velocity')
         jumped = last is not None and (t < last or t - last > self.params['max_time_jump'])
@@ -377,9 +346,9 @@ class _Estimator:
         ts = self._stamps.get('velocity')
         if ts is not None and t - ts <= age and self._ground_speed is not None:
             return abs(self._ground_speed)
-        ts = self._stamps.get('wheel_speed')
-        if ts is not None and t - ts <= age and self._omega is not None:
-            o = self._omega
+        ts = self.wheels.stamps.get('wheel_speed')
+        o = self.wheels.omega
+        if ts is not None and t - ts <= age and o is not None:
             return abs(0.25 * (o[0] + o[1] + o[2] + o[3])) * self.params['wheel_radius']
         return None
 
@@ -428,14 +397,13 @@ class _Estimator:
         return dt
 
     def _restart_time(self, keep_imu: bool = False) -> None:
-        self._slope.reset()
-        self._torque_prev = None
+        # a shared WheelInputs is restarted by both estimators at the same IMU
+        # sample, with no wheel sample between: once or twice is the same
+        self.wheels.restart()
         self._stamps.clear()
-        self._torque = self._omega = None
         self._ground_speed = None
         self.standstill.reset()
-        for f in self._spikes.values():
-            f.reset()
+        self._spikes['imu'].reset()
         if not keep_imu:
             self._last_imu_t = None
 
@@ -504,7 +472,7 @@ class _Estimator:
             self._nis_median *= math.exp(eta if nis > self._nis_median else -eta)
         if not applied:
             self._refusals += 1
-            self.rejected['innovation_gate'] += 1
+            self._rejected['innovation_gate'] += 1
             return 'innovation_gate'
         if open_ and math.isfinite(gate):
             self.gate_reopened += 1
@@ -516,11 +484,12 @@ class _Estimator:
     def diagnostics(self, now: Optional[float] = None) -> tuple[str, str, dict]:
         """(level 'OK'|'WARN'|'ERROR', message, key/values) for /diagnostics."""
         age = self.input_age(now)
+        rejected = self.rejected
         values = {
             'estimate': f'{self.estimate:.6g}',
             'stddev': f'{self.stddev:.6g}',
             'updates': str(self.updates),
-            'rejected_inputs': str(sum(self.rejected.values())),
+            'rejected_inputs': str(sum(rejected.values())),
             'converged': str(self.converged),
             'input_age_s': f'{age:.3f}' if math.isfinite(age) else 'inf',
             'algorithm': self.algorithm,
@@ -532,7 +501,7 @@ class _Estimator:
             'standstill_releases': str(self.standstill_releases),
             'gate_reopened': str(self.gate_reopened),
         }
-        for reason, count in sorted(self.rejected.items()):
+        for reason, count in sorted(rejected.items()):
             values[f'rejected.{reason}'] = str(count)
         for reason, count in sorted(self.skipped.items()):
             values[f'skipped.{reason}'] = str(count)

@@ -294,7 +294,7 @@ class CGEstimator(_Estimator):
     def add_mass(self, t: float, m: float) -> bool:
         """The mass estimate, kg (from mass_node); zero, negative or non-finite is refused."""
         if not (math.isfinite(m) and m > 0.0):
-            self.rejected['mass_invalid'] += 1
+            self._rejected['mass_invalid'] += 1
             return False
         self.mass = float(m)
         return True
@@ -309,7 +309,7 @@ class CGEstimator(_Estimator):
     def add_imu(self, t: float, a_x: float) -> Optional[Estimate]:
         """One IMU sample: the named steps of the class docstring. ``None`` until a mass."""
         if not (math.isfinite(a_x) and math.isfinite(t)):
-            self.rejected['imu_non_finite'] += 1
+            self._rejected['imu_non_finite'] += 1
             return self._emit(t, False, 'imu_non_finite') if self.mass else None
         a_x = self._observe(t, a_x)
         dt = self._check_time(t)
@@ -414,7 +414,7 @@ class CGEstimator(_Estimator):
         the same instant. 7 ms between the two at 4 m/s^2 is 2.8 cm/s, a
         slip error of 0.002 at 15 m/s, a sixth of a braking slip.
         """
-        lead = t - self._stamps['wheel_speed']
+        lead = t - self.wheels.stamps['wheel_speed']
         return [w + acc * lead for w, acc in zip(self._omega, self._wheel_accel())]
 
     def _axle_sample(self, t: float, forces) -> Optional[AxleSample]:

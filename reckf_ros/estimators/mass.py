@@ -279,7 +279,7 @@ class MassEstimator(_Estimator):
     def add_imu(self, t: float, a_x: float) -> Estimate:
         """One IMU sample (specific force along x, m/s²): predict, maybe update."""
         if not (math.isfinite(a_x) and math.isfinite(t)):
-            self.rejected['imu_non_finite'] += 1
+            self._rejected['imu_non_finite'] += 1
             return self._emit(t, False, 'imu_non_finite')
         a_x = self._road_specific_force(a_x)
         dt = self._check_time(t)
