@@ -137,8 +137,13 @@ class _Estimator:
         if len(qq) != n:
             raise ValueError(f'process noise for {n} states, got {len(qq)}')
         last = self._q_set
-        if (abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9) or last is None
-                or any(abs(a - b) > 0.05 * abs(b) for a, b in zip(qq, last))):
+        changed = last is None or abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9)
+        if not changed:
+            for a, b in zip(qq, last):
+                if abs(a - b) > 0.05 * abs(b):
+                    changed = True
+                    break
+        if changed:
             self._q_dt, self._q_set = dt, qq
             self.filter.set_noise(Q=np.diag([v * v * dt for v in qq]), check=False)
 

@@ -229,14 +229,16 @@ class GyroPitchObserver:
         x0, x1, x2 = self.x
         (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self.P
         x0 += dt * x1
-        r0 = (p00 + dt * p10, p01 + dt * p11, p02 + dt * p12)       # row 0 of F P
-        P = [[r0[0] + dt * r0[1] + (self.gyro_noise * dt) ** 2, r0[1], r0[2]],
-             [p10 + dt * p11, p11 + self.road_rate_change ** 2 * dt, p12],
-             [p20 + dt * p21, p21, p22]]
+        a01, a02 = p01 + dt * p11, p02 + dt * p12                   # row 0 of F P
+        a00 = p00 + dt * p10 + dt * a01 + (self.gyro_noise * dt) ** 2
+        a10, a11, a12 = p10 + dt * p11, p11 + self.road_rate_change ** 2 * dt, p12
+        a20, a21, a22 = p20 + dt * p21, p21, p22
         y = self.psi - (x0 + p * x2)
-        PH = [row[0] + p * row[2] for row in P]
-        s = PH[0] + p * PH[2] + self.model_error ** 2
-        K = [v / s for v in PH]
-        self.x = [x0 + K[0] * y, x1 + K[1] * y, x2 + K[2] * y]
-        self.P = [[pij - ki * hj for pij, hj in zip(row, PH)] for row, ki in zip(P, K)]
+        h0, h1, h2 = a00 + p * a02, a10 + p * a12, a20 + p * a22   # P H^T
+        s = h0 + p * h2 + self.model_error ** 2
+        k0, k1, k2 = h0 / s, h1 / s, h2 / s
+        self.x = [x0 + k0 * y, x1 + k1 * y, x2 + k2 * y]
+        self.P = [[a00 - k0 * h0, a01 - k0 * h1, a02 - k0 * h2],    # P - K (P H^T)^T
+                  [a10 - k1 * h0, a11 - k1 * h1, a12 - k1 * h2],
+                  [a20 - k2 * h0, a21 - k2 * h1, a22 - k2 * h2]]
         self.updates += 1
