@@ -278,8 +278,44 @@ def decode(msgtype: str, raw):
 
 
 _PACK_F64_LE = struct.Struct('<d').pack
+_PACK_U32_LE = struct.Struct('<I').pack
+_PACK_STAMP_LE = struct.Struct('<iI').pack
+_LE_HEADER = b'\x00\x01\x00\x00'
 
 
 def encode_float64(value: float) -> bytes:
     """``std_msgs/msg/Float64`` as little-endian CDR (what rosbags serializes)."""
-    return b'\x00\x01\x00\x00' + _PACK_F64_LE(value)
+    return _LE_HEADER + _PACK_F64_LE(value)
+
+
+def _put_string(out: list, pos: int, text: str) -> int:
+    """A CDR string appended to ``out`` at body offset ``pos``: padding to 4, the
+    length with the NUL, the UTF-8 bytes, the NUL; the new offset."""
+    pad = -pos & 3
+    data = text.encode()
+    out.append(b'\x00' * pad + _PACK_U32_LE(len(data) + 1) + data + b'\x00')
+    return pos + pad + 4 + len(data) + 1
+
+
+def encode_diagnostic_array(sec: int, nanosec: int, statuses) -> bytes:
+    """``diagnostic_msgs/msg/DiagnosticArray`` as little-endian CDR (byte for byte
+    what rosbags serializes; ``test/test_cdr.py``), with an empty ``frame_id``.
+
+    ``statuses``: ``(level, name, message, hardware_id, [(key, value), ...])``
+    per ``DiagnosticStatus`` (``level`` the status byte: 0 OK ... 3 STALE).
+    """
+    out = [_PACK_STAMP_LE(sec, nanosec)]
+    pos = _put_string(out, 8, '')                     # header.frame_id
+    out.append(b'\x00' * (-pos & 3) + _PACK_U32_LE(len(statuses)))
+    pos += (-pos & 3) + 4
+    for level, name, message, hardware_id, values in statuses:
+        out.append(bytes((level,)))
+        pos += 1
+        for text in (name, message, hardware_id):
+            pos = _put_string(out, pos, text)
+        out.append(b'\x00' * (-pos & 3) + _PACK_U32_LE(len(values)))
+        pos += (-pos & 3) + 4
+        for key, value in values:
+            pos = _put_string(out, pos, key)
+            pos = _put_string(out, pos, value)
+    return _LE_HEADER + b''.join(out)

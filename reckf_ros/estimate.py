@@ -216,17 +216,15 @@ class OutputBag:
         return True
 
     def write_diagnostics(self, t_ns: int, statuses) -> None:
-        t = self.ts.types
-        KeyValue, Status = t['diagnostic_msgs/msg/KeyValue'], t['diagnostic_msgs/msg/DiagnosticStatus']
+        """One ``DiagnosticArray`` of ``statuses`` ((name, (level, message, values)),
+        level 'OK' ... 'STALE') at ``t_ns``; its CDR bytes made by :mod:`.cdr`."""
         levels = {'OK': 0, 'WARN': 1, 'ERROR': 2, 'STALE': 3}
         sec, nsec = divmod(int(t_ns), 1_000_000_000)
-        header = t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec),
-                                          frame_id='')
-        status = [Status(level=levels.get(level, 2), name=name, message=message, hardware_id='',
-                         values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
-                  for name, (level, message, values) in statuses]
-        msg = t[DIAGNOSTICS](header=header, status=status)
-        self.writer.write(self.conns['/diagnostics'], t_ns, self.ts.serialize_cdr(msg, DIAGNOSTICS))
+        data = cdr.encode_diagnostic_array(sec, nsec, [
+            (levels.get(level, 2), name, message, '',
+             [(str(k), str(v)) for k, v in values.items()])
+            for name, (level, message, values) in statuses])
+        self.writer.write(self.conns['/diagnostics'], t_ns, data)
 
     def close(self) -> None:
         self.writer.close()

@@ -102,6 +102,41 @@ def test_encode_float64_is_what_rosbags_serializes():
         assert cdr.encode_float64(value) == ref
 
 
+@pytest.mark.parametrize('statuses', [
+    [],
+    [(0, 'mass_node: mass estimator', 'converged', '', [])],
+    [(1, 'a', 'not converged', 'hw', [('estimate', '1515.7'), ('k', '')]),
+     (3, 'cg_node: CG estimator', 'ünïcode ± 3 m/s²', '', [('x' * n, 'y' * (7 - n))
+                                                          for n in range(8)])],
+    [(2, '', '', '', [('', '')])],
+], ids=['empty', 'one', 'alignment', 'empty-strings'])
+def test_encode_diagnostic_array_is_what_rosbags_serializes(statuses):
+    ts = typestore()
+    t = ts.types
+    msg = t['diagnostic_msgs/msg/DiagnosticArray'](
+        header=t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](sec=1700000000,
+                                                                               nanosec=123),
+                                        frame_id=''),
+        status=[t['diagnostic_msgs/msg/DiagnosticStatus'](
+            level=level, name=name, message=message, hardware_id=hw,
+            values=[t['diagnostic_msgs/msg/KeyValue'](key=k, value=v) for k, v in values])
+            for level, name, message, hw, values in statuses])
+    ref = bytes(ts.serialize_cdr(msg, 'diagnostic_msgs/msg/DiagnosticArray'))
+    assert cdr.encode_diagnostic_array(1700000000, 123, statuses) == ref
+
+
+def test_encode_diagnostic_array_of_the_estimators_diagnostics():
+    from reckf_ros.estimators import CGEstimator, MassEstimator
+    ts = typestore()
+    for est in (MassEstimator(), CGEstimator()):
+        level, message, values = est.diagnostics()
+        raw = cdr.encode_diagnostic_array(5, 6, [(1, est.node, message, '', list(values.items()))])
+        back = ts.deserialize_cdr(raw, 'diagnostic_msgs/msg/DiagnosticArray')
+        assert back.header.stamp.sec == 5 and back.header.stamp.nanosec == 6
+        assert [(kv.key, kv.value) for kv in back.status[0].values] == list(values.items())
+        assert back.status[0].message == message and back.status[0].level == 1
+
+
 @pytest.mark.parametrize('msgtype', sorted(cdr.DECODERS))
 def test_truncated_or_foreign_bytes_are_refused(msgtype):
     ts, messages = edge_messages()
