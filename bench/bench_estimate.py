@@ -19,8 +19,9 @@ velocity 50 Hz, truth 10 Hz; written once, cached in ``--bag-dir``):
    less sensitive to other sessions' load than wall time), on the same bag: reading the
    raw bytes; reading + straight decoding (``bag_io.read_decoded``); the
    replay (feeders + both estimators) over the decoded messages in memory;
-   the two estimators alone, fed plain floats (their own step; the IMU's pitch
-   rate included when it has a gyro, as the feeder passes it); the rest of
+   the two estimators alone, fed plain floats (their own step, the wheel
+   inputs shared as in the replay; the IMU's pitch rate included when it
+   has a gyro, as the feeder passes it); the rest of
    ``estimate`` (recording: CSV, output bag, diagnostics) as the difference.
 3. **memory** of ``estimate`` on a ``--long`` s drive (default 3600 s) and on
    the short one: peak RSS of each (flat in the bag's length if equal).
@@ -138,6 +139,7 @@ def breakdown(bag: Path) -> dict:
             plain.append((3, t, m.twist.linear.x))
     del msgs
     me, ce = MassEstimator(mp), CGEstimator(cp)
+    shared = ce.share_wheels_with(me)        # as the replay does: wheel samples fed once
     t0 = time.process_time()
     for k, t, v in plain:
         if k == 0:
@@ -150,10 +152,12 @@ def breakdown(bag: Path) -> dict:
             ce.add_imu(t, a_x)
         elif k == 1:
             me.add_wheel_torque(t, v)
-            ce.add_wheel_torque(t, v)
+            if not shared:
+                ce.add_wheel_torque(t, v)
         elif k == 2:
             me.add_wheel_speed(t, v)
-            ce.add_wheel_speed(t, v)
+            if not shared:
+                ce.add_wheel_speed(t, v)
         else:
             me.add_velocity(t, v)
             ce.add_velocity(t, v)
