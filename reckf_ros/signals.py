@@ -120,20 +120,27 @@ class SpeedObserver:
     def propagate(self, t: float, a_x: float) -> None:
         """Advance to ``t`` with the specific force ``a_x`` held since the last step."""
         self._a_x = a_x
-        if self.v is None:
+        v = self.v
+        if v is None:
             self._t = t
             return
         dt = t - self._t if self._t is not None else 0.0
         self._t = t
         if not dt > 0.0:
             return
-        self.v += (a_x - self.b) * dt
+        self.v = v + (a_x - self.b) * dt
         (p00, p01), (p10, p11) = self.P
-        # F = [[1, -dt], [0, 1]]; Q = diag((sigma_a dt)^2, sigma_b^2 dt)
+        # F = [[1, -dt], [0, 1]]; Q = diag((sigma_a dt)^2, sigma_b^2 dt (+ a subclass's term))
         n00 = p00 - dt * (p10 + p01) + dt * dt * p11 + (self.accel_noise * dt) ** 2
         n01 = p01 - dt * p11
-        n11 = p11 + self.bias_drift ** 2 * dt
+        n11 = p11 + self.bias_drift ** 2 * dt + self._extra_offset_noise(v, dt)
         self.P = [[n00, n01], [n01, n11]]
+
+    def _extra_offset_noise(self, v: float, dt: float) -> float:
+        """A term added to the offset's process noise of a step of ``dt`` from the
+        speed ``v`` (a subclass's, :class:`~.estimators.cg_speed.GradeSpeedObserver`);
+        here none."""
+        return 0.0
 
     def correct(self, t: float, v: float) -> None:
         """Fuse a ground-speed measurement stamped ``t``.

@@ -43,11 +43,6 @@ class GradeSpeedObserver(SpeedObserver):
         super().set_params(p)
         self.grade_drift = p['speed_observer_grade_drift']
 
-    def propagate(self, t: float, a_x: float) -> None:
-        """As :meth:`SpeedObserver.propagate`, with Q_b of the module docstring."""
-        v, t0 = self.v, self._t
-        super().propagate(t, a_x)
-        if v is None or t0 is None or not t > t0:
-            return
-        extra = self.grade_drift ** 2 * abs(v) * (t - t0)
-        self.P[1][1] += extra
+    def _extra_offset_noise(self, v: float, dt: float) -> float:
+        r"""The grade's part of Q_b (module docstring): :math:`\sigma_s^2\,|v|\,\Delta t`."""
+        return self.grade_drift ** 2 * abs(v) * dt

@@ -115,7 +115,14 @@ def speed_factor(slip: float) -> float:
 
 class _ScalarRandomWalk:
     """A scalar random walk learned by a linear Kalman step with a chi-square gate:
-    what both calibrators share."""
+    what the calibrators share.
+
+    ``in_band`` and ``used`` are read several times per IMU sample and change
+    only with ``value``: its setter evaluates them (:meth:`_in_band`,
+    :meth:`_fallback`). What they depend on besides (``band``, the nominal or
+    prior value) is fixed at construction; a parameter change makes new
+    calibrators.
+    """
 
     def __init__(self, value: float, stddev: float, process_noise: float, band: float,
                  gate: float):
@@ -126,6 +133,34 @@ class _ScalarRandomWalk:
         self.P = stddev ** 2
         self.updates = 0
         self.rejections = 0
+
+    @property
+    def value(self) -> float:
+        """The learned value."""
+        return self._value
+
+    @value.setter
+    def value(self, value: float) -> None:
+        self._value = value
+        self._in = self._in_band(value)
+        self._used = value if self._in else self._fallback()
+
+    def _in_band(self, value: float) -> bool:
+        raise NotImplementedError
+
+    def _fallback(self) -> float:
+        """What is used while the learned value is outside its band."""
+        raise NotImplementedError
+
+    @property
+    def in_band(self) -> bool:
+        """The learned value is inside its plausible band."""
+        return self._in
+
+    @property
+    def used(self) -> float:
+        """The learned value while inside its band, else the configured one."""
+        return self._used
 
     @property
     def stddev(self) -> float:
@@ -157,14 +192,12 @@ class RollingRadius(_ScalarRandomWalk):
         super().__init__(nominal, rel_stddev * nominal, rel_process_noise * nominal,
                          band, gate)
 
-    @property
-    def in_band(self) -> bool:
-        return abs(self.value / self.nominal - 1.0) <= self.band
+    def _in_band(self, value: float) -> bool:
+        return abs(value / self.nominal - 1.0) <= self.band
 
-    @property
-    def used(self) -> float:
-        """The learned radius while inside its band, else the configured one."""
-        return self.value if self.in_band else self.nominal
+    def _fallback(self) -> float:
+        """The configured radius."""
+        return self.nominal
 
     def update(self, v: float, omega: float, slip: float, speed_var: float) -> bool:
         """One free-rolling sample: ground speed v (variance ``speed_var``), axle-mean
@@ -181,14 +214,12 @@ class SlipStiffnessScale(_ScalarRandomWalk):
     def __init__(self, stddev: float, process_noise: float, band: float, gate: float):
         super().__init__(1.0, stddev, process_noise, band, gate)
 
-    @property
-    def in_band(self) -> bool:
-        return 1.0 / self.band <= self.value <= self.band
+    def _in_band(self, value: float) -> bool:
+        return 1.0 / self.band <= value <= self.band
 
-    @property
-    def used(self) -> float:
-        """The learned scale while inside its band, else 1 (the configured stiffnesses)."""
-        return self.value if self.in_band else 1.0
+    def _fallback(self) -> float:
+        """1: the configured stiffnesses."""
+        return 1.0
 
     def update(self, weight: float, forces, slips, stiffnesses, rolling_resistance: float,
                slip_vars, weight_var: float) -> bool:
@@ -241,16 +272,15 @@ class TyreFriction(_ScalarRandomWalk):
         """Its stddev, carried from u: sigma_u / (2 u^1.5)."""
         return self.stddev / (2.0 * self.value ** 1.5) if self.value > 0.0 else math.inf
 
-    @property
-    def in_band(self) -> bool:
+    def _in_band(self, value: float) -> bool:
+        """Its friction inside the band (u within the prior's u times band^-2 .. band^2)."""
         if self.prior == 0.0:
-            return self.value == 0.0
-        return self.prior / self.band ** 2 <= self.value <= self.prior * self.band ** 2
+            return value == 0.0
+        return self.prior / self.band ** 2 <= value <= self.prior * self.band ** 2
 
-    @property
-    def used(self) -> float:
-        """The learned u while its friction is inside the band, else the prior's."""
-        return self.value if self.in_band else self.prior
+    def _fallback(self) -> float:
+        """The prior's u."""
+        return self.prior
 
     def update(self, weight: float, forces, slips, stiffnesses, rolling_resistance: float,
                slip_vars, weight_var: float) -> bool:
