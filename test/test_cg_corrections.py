@@ -39,7 +39,7 @@ def test_wheel_speed_carried_to_the_imu_stamp():
 
 
 def _sample(est, force_f, force_r, slip_f, slip_r, v=15.0):
-    return AxleSample(v, v / 0.31, v / 0.31, force_f, force_r, slip_f, slip_r)
+    return AxleSample(v, 0.02, v / 0.31, v / 0.31, force_f, force_r, slip_f, slip_r)
 
 
 def test_slip_force_sign_gate():

@@ -24,6 +24,7 @@ class AxleSample(NamedTuple):
     """What one IMU sample gives per axle (f, r): wheel speed, force, slip."""
 
     v: float              # fused ground speed at the IMU stamp, m/s
+    v_stddev: float       # its stddev (the speed observer's), m/s
     omega_f: float        # axle-mean wheel speeds carried to the IMU stamp, rad/s
     omega_r: float
     force_f: float        # axle forces from torque, Eq. (1)-(2), N
@@ -164,9 +165,13 @@ class CGEstimator(_Estimator):
         if min(self._transfer_updates) >= self.params['height_min_updates']:
             self._activate_height()
 
-    def _R(self, extra=(0.0, 0.0)):
+    def _R(self, extra_f: float = 0.0, extra_r: float = 0.0) -> np.ndarray:
+        """R = diag(``load_noise_stddev``^2 + the slip terms of :meth:`_adaptive_R`)."""
         base = self.params['load_noise_stddev'] ** 2
-        return np.diag([base + extra[0], base + extra[1]])
+        R = np.zeros((2, 2))                 # (cheaper than np.diag, at every update)
+        R[0, 0] = base + extra_f
+        R[1, 1] = base + extra_r
+        return R
 
     #: the filter gets all cubature points at once, as (k, n) arrays (the core's
     #: vectorized models): one call of fx and hx per step instead of one a point
@@ -224,6 +229,7 @@ class CGEstimator(_Estimator):
         self.friction = TyreFriction(p['tyre_friction'], p['tyre_friction_stddev'],
                                      p['tyre_friction_process_noise'], p['tyre_friction_band'],
                                      p['calibration_gate'])
+        self._calibrators = (*self.radius, self.stiffness, self.friction)
 
     def reset(self):
         """Back to the initial a, h and variances; the tyre calibration starts again too."""
@@ -317,7 +323,7 @@ class CGEstimator(_Estimator):
             return None
         if dt is None:
             return self._emit(t, False, 'time_restart')
-        for calibrator in (*self.radius, self.stiffness, self.friction):
+        for calibrator in self._calibrators:
             calibrator.predict(dt)
         forces, why = self._predict_to(t, dt, self.params['cg_process_noise'])
         if why:
@@ -331,10 +337,9 @@ class CGEstimator(_Estimator):
         if why:
             return self._emit(t, False, why, slip_front=sample.slip_f, slip_rear=sample.slip_r)
         self._learn_stiffness(t, sample)
-        loads = self._invert_loads(sample)
-        R = self._adaptive_R(sample, loads)
-        # diagonal and > 0 by construction when finite: then taken unchecked
-        self.filter.set_noise(R=R, check=not math.isfinite(R[0, 0] + R[1, 1]))
+        tyre = self._tyre(sample)            # with what step 7 learned
+        loads = self._invert_loads(sample, tyre)
+        self._adaptive_R(sample, loads, tyre)
         ok = self._safe_update(list(loads), [self.mass, transfer])
         if ok:
             self._count_transfer(transfer)
@@ -419,16 +424,17 @@ class CGEstimator(_Estimator):
 
     def _axle_sample(self, t: float, forces) -> Optional[AxleSample]:
         """Step 4: axle speeds at the IMU stamp, forces, slips; ``None`` below ``min_speed``."""
-        p = self.params
         v = self.speed.v
-        if not v >= p['min_speed']:
+        v_min = self.params['min_speed']
+        if not v >= v_min:
             return None
         f_fl, f_fr, f_rl, f_rr = forces
         w_fl, w_fr, w_rl, w_rr = self._omega_at(t)
         w_f, w_r = 0.5 * (w_fl + w_fr), 0.5 * (w_rl + w_rr)
-        s_f = models.slip_ratio(w_f, v, self.radius[0].used, p['min_speed'])
-        s_r = models.slip_ratio(w_r, v, self.radius[1].used, p['min_speed'])
-        return AxleSample(v, w_f, w_r, f_fl + f_fr, f_rl + f_rr, s_f, s_r)
+        s_f = models.slip_ratio(w_f, v, self.radius[0].used, v_min)
+        s_r = models.slip_ratio(w_r, v, self.radius[1].used, v_min)
+        return AxleSample(v, self.speed.speed_stddev, w_f, w_r, f_fl + f_fr, f_rl + f_rr,
+                          s_f, s_r)
 
     def _transfer_accel(self, s: AxleSample) -> float:
         r"""The load transfer's driver per unit mass: the ground force,
@@ -496,7 +502,7 @@ class CGEstimator(_Estimator):
 
     def _slip_variances(self, s: AxleSample) -> tuple[float, float]:
         """Variance of each axle's slip: ground speed and learned radius."""
-        sv = self.speed.speed_stddev / s.v
+        sv = s.v_stddev / s.v
         return tuple(sv * sv + (r.stddev / r.used) ** 2 if r.in_band else sv * sv
                      for r in self.radius)
 
@@ -507,7 +513,7 @@ class CGEstimator(_Estimator):
         p = self.params
         # Jensen: E[1/(C s)] > 1/(C E[s]); only precise slips (the radius error is
         # a bias, not noise: it is in R, via the slip variances)
-        lim = p['stiffness_max_slip_error'] * s.v / self.speed.speed_stddev
+        lim = p['stiffness_max_slip_error'] * s.v / s.v_stddev
         if not (abs(s.slip_f) * lim >= 1.0 and abs(s.slip_r) * lim >= 1.0):
             self._stiffness_since = None
             return
@@ -523,54 +529,56 @@ class CGEstimator(_Estimator):
         weight, forces = self.mass * g * cos_theta, (s.force_f, s.force_r)
         f_roll, slip_vars = p['rolling_resistance'], self._slip_variances(s)
         weight_var = 2.0 * p['load_noise_stddev'] ** 2
+        C_f, C_r, _, e_f, e_r = self._tyre(s)
         if window == 'linear':
-            self.stiffness.update(weight, forces, self._effective_slips(s),
+            self.stiffness.update(weight, forces, (e_f, e_r),
                                   (p['slip_stiffness_front'], p['slip_stiffness_rear']),
                                   f_roll, slip_vars, weight_var)
         else:
-            self.friction.update(weight, forces, (s.slip_f, s.slip_r), self._stiffnesses(),
+            self.friction.update(weight, forces, (s.slip_f, s.slip_r), (C_f, C_r),
                                  f_roll, slip_vars, weight_var)
 
-    def _effective_slips(self, s: AxleSample) -> tuple[float, float]:
-        """The slips of the linear tyre that give the curved tyre's forces
-        (:func:`~.tyre.effective_slip`, the learned bend)."""
-        u = self.friction.used
+    def _tyre(self, s: AxleSample) -> tuple[float, float, float, float, float]:
+        r"""The tyre with the learned calibration, for this sample:
+        :math:`(c C_{xf}, c C_{xr}, u, s_{e,f}, s_{e,r})`, the axles' stiffnesses,
+        the curve's bend :math:`u = 1/\mu^2` and the effective slips, the slips
+        of the linear tyre that give the curved tyre's forces
+        (:func:`~.tyre.effective_slip`; u = 0: the slips themselves)."""
+        c, u = self.stiffness.used, self.friction.used
+        p = self.params
+        C_f, C_r = c * p['slip_stiffness_front'], c * p['slip_stiffness_rear']
         if not u:
-            return s.slip_f, s.slip_r
-        C_f, C_r = self._stiffnesses()
-        return effective_slip(s.slip_f, C_f, u), effective_slip(s.slip_r, C_r, u)
+            return C_f, C_r, u, s.slip_f, s.slip_r
+        return C_f, C_r, u, effective_slip(s.slip_f, C_f, u), effective_slip(s.slip_r, C_r, u)
 
-    def _stiffnesses(self) -> tuple[float, float]:
-        c = self.stiffness.used
-        return c * self.params['slip_stiffness_front'], c * self.params['slip_stiffness_rear']
-
-    def _invert_loads(self, s: AxleSample) -> tuple[float, float]:
-        """Step 8: Eq. (6) inverted per axle, with the rolling resistance."""
+    def _invert_loads(self, s: AxleSample, tyre) -> tuple[float, float]:
+        """Step 8: Eq. (6) inverted per axle, with the rolling resistance (``tyre``:
+        :meth:`_tyre`)."""
         f_roll = self.params['rolling_resistance']
-        C_f, C_r = self._stiffnesses()
-        e_f, e_r = self._effective_slips(s)
+        C_f, C_r, _, e_f, e_r = tyre
         return (models.normal_load_from_slip(s.force_f, e_f, C_f, f_roll),
                 models.normal_load_from_slip(s.force_r, e_r, C_r, f_roll))
 
-    def _adaptive_R(self, s: AxleSample, loads) -> np.ndarray:
-        """Step 9: R from the slip's precision (see the class docstring)."""
+    def _adaptive_R(self, s: AxleSample, loads, tyre) -> None:
+        """Step 9: the filter's R from the slip's precision (see the class docstring;
+        ``tyre``: :meth:`_tyre`)."""
         f_roll = self.params['rolling_resistance']
-        C_f, C_r = self._stiffnesses()
-        sv = self.speed.speed_stddev / s.v
+        C_f, C_r, u, e_f, e_r = tyre
+        sv = s.v_stddev / s.v
         var_f = var_r = sv * sv          # the radius error is a bias common to all samples
-        e_f, e_r = self._effective_slips(s)
-        u = self.friction.used
-        d_f = (loads[0] * C_f / (C_f * e_f + f_roll)
-               * effective_slip_derivative(s.slip_f, C_f, u))
-        d_r = (loads[1] * C_r / (C_r * e_r + f_roll)
-               * effective_slip_derivative(s.slip_r, C_r, u))
-        return self._R((d_f * d_f * var_f, d_r * d_r * var_r))
+        d_f = loads[0] * C_f / (C_f * e_f + f_roll)
+        d_r = loads[1] * C_r / (C_r * e_r + f_roll)
+        if u:                            # (ds_e/ds = 1 for the linear tyre)
+            d_f *= effective_slip_derivative(s.slip_f, C_f, u)
+            d_r *= effective_slip_derivative(s.slip_r, C_r, u)
+        extra_f, extra_r = d_f * d_f * var_f, d_r * d_r * var_r
+        # diagonal and > 0 by construction when finite: then taken unchecked
+        self.filter.set_noise(R=self._R(extra_f, extra_r),
+                              check=not math.isfinite(extra_f + extra_r))
 
     # ------------------------------------------------------- diagnostics
     def _emit(self, t, updated, skipped, **extra):
-        est = super()._emit(t, updated, skipped, **extra)
-        est.extra['height'] = self.height
-        return est
+        return super()._emit(t, updated, skipped, height=self.height, **extra)
 
     def calibration_warnings(self) -> list[str]:
         """Learned tyre values outside their plausible band (then not used)."""
