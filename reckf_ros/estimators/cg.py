@@ -162,7 +162,8 @@ class CGEstimator(_Estimator):
             self._transfer_updates[0] += 1
         elif a_x <= -lim:
             self._transfer_updates[1] += 1
-        if min(self._transfer_updates) >= self.params['height_min_updates']:
+        if (not self._height_active
+                and min(self._transfer_updates) >= self.params['height_min_updates']):
             self._activate_height()
 
     def _R(self, extra_f: float = 0.0, extra_r: float = 0.0) -> np.ndarray:
@@ -247,7 +248,12 @@ class CGEstimator(_Estimator):
     @property
     def height(self) -> float:
         """CG height h above ground, m (the prior ``cg_height`` until a_x has varied)."""
-        return float(self.filter.x[1]) if self.filter.n == 2 else self.params['cg_height']
+        return self._state()[1]
+
+    def _state(self) -> tuple[float, float]:
+        """(a, h), floats: the filter's, h the prior ``cg_height`` while x = [a]."""
+        x = self.filter.x.tolist()
+        return (x[0], x[1]) if len(x) == 2 else (x[0], self.params['cg_height'])
 
     @property
     def height_stddev(self) -> float:
@@ -455,8 +461,8 @@ class CGEstimator(_Estimator):
     def _axle_loads_now(self, a_x: float):
         """The model's axle loads at the current estimate (Eq. 4-5)."""
         p = self.params
-        return models.axle_loads(self.mass, self.estimate, a_x, p['wheelbase'], self.height,
-                                 p['gravity'])
+        a, h = self._state()
+        return models.axle_loads(self.mass, a, a_x, p['wheelbase'], h, p['gravity'])
 
     def _learn_radius(self, s: AxleSample, a_x: float) -> None:
         """Step 5: where an axle rolls freely, learn its effective rolling radius.
@@ -469,32 +475,31 @@ class CGEstimator(_Estimator):
         p = self.params
         if not s.v >= p['radius_min_speed']:
             return
-        f_roll = p['rolling_resistance']
-        c = self.stiffness.used
-        var_v = p['speed_noise_stddev'] ** 2
-        loads = self._axle_loads_now(a_x)
-        for radius, force, omega, load, C in (
-                (self.radius[0], s.force_f, s.omega_f, loads[0], p['slip_stiffness_front']),
-                (self.radius[1], s.force_r, s.omega_r, loads[1], p['slip_stiffness_rear'])):
+        f_roll, max_ratio = p['rolling_resistance'], p['radius_max_force_ratio']
+        for radius, force, omega, load, C in zip(
+                self.radius, (s.force_f, s.force_r), (s.omega_f, s.omega_r),
+                self._axle_loads_now(a_x), (p['slip_stiffness_front'], p['slip_stiffness_rear'])):
             if not load > 0.0:
                 continue
             ratio = force / load - f_roll
-            if abs(ratio) > p['radius_max_force_ratio']:
+            if abs(ratio) > max_ratio:
                 continue
-            slip = free_slip(ratio, c * C)
+            slip = free_slip(ratio, self.stiffness.used * C)
             # the predicted free-rolling slip is uncertain by about half itself
             # (stiffness, rolling resistance): in speed, v * 0.5 |slip|
-            radius.update(s.v, omega, slip, var_v + (0.5 * slip * s.v) ** 2)
+            radius.update(s.v, omega, slip,
+                          p['speed_noise_stddev'] ** 2 + (0.5 * slip * s.v) ** 2)
 
     def _gate(self, s: AxleSample) -> Optional[str]:
         """Step 6: the reason this sample carries no load information, or ``None``."""
         p = self.params
+        lo, hi, f_min = p['min_slip'], p['max_slip'], p['min_axle_force']
         for force, slip in ((s.force_f, s.slip_f), (s.force_r, s.slip_r)):
-            if not abs(slip) >= p['min_slip']:
+            if not abs(slip) >= lo:
                 return 'small_slip'
-            if abs(slip) > p['max_slip']:
+            if abs(slip) > hi:
                 return 'slip_beyond_linear_range'
-            if abs(force) < p['min_axle_force']:
+            if abs(force) < f_min:
                 return 'small_axle_force'
             if force * slip <= 0.0:
                 return 'slip_force_sign_mismatch'
