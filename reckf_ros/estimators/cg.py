@@ -248,12 +248,7 @@ class CGEstimator(_Estimator):
     @property
     def height(self) -> float:
         """CG height h above ground, m (the prior ``cg_height`` until a_x has varied)."""
-        return self._state()[1]
-
-    def _state(self) -> tuple[float, float]:
-        """(a, h), floats: the filter's, h the prior ``cg_height`` while x = [a]."""
-        x = self.filter.x.tolist()
-        return (x[0], x[1]) if len(x) == 2 else (x[0], self.params['cg_height'])
+        return float(self.filter.x[1]) if self.filter.n == 2 else self.params['cg_height']
 
     @property
     def height_stddev(self) -> float:
@@ -426,7 +421,8 @@ class CGEstimator(_Estimator):
         slip error of 0.002 at 15 m/s, a sixth of a braking slip.
         """
         lead = t - self.wheels.stamps['wheel_speed']
-        return [w + acc * lead for w, acc in zip(self._omega, self._wheel_accel())]
+        (w0, w1, w2, w3), (d0, d1, d2, d3) = self._omega, self._wheel_accel()
+        return [w0 + d0 * lead, w1 + d1 * lead, w2 + d2 * lead, w3 + d3 * lead]
 
     def _axle_sample(self, t: float, forces) -> Optional[AxleSample]:
         """Step 4: axle speeds at the IMU stamp, forces, slips; ``None`` below ``min_speed``."""
@@ -461,8 +457,8 @@ class CGEstimator(_Estimator):
     def _axle_loads_now(self, a_x: float):
         """The model's axle loads at the current estimate (Eq. 4-5)."""
         p = self.params
-        a, h = self._state()
-        return models.axle_loads(self.mass, a, a_x, p['wheelbase'], h, p['gravity'])
+        return models.axle_loads(self.mass, self.estimate, a_x, p['wheelbase'], self.height,
+                                 p['gravity'])
 
     def _learn_radius(self, s: AxleSample, a_x: float) -> None:
         """Step 5: where an axle rolls freely, learn its effective rolling radius.
@@ -476,9 +472,10 @@ class CGEstimator(_Estimator):
         if not s.v >= p['radius_min_speed']:
             return
         f_roll, max_ratio = p['rolling_resistance'], p['radius_max_force_ratio']
-        for radius, force, omega, load, C in zip(
-                self.radius, (s.force_f, s.force_r), (s.omega_f, s.omega_r),
-                self._axle_loads_now(a_x), (p['slip_stiffness_front'], p['slip_stiffness_rear'])):
+        loads = self._axle_loads_now(a_x)
+        for radius, force, omega, load, C in (
+                (self.radius[0], s.force_f, s.omega_f, loads[0], p['slip_stiffness_front']),
+                (self.radius[1], s.force_r, s.omega_r, loads[1], p['slip_stiffness_rear'])):
             if not load > 0.0:
                 continue
             ratio = force / load - f_roll
@@ -583,7 +580,9 @@ class CGEstimator(_Estimator):
 
     # ------------------------------------------------------- diagnostics
     def _emit(self, t, updated, skipped, **extra):
-        return super()._emit(t, updated, skipped, height=self.height, **extra)
+        est = super()._emit(t, updated, skipped, **extra)
+        est.extra['height'] = self.height
+        return est
 
     def calibration_warnings(self) -> list[str]:
         """Learned tyre values outside their plausible band (then not used)."""
