@@ -289,6 +289,31 @@ class SpikeFilter:
         self.changed = [False] * self.size
         return y, [False] * self.size
 
+    def filter_one(self, value: float) -> tuple[float, bool]:
+        """(cleaned value, replaced) for one new sample of a one-channel signal (the
+        IMU's a_x): :meth:`filter`'s accepting branch on floats, every other
+        case through :meth:`filter` itself."""
+        last = self._y
+        y = float(value)
+        if last is not None:
+            d, s = self._d[0], self._s[0]
+            err = abs(y - (last[0] + d))
+            c, floor = self.threshold * 1.25, self.floor
+            cs = c * s
+            if not (self._count >= 5 and err > (cs if cs > floor else floor)):
+                self._count += 1             # accepted, warm or not: as filter()
+                a = self.alpha
+                b = 1 - a
+                clip = 3.0 * s + floor
+                self._d = [b * d + a * (y - last[0])]
+                self._s = [b * s + a * (err if err < clip else clip)]
+                self._y = [y]
+                self._run[0] = 0
+                self.changed[0] = False
+                return y, False
+        out, flags = self.filter((y,))
+        return out[0], flags[0]
+
     def _filter_outliers(self, y: list, c: float, floor: float) -> tuple[list, list]:
         """:meth:`filter` for a warm sample with at least one channel beyond its bound:
         common-mode change, spike (replaced) or the end of a replaced run, per channel."""

@@ -77,3 +77,20 @@ def test_wheel_spikes_counted_and_replaced(cls):
     assert est.rejected['wheel_speed_spike'] == 2
     _, _, values = est.diagnostics()
     assert values['rejected.wheel_speed_spike'] == '2'
+
+
+def test_one_channel_path_is_the_filter_itself():
+    # filter_one is filter()'s accepting branch on floats; spikes, runs, steps and
+    # the warm-up go through filter(): the same outputs, flags and state
+    rng = np.random.default_rng(7)
+    y = np.cumsum(rng.normal(0.0, 0.05, 600)) + rng.normal(0.0, 0.02, 600)
+    y[[3, 40, 41, 200, 201, 202, 203]] += 5.0        # a spike in the warm-up, two, a step
+    y[400:] += 2.0
+    a, b = SpikeFilter(8.0, 0.3, 0.2, size=1), SpikeFilter(8.0, 0.3, 0.2, size=1)
+    for v in y:
+        out, flags = a.filter((v,))
+        one, replaced = b.filter_one(v)
+        assert (out[0], flags[0]) == (one, replaced)
+        assert (a._d, a._s, a._y, a._run, a.changed, a._count) == \
+            (b._d, b._s, b._y, b._run, b.changed, b._count)
+    assert a.spikes == b.spikes >= 5

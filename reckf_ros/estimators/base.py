@@ -220,12 +220,12 @@ class _Estimator:
     def _spike_filter(self, name: str) -> SpikeFilter:
         return wheels_mod.spike_filter(self.params, f'{name}_spike_floor', 1)
 
-    def _despike(self, name: str, values) -> list:
-        """Raw sample with isolated spikes replaced (:class:`SpikeFilter`), a list of
-        floats; each replaced channel is counted as ``rejected.<name>_spike``."""
-        out, flags = self._spikes[name].filter(values)
-        if True in flags:
-            self._rejected[f'{name}_spike'] += sum(flags)
+    def _despike_imu_sample(self, a_x: float) -> float:
+        """One IMU sample with an isolated spike replaced (:class:`SpikeFilter`);
+        each replaced sample is counted as ``rejected.imu_spike``."""
+        out, replaced = self._spikes['imu'].filter_one(a_x)
+        if replaced:
+            self._rejected['imu_spike'] += 1
         return out
 
     @property
@@ -317,7 +317,7 @@ class _Estimator:
         (when ``imu_pitch_gradient`` is set)."""
         p = self.params
         if self._despike_imu:
-            a_x = self._despike('imu', (a_x,))[0]
+            a_x = self._despike_imu_sample(a_x)
         if not p['imu_pitch_gradient']:
             return a_x
         return models.road_specific_force(a_x, p['imu_pitch_gradient'], p['gravity'])

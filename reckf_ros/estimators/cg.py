@@ -369,7 +369,7 @@ class CGEstimator(_Estimator):
             grade = 0.0
         else:                                # the gyro's angle holds grade and body pitch
             raw = a_x
-            a_x = self._despike('imu', (a_x,))[0] if self._despike_imu else a_x
+            a_x = self._despike_imu_sample(a_x) if self._despike_imu else a_x
             grade = p['gravity'] * math.sin(pitch)
         last = self.speed._t
         self._gyro_grade = grade

@@ -283,7 +283,7 @@ class MassEstimator(_Estimator):
             return self._emit(t, False, 'imu_non_finite')
         a_x = self._road_specific_force(a_x)
         dt = self._check_time(t)
-        clean = self._despike('imu', (a_x,))[0]
+        clean = self._despike_imu_sample(a_x)
         self.kinematics.propagate(t, clean, self._pitch_force)
         if self._pitch_rate is not None and self._pitch_rate[0] == t:
             self.gyro.step(t, self._pitch_rate[1], self.kinematics.p)
