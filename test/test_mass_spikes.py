@@ -84,7 +84,7 @@ def test_one_channel_path_is_the_filter_itself():
     # the warm-up go through filter(): the same outputs, flags and state
     rng = np.random.default_rng(7)
     y = np.cumsum(rng.normal(0.0, 0.05, 600)) + rng.normal(0.0, 0.02, 600)
-    y[[3, 40, 41, 200, 201, 202, 203]] += 5.0        # a spike in the warm-up, two, a step
+    y[[3, 6, 40, 41, 200, 201, 202, 203]] += 5.0     # in the warm-up, at its end, two, a step
     y[400:] += 2.0
     a, b = SpikeFilter(8.0, 0.3, 0.2, size=1), SpikeFilter(8.0, 0.3, 0.2, size=1)
     for v in y:
