@@ -2,7 +2,8 @@ r"""The estimator objects the nodes, ``evaluate`` and the tests all drive.
 
 Plain timestamped samples in (seconds, SI units, wheels in the order FL, FR,
 RL, RR), estimate + standard deviation + status out. No ROS imports. One
-estimator a module: :mod:`.mass`, :mod:`.cg`; what they share in :mod:`.base`.
+estimator a module: :mod:`.mass`, :mod:`.cg`; what they share in :mod:`.base`,
+their wheel inputs in :mod:`.wheels`.
 """
 from .base import Estimate
 from .cg import CGEstimator

@@ -7,8 +7,9 @@ Synchronisation: the IMU drives the filters. Each ``add_imu`` runs one
 predict and, when the latest wheel (and, for the CG, speed) samples are no
 older than ``max_input_age`` and the gating finds information in the data,
 one update; it always returns the current estimate, so a caller can publish
-one estimate per IMU sample. Other inputs are stored (wheel speeds also feed
-the differentiator) and used by the next IMU sample.
+one estimate per IMU sample. Other inputs are stored (the wheels' in a
+:class:`~reckf_ros.estimators.wheels.WheelInputs`, whose speeds also feed the
+differentiator) and used by the next IMU sample.
 
 Time: a stamp that goes backwards, or jumps forward by more than
 ``max_time_jump``, restarts the time handling (differentiators, speed
