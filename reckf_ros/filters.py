@@ -234,6 +234,20 @@ def _matrix(name: str, M, n: int, definite: bool) -> np.ndarray:
     return a
 
 
+def _vector_floats(name: str, v, n: int) -> list:
+    """:func:`_vector` as a list of Python floats, for the float branches (a list of
+    n numbers converted directly, without the array)."""
+    if v.__class__ is list and len(v) == n:     # the estimators' lists of floats
+        try:
+            out = list(map(float, v))
+        except (TypeError, ValueError, OverflowError):
+            pass
+        else:
+            if math.isfinite(sum(out)):
+                return out
+    return _vector(name, v, n).tolist()
+
+
 def _smallest_eigenvalue(a: np.ndarray) -> float:
     """Of a symmetric matrix; closed form for 1x1 and 2x2 (the hot path)."""
     if a.shape[0] == 1:
@@ -271,6 +285,26 @@ def _inputs(u):
 
 # ------------------------------------------------------------------ helpers
 
+def _rows(a):
+    """An array as (nested) lists of floats; anything else (the float branches' own
+    tuples) as it is."""
+    return a.tolist() if a.__class__ is np.ndarray else a
+
+
+def _tuples(A: np.ndarray) -> tuple:
+    """A 2-d array as a tuple of row tuples of floats (the float branches' form)."""
+    return tuple(map(tuple, A.tolist()))
+
+
+def _add_rows(A, B) -> tuple:
+    """A + B of two 1x1 or 2x2 matrices given as rows of floats (numpy's sums)."""
+    if len(A) == 1:
+        return ((A[0][0] + B[0][0],),)
+    (a, b), (c, d) = A
+    (e, f), (g, h) = B
+    return (a + e, b + f), (c + g, d + h)
+
+
 def _inv(A: np.ndarray) -> np.ndarray:
     """Inverse of a symmetric positive definite matrix (1x1: the reciprocal, the same
     number; 2x2: the adjugate over the determinant on Python floats, LAPACK's to
@@ -285,38 +319,38 @@ def _inv(A: np.ndarray) -> np.ndarray:
     return _INV(A)
 
 
-def _inv2_floats(A: np.ndarray) -> Optional[list]:
+def _inv2_floats(A: np.ndarray) -> Optional[tuple]:
     """Inverse of a 2x2 positive definite matrix as rows of floats (the adjugate over
     the determinant), or None when it is not positive definite or not finite."""
     return _inv2_rows(A.tolist())
 
 
-def _inv2_rows(A) -> Optional[list]:
+def _inv2_rows(A) -> Optional[tuple]:
     """:func:`_inv2_floats` of a 2x2 matrix given as rows of floats."""
     (a, b), (c, d) = A
     det = a * d - b * c
     if det > 0.0 and a > 0.0 and math.isfinite(det):
-        return [[d / det, -b / det], [-c / det, a / det]]
+        return (d / det, -b / det), (-c / det, a / det)
     return None
 
 
-def _mul22(A, B) -> list:
+def _mul22(A, B) -> tuple:
     """A B of two 2x2 matrices given as rows of floats (numpy's products, term for term)."""
     (a, b), (c, d) = A
     (e, f), (g, h) = B
-    return [[a * e + b * g, a * f + b * h], [c * e + d * g, c * f + d * h]]
+    return (a * e + b * g, a * f + b * h), (c * e + d * g, c * f + d * h)
 
 
-def _mul22_t(A, B) -> list:
+def _mul22_t(A, B) -> tuple:
     """A B^T of two 2x2 matrices given as rows of floats."""
     (a, b), (c, d) = A
     (e, f), (g, h) = B
-    return [[a * e + b * f, a * g + b * h], [c * e + d * f, c * g + d * h]]
+    return (a * e + b * f, a * g + b * h), (c * e + d * f, c * g + d * h)
 
 
-def _transpose22(A) -> list:
+def _transpose22(A) -> tuple:
     (a, b), (c, d) = A
-    return [[a, c], [b, d]]
+    return (a, c), (b, d)
 
 
 def _smallest_eigenvalue_rows(A) -> float:
@@ -327,13 +361,13 @@ def _smallest_eigenvalue_rows(A) -> float:
     return half_trace - math.sqrt(max(half_trace * half_trace - det, 0.0))
 
 
-def _symmetric_rows(A) -> Optional[list]:
+def _symmetric_rows(A) -> Optional[tuple]:
     """:func:`_symmetric` of a 2x2 matrix given as rows of floats (None stays None)."""
     if A is None:
         return None
     (a, b), (c, d) = A
     off = 0.5 * (b + c)
-    return [[a, off], [off, d]]
+    return (a, off), (off, d)
 
 
 def _bracket_rows(info, theta: float) -> tuple:
@@ -342,7 +376,7 @@ def _bracket_rows(info, theta: float) -> tuple:
     (info, False)."""
     if theta > 0.0:
         (a, b), (c, d) = info
-        bracket = [[a - theta, b], [c, d - theta]]
+        bracket = (a - theta, b), (c, d - theta)
         if _smallest_eigenvalue_rows(bracket) > 0.0:
             return bracket, False
         return info, True
@@ -409,17 +443,42 @@ def _svd_sqrt(P: np.ndarray) -> np.ndarray:
 
 # ------------------------------------------------------------------ filters
 
+def _array(name: str, check: Optional[Callable] = None) -> property:
+    """A filter attribute held as a numpy array or, as a float branch leaves it, as
+    (nested) tuples of floats: made the array, once, when read (so a step builds only
+    the arrays its caller reads). A write goes through ``check(filter, value)``
+    (None: taken as given)."""
+    slot = '_' + name
+
+    def get(f):
+        a = f.__dict__[slot]
+        if a.__class__ is not np.ndarray:
+            a = f.__dict__[slot] = np.array(a)
+        return a
+
+    def set_(f, value):
+        f.__dict__[slot] = value if check is None else check(f, value)
+
+    return property(get, set_)
+
+
 class _CubatureFilter:
     r"""Shared time and measurement update of the cubature filters (Eq. 13-26).
 
     Every state size n and measurement size m goes through the same
     :meth:`predict` and :meth:`update` (array code); the 1x1 cases of its
     helpers are the same formula (reciprocal for inverse, division for solve,
-    no symmetrisation). Two small branches run the same lines on Python floats:
-    :meth:`_predict_1` (n = 1) and :meth:`_update_1` (n = m = 1), with the
-    subclass's :meth:`_posterior_1`; ``test/test_filters_paths.py`` checks
-    them against the array code. The subclasses choose the point rule, the
-    square root of ``P`` and the posterior covariance (:meth:`_posterior`).
+    no symmetrisation). Small branches run the same lines on Python floats:
+    :meth:`_predict_1` (n = 1), :meth:`_update_1` (n = m = 1) and the
+    ``hx_linear`` updates for n, m <= 2, with the subclass's ``_posterior_<n><m>``;
+    ``test/test_filters_paths.py`` checks them against the array code. The
+    subclasses choose the point rule, the square root of ``P`` and the
+    posterior covariance (:meth:`_posterior`).
+
+    The float branches leave ``x``, ``P``, ``y``, ``S`` and ``K`` as tuples
+    (:func:`_array`: an array once read) and read ``Q`` and ``R`` from rows of
+    floats taken when they are set (dropped when the array is read, which the
+    caller may then write into).
 
     Precomputed from the rule (points :math:`\Xi` (k, n), weights w): the
     weight column, its square root (for exactly symmetric weighted
@@ -442,10 +501,9 @@ class _CubatureFilter:
             raise ValueError(f'x0 must have shape (n,), got {x0.shape}')
         self._x = _vector('x0', x0, n)
         self._P = _matrix('P0', P0, n, definite=True)
-        self._Q = _matrix('Q', Q, n, definite=False)
         R = np.asarray(R, dtype=float)
         m = 1 if R.ndim == 0 else R.shape[0]
-        self._R = _matrix('R', R, m, definite=True)
+        self._set_noise(_matrix('Q', Q, n, definite=False), _matrix('R', R, m, definite=True))
         self.n, self.m = n, m
         self.fx, self.hx = fx, hx
         self.vectorized = bool(vectorized)
@@ -492,52 +550,75 @@ class _CubatureFilter:
         self.robust_not_pd = 0         # RECKF: updates whose Eq. (27) bracket was not PD
 
     # -- state, read and write (validated: a bad value changes nothing)
-    @property
-    def x(self) -> np.ndarray:
-        return self._x
-
-    @x.setter
-    def x(self, value):
-        self._x = _vector('x', value, self.n)
+    x = _array('x', lambda f, value: _vector('x', value, f.n))
+    P = _array('P', lambda f, value: _matrix('P', value, f.n, definite=True))
+    # -- the last update call's innovation, its covariance and the last applied gain
+    y, S, K = _array('y'), _array('S'), _array('K')
 
     @property
-    def P(self) -> np.ndarray:
-        return self._P
+    def x_floats(self) -> tuple:
+        """``x`` as a tuple of Python floats, without building the array (for a caller
+        that reads an entry or two at every step)."""
+        x = self._x
+        return x if x.__class__ is tuple else tuple(x.tolist())
 
-    @P.setter
-    def P(self, value):
-        self._P = _matrix('P', value, self.n, definite=True)
+    @property
+    def P_floats(self) -> tuple:
+        """``P`` as a tuple of row tuples of Python floats, as :attr:`x_floats`."""
+        P = self._P
+        return P if P.__class__ is tuple else _tuples(P)
+
+    @property
+    def y_floats(self) -> tuple:
+        """``y`` as a tuple of Python floats, as :attr:`x_floats`."""
+        y = self._y
+        return y if y.__class__ is tuple else tuple(_rows(y))
 
     @property
     def Q(self) -> np.ndarray:
+        self._Ql = None                # the caller may write into it: read it at use
         return self._Q
 
     @Q.setter
     def Q(self, value):
-        self._Q = _matrix('Q', value, self.n, definite=False)
+        self._set_noise(_matrix('Q', value, self.n, definite=False), None)
 
     @property
     def R(self) -> np.ndarray:
+        self._Rl = None                # as Q
         return self._R
 
     @R.setter
     def R(self, value):
-        self._R = _matrix('R', value, self.m, definite=True)
+        self._set_noise(None, _matrix('R', value, self.m, definite=True))
 
     def set_noise(self, Q=None, R=None, check: bool = True) -> None:
         """Set ``Q`` and/or ``R``; with ``check=False`` the arrays are taken as given,
         without the setters' validation (shape, finite, symmetric, definite): for a
-        caller that builds them so, at every step (the estimators' diagonal noises)."""
+        caller that builds them so, at every step (the estimators' diagonal noises),
+        and leaves them be (the filter reads their values as at this call)."""
         if check:
             if Q is not None:
                 self.Q = Q
             if R is not None:
                 self.R = R
             return
+        self._set_noise(Q, R)
+
+    def _set_noise(self, Q, R) -> None:
+        """Q and R, and their rows of floats for the float branches."""
         if Q is not None:
-            self._Q = Q
+            self._Q, self._Ql = Q, _rows(Q)
         if R is not None:
-            self._R = R
+            self._R, self._Rl = R, _rows(R)
+
+    def _Q_rows(self) -> list:
+        """Q as rows of floats (taken when set; read again once the array was handed out)."""
+        return self._Ql or self._Q.tolist()
+
+    def _R_rows(self) -> list:
+        """R as rows of floats, as :meth:`_Q_rows`."""
+        return self._Rl or self._R.tolist()
 
     @property
     def gate(self) -> Optional[float]:
@@ -631,33 +712,40 @@ class _CubatureFilter:
         the same sum, which is exact for an identity f). Raises ``ValueError``
         and changes nothing if ``u`` or ``f`` is not finite or of the wrong
         shape. n = 1 runs the same lines on Python floats (:meth:`_predict_1`);
-        ``fx`` = :func:`identity` takes the closed form :math:`P^- = P + Q`.
+        ``fx`` = :func:`identity` takes the closed form :math:`P^- = P + Q`
+        (on Python floats for n <= 2).
         """
         u = _inputs(u)
         if self.fx is identity and self._closed_form_identity:
-            self._P = self._P + self._Q          # x- = x; P + Q of two symmetric: symmetric
+            # x- = x; P + Q of two symmetric: symmetric
+            if self.n <= 2:
+                self._P = _add_rows(_rows(self._P), self._Q_rows())
+            else:
+                self._P = self.P + self._Q
             return
         if self._floats:
             return self._predict_1(u)
-        root = self._sqrt(self._P)
-        X = self._x + self._xi @ root.T                              # Eq. (15)
+        x, P = self.x, self.P
+        root = self._sqrt(P)
+        X = x + self._xi @ root.T                                    # Eq. (15)
         Xs = self._evaluate(self.fx, 'fx', X, u, self.n)             # Eq. (16)
-        x = self._x + self._w @ (Xs - X)                             # Eq. (17)
+        x = x + self._w @ (Xs - X)                                   # Eq. (17)
         if self._wmean is not None:
             x = x + root @ self._wmean
         self._x, self._P = x, self._weighted_cov(Xs - x) + self._Q    # Eq. (18)
 
     def _predict_1(self, u) -> None:
         """:meth:`predict` for n = 1, line for line on Python floats."""
-        x, s = float(self._x[0]), math.sqrt(float(self._P[0, 0]))
+        (x,), ((p,),) = _rows(self._x), _rows(self._P)
+        s = math.sqrt(p)
         X = [x + s * xi for xi in self._xi1]                         # Eq. (15)
         Xs = self._evaluate(self.fx, 'fx', np.array(X)[:, None], u, 1)[:, 0].tolist()
         xm = x + sum(map(mul, self._w1, map(sub, Xs, X)))           # Eq. (17)
         if self._wmean is not None:
             xm += s * float(self._wmean[0])
         d = [a - xm for a in Xs]
-        P = sum(map(mul, self._w1, map(mul, d, d))) + float(self._Q[0, 0])
-        self._x, self._P = np.array([xm]), np.array([[P]])           # Eq. (18)
+        P = sum(map(mul, self._w1, map(mul, d, d))) + self._Q_rows()[0][0]
+        self._x, self._P = (xm,), ((P,),)                            # Eq. (18)
 
     def update(self, z, u=None) -> bool:
         r"""Measurement update, Eq. (19)-(27), behind an optional innovation gate.
@@ -695,26 +783,28 @@ class _CubatureFilter:
         (:meth:`_cubature_moments`); everything after them, gate, gain and
         the subclass's posterior (RECKF's Eq. 27 included), is the same code.
         """
-        z = _vector('z', z, self.m)
-        u = _inputs(u)
+        if self.hx_linear is None:
+            branch = self._update_1 if self._floats and self.m == 1 else None
+        elif self._floats_linear_21:
+            branch = self._update_linear_21
+        elif self._floats_linear_22:
+            branch = self._update_linear_22
+        elif self._floats_linear_12:
+            branch = self._update_linear_12
+        else:
+            branch = None
         try:
-            if self._floats and self.m == 1 and self.hx_linear is None:
-                y, S, nis, new = self._update_1(float(z[0]), u)
-            elif self._floats_linear_21 and self.hx_linear is not None:
-                y, S, nis, new = self._update_linear_21(float(z[0]), u)
-            elif self._floats_linear_22 and self.hx_linear is not None:
-                y, S, nis, new = self._update_linear_22(z.tolist(), u)
-            elif self._floats_linear_12 and self.hx_linear is not None:
-                y, S, nis, new = self._update_linear_12(z.tolist(), u)
+            if branch is None:
+                y, S, nis, new = self._update_nm(_vector('z', z, self.m), _inputs(u))
             else:
-                y, S, nis, new = self._update_nm(z, u)
+                y, S, nis, new = branch(_vector_floats('z', z, self.m), _inputs(u))
         except np.linalg.LinAlgError as err:
             raise ValueError(f'update failed ({err}); state kept') from None
-        self.y, self.S, self.nis = y, S, nis
+        self._y, self._S, self.nis = y, S, nis
         if new is None:
             self.innovation_rejections += 1
             return False
-        self._x, self._P, self.K, capped, not_pd = new
+        self._x, self._P, self._K, capped, not_pd = new
         self.robust_capped += capped
         self.robust_not_pd += not_pd
         return True
@@ -729,7 +819,7 @@ class _CubatureFilter:
         Returns (y, S, nis, None) when the gate refuses, else
         (y, S, nis, (x, P, K, capped, not_pd)).
         """
-        x, P = self._x, self._P
+        x, P = self.x, self.P
         if self.hx_linear is None:
             zhat, Pzz, Pxz = self._cubature_moments(x, P, u)         # Eq. (20)-(24)
         else:
@@ -812,74 +902,70 @@ class _CubatureFilter:
             raise ValueError(f'hx_linear must return H of shape ({m}, {n}) and c of ({m},)')
         return H, c
 
-    def _update_linear_21(self, z: float, u):
+    def _update_linear_21(self, z: list, u):
         """:meth:`_update_nm` with :meth:`_linear_moments` for n = 2, m = 1, line for
         line on Python floats (``H = [h0, h1]``, ``P`` symmetric 2x2)."""
         ((h0, h1),), (c,) = self._linear_rows(u)
-        x0, x1 = self._x.tolist()
-        (p00, p01), (p10, p11) = self._P.tolist()
+        x0, x1 = _rows(self._x)
+        P = (p00, p01), (p10, p11) = _rows(self._P)
         zhat = h0 * x0 + h1 * x1 + c                                 # Eq. (22)
         if not math.isfinite(zhat):
             raise ValueError('hx_linear returned a non-finite H or c')
         pxz0, pxz1 = p00 * h0 + p01 * h1, p10 * h0 + p11 * h1        # Eq. (24): P H^T
-        Pzz = h0 * pxz0 + h1 * pxz1 + float(self._R[0, 0])           # Eq. (23)
-        y = z - zhat
+        Pzz = h0 * pxz0 + h1 * pxz1 + self._R_rows()[0][0]           # Eq. (23)
+        y = z[0] - zhat
         K0, K1, nis = pxz0 / Pzz, pxz1 / Pzz, y * y / Pzz            # Eq. (25), NIS
         if self._refuses(nis):
-            return np.array([y]), np.array([[Pzz]]), nis, None
-        x_new = [x0 + K0 * y, x1 + K1 * y]                           # Eq. (26)
-        P_new, capped, not_pd = self._posterior_21(((p00, p01), (p10, p11)), (pxz0, pxz1),
-                                                   Pzz, (K0, K1))    # Eq. (27) / CKF
+            return (y,), ((Pzz,),), nis, None
+        x_new = (x0 + K0 * y, x1 + K1 * y)                           # Eq. (26)
+        P_new, capped, not_pd = self._posterior_21(P, (pxz0, pxz1), Pzz, (K0, K1))  # (27) / CKF
         (a, b), (_, d) = P_new                                       # symmetric by construction
         if not (math.isfinite(x_new[0] + x_new[1] + a + b + d) and a > 0.0 and d > 0.0):
             raise ValueError('update produced a non-finite or non-positive state; state kept')
-        return (np.array([y]), np.array([[Pzz]]), nis,
-                (np.array(x_new), np.array(P_new), np.array([[K0], [K1]]), capped, not_pd))
+        return (y,), ((Pzz,),), nis, (x_new, P_new, ((K0,), (K1,)), capped, not_pd)
 
     def _update_linear_12(self, z: list, u):
         """:meth:`_update_nm` with :meth:`_linear_moments` for n = 1, m = 2, line for
         line on Python floats (``H = [[h0], [h1]]``); falls back to the array code
         when P_zz is not positive definite."""
         ((h0,), (h1,)), (c0, c1) = self._linear_rows(u)
-        x, p = float(self._x[0]), float(self._P[0, 0])
-        zhat = [h0 * x + c0, h1 * x + c1]                            # Eq. (22)
+        (x,), ((p,),) = _rows(self._x), _rows(self._P)
+        zhat = (h0 * x + c0, h1 * x + c1)                            # Eq. (22)
         if not math.isfinite(zhat[0] + zhat[1]):
             raise ValueError('hx_linear returned a non-finite H or c')
-        Pxz = [p * h0, p * h1]                                       # Eq. (24): P H^T
+        Pxz = (p * h0, p * h1)                                       # Eq. (24): P H^T
         off = 0.5 * (h0 * Pxz[1] + h1 * Pxz[0])
-        (r00, r01), (r10, r11) = self._R.tolist()
-        Pzz = [[h0 * Pxz[0] + r00, off + r01], [off + r10, h1 * Pxz[1] + r11]]  # Eq. (23)
+        (r00, r01), (r10, r11) = self._R_rows()
+        Pzz = (h0 * Pxz[0] + r00, off + r01), (off + r10, h1 * Pxz[1] + r11)  # Eq. (23)
         Si = _inv2_rows(Pzz)
         if Si is None:                                               # as the array code
             return self._update_nm(np.array(z), u)
         y0, y1 = z[0] - zhat[0], z[1] - zhat[1]
         (s00, s01), (s10, s11) = Si
-        K = [Pxz[0] * s00 + Pxz[1] * s10, Pxz[0] * s01 + Pxz[1] * s11]  # Eq. (25), NIS
+        K = (Pxz[0] * s00 + Pxz[1] * s10, Pxz[0] * s01 + Pxz[1] * s11)  # Eq. (25), NIS
         nis = y0 * (s00 * y0 + s01 * y1) + y1 * (s10 * y0 + s11 * y1)
-        y = np.array([y0, y1])
         if self._refuses(nis):
-            return y, np.array(Pzz), nis, None
+            return (y0, y1), Pzz, nis, None
         x_new = x + (K[0] * y0 + K[1] * y1)                          # Eq. (26)
         P_new, capped, not_pd = self._posterior_12(p, Pxz, Pzz, K)   # Eq. (27) / CKF
         if not (math.isfinite(x_new) and math.isfinite(P_new) and P_new > 0.0):
             raise ValueError('update produced a non-finite or non-positive state; state kept')
-        return (y, np.array(Pzz), nis,
-                (np.array([x_new]), np.array([[P_new]]), np.array([K]), capped, not_pd))
+        return (y0, y1), Pzz, nis, ((x_new,), ((P_new,),), (K,), capped, not_pd)
 
     def _update_linear_22(self, z: list, u):
         """:meth:`_update_nm` with :meth:`_linear_moments` for n = m = 2, line for line
         on Python floats (2x2 matrices as rows, :func:`_mul22`); falls back to the
         array code when P_zz is not positive definite."""
         H, (c0, c1) = self._linear_rows(u)
-        x0, x1 = self._x.tolist()
-        P = self._P.tolist()
-        zhat = [H[0][0] * x0 + H[0][1] * x1 + c0, H[1][0] * x0 + H[1][1] * x1 + c1]  # Eq. (22)
+        x0, x1 = _rows(self._x)
+        P = _rows(self._P)
+        zhat = (H[0][0] * x0 + H[0][1] * x1 + c0, H[1][0] * x0 + H[1][1] * x1 + c1)  # Eq. (22)
         if not math.isfinite(zhat[0] + zhat[1]):
             raise ValueError('hx_linear returned a non-finite H or c')
         Pxz = _mul22_t(P, H)                                         # Eq. (24): P H^T
         (a, b), (c_, d) = _symmetric_rows(_mul22(H, Pxz))
-        (r00, r01), (r10, r11) = self._R.tolist()
-        Pzz = [[a + r00, b + r01], [c_ + r10, d + r11]]              # Eq. (23)
+        (r00, r01), (r10, r11) = self._R_rows()
+        Pzz = (a + r00, b + r01), (c_ + r10, d + r11)                # Eq. (23)
         Si = _inv2_rows(Pzz)
         if Si is None:                                               # as the array code
             return self._update_nm(np.array(z), u)
@@ -887,41 +973,38 @@ class _CubatureFilter:
         K = _mul22(Pxz, Si)                                          # Eq. (25), NIS
         (s00, s01), (s10, s11) = Si
         nis = y0 * (s00 * y0 + s01 * y1) + y1 * (s10 * y0 + s11 * y1)
-        y = np.array([y0, y1])
         if self._refuses(nis):
-            return y, np.array(Pzz), nis, None
-        x_new = [x0 + (K[0][0] * y0 + K[0][1] * y1), x1 + (K[1][0] * y0 + K[1][1] * y1)]  # (26)
+            return (y0, y1), Pzz, nis, None
+        x_new = (x0 + (K[0][0] * y0 + K[0][1] * y1), x1 + (K[1][0] * y0 + K[1][1] * y1))  # (26)
         P_new, capped, not_pd = self._posterior_22(P, Pxz, Pzz, K)   # Eq. (27) / CKF
         (a, b), (_, d) = P_new = _symmetric_rows(P_new)
         if not (math.isfinite(x_new[0] + x_new[1] + a + b + d) and a > 0.0 and d > 0.0):
             raise ValueError('update produced a non-finite or non-positive state; state kept')
-        return (y, np.array(Pzz), nis,
-                (np.array(x_new), np.array(P_new), np.array(K), capped, not_pd))
+        return (y0, y1), Pzz, nis, (x_new, P_new, K, capped, not_pd)
 
-    def _update_1(self, z: float, u):
+    def _update_1(self, z: list, u):
         """:meth:`_update_nm` for n = m = 1, line for line on Python floats."""
-        x, P = float(self._x[0]), float(self._P[0, 0])
+        (x,), ((P,),) = _rows(self._x), _rows(self._P)
         s = math.sqrt(P)
-        X = self._x + self._xi * s                                   # Eq. (20)
+        X = x + self._xi * s                                         # Eq. (20)
         Z = self._evaluate(self.hx, 'hx', X, u, 1)[:, 0].tolist()    # Eq. (21)
         w = self._w1
         zhat = sum(map(mul, w, Z))                                   # Eq. (22)
         dz = [zi - zhat for zi in Z]
-        Pzz = sum(map(mul, w, map(mul, dz, dz))) + float(self._R[0, 0])  # Eq. (23)
+        Pzz = sum(map(mul, w, map(mul, dz, dz))) + self._R_rows()[0][0]  # Eq. (23)
         Pxz = s * sum(map(mul, self._wxi1, dz))                      # Eq. (24)
-        y = z - zhat
+        y = z[0] - zhat
         K, nis = Pxz / Pzz, y * y / Pzz                              # Eq. (25), NIS
         if self._refuses(nis):
-            return np.array([y]), np.array([[Pzz]]), nis, None
+            return (y,), ((Pzz,),), nis, None
         x_new = x + K * y                                            # Eq. (26)
         P_new, capped, not_pd = self._posterior_1(P, Pxz, Pzz, K)    # Eq. (27) / CKF
         if not (math.isfinite(x_new) and math.isfinite(P_new) and P_new > 0.0):
             raise ValueError('update produced a non-finite or non-positive state; state kept')
-        return (np.array([y]), np.array([[Pzz]]), nis,
-                (np.array([x_new]), np.array([[P_new]]), np.array([[K]]), capped, not_pd))
+        return (y,), ((Pzz,),), nis, ((x_new,), ((P_new,),), ((K,),), capped, not_pd)
 
     def __repr__(self) -> str:
-        return f'{type(self).__name__}(x={self._x}, P={self._P.tolist()})'
+        return f'{type(self).__name__}(x={self.x}, P={_rows(self._P)})'
 
 
 class CKF(_CubatureFilter):
@@ -968,12 +1051,12 @@ class CKF(_CubatureFilter):
     def _posterior_22(self, P_pred, Pxz, Pzz, K):
         (p00, p01), (p10, p11) = P_pred
         (k00, k01), (k10, k11) = _mul22_t(K, Pxz)                     # K Pxz^T
-        return [[p00 - k00, p01 - k01], [p10 - k10, p11 - k11]], False, False
+        return ((p00 - k00, p01 - k01), (p10 - k10, p11 - k11)), False, False
 
     def _posterior_21(self, P_pred, Pxz, Pzz, K):
         (p00, p01), (p10, p11) = P_pred
         off = 0.5 * ((p01 - K[0] * Pxz[1]) + (p10 - K[1] * Pxz[0]))     # P - K Pxz^T, symmetrised
-        return [[p00 - K[0] * Pxz[0], off], [off, p11 - K[1] * Pxz[1]]], False, False
+        return ((p00 - K[0] * Pxz[0], off), (off, p11 - K[1] * Pxz[1])), False, False
 
 
 class RECKF(_CubatureFilter):
@@ -1095,7 +1178,7 @@ class RECKF(_CubatureFilter):
             return self._posterior_21_arrays(P_pred, Pxz, Pzz, K)
         (i00, i01), (i10, i11) = P_inv
         h0, h1 = Pxz[0] * i00 + Pxz[1] * i10, Pxz[0] * i01 + Pxz[1] * i11   # H = Pxz^T P^-1
-        r = float(self._R[0, 0])
+        r = self._R_rows()[0][0]
         g0, g1 = h0 / r, h1 / r
         info = ((i00 + h0 * g0, i01 + h0 * g1), (i10 + h1 * g0, i11 + h1 * g1))  # P^-1 + H^T R^-1 H
         theta, capped = self._theta, False
@@ -1110,14 +1193,14 @@ class RECKF(_CubatureFilter):
     def _posterior_22(self, P_pred, Pxz, Pzz, K):
         # _posterior line for line, n = m = 2
         P_inv = _inv2_rows(P_pred)
-        R_inv = _inv2_rows(self._R.tolist())
+        R_inv = _inv2_rows(self._R_rows())
         if P_inv is None or R_inv is None:               # as the array code does
             return self._posterior_22_arrays(P_pred, Pxz, Pzz, K)
         H = _mul22(_transpose22(Pxz), P_inv)             # statistically linearised h
         measured = _symmetric_rows(_mul22(_transpose22(H), _mul22(R_inv, H)))  # H^T R^-1 H
         (i00, i01), (i10, i11) = P_inv
         (m00, m01), (m10, m11) = measured
-        info = [[i00 + m00, i01 + m01], [i10 + m10, i11 + m11]]
+        info = (i00 + m00, i01 + m01), (i10 + m10, i11 + m11)
         theta, capped = self._theta, False
         if theta > 0.0 and self._cap is not None:
             limit = self._cap * max(_smallest_eigenvalue_rows(measured), 0.0)
@@ -1131,7 +1214,7 @@ class RECKF(_CubatureFilter):
 
     def _posterior_12(self, P_pred, Pxz, Pzz, K):
         # _posterior line for line, n = 1, m = 2 (1x1: the reciprocal is the inverse)
-        R_inv = _inv2_rows(self._R.tolist())
+        R_inv = _inv2_rows(self._R_rows())
         if R_inv is None:                                # as the array code does
             P, capped, not_pd = self._posterior(np.array([[P_pred]]), np.array([Pxz]),
                                                 np.array(Pzz), np.array([K]))
@@ -1146,14 +1229,14 @@ class RECKF(_CubatureFilter):
         """:meth:`_posterior_22` through the array code."""
         P, capped, not_pd = self._posterior(np.array(P_pred), np.array(Pxz), np.array(Pzz),
                                             np.array(K))
-        return P.tolist(), capped, not_pd
+        return _tuples(P), capped, not_pd
 
     def _posterior_21_arrays(self, P_pred, Pxz, Pzz, K):
         """:meth:`_posterior_21` through the array code (a matrix the closed form cannot
         invert)."""
         P, capped, not_pd = self._posterior(np.array(P_pred), np.array([[Pxz[0]], [Pxz[1]]]),
                                             np.array([[Pzz]]), np.array([[K[0]], [K[1]]]))
-        return _symmetric(P).tolist(), capped, not_pd
+        return _tuples(_symmetric(P)), capped, not_pd
 
     def _scalar_bracket(self, P_inv: float, measured: float) -> tuple:
         """Eq. (27) for n = 1 on floats: P = (P⁻⁻¹ + HᵀR⁻¹H − θ)⁻¹, θ = r⁻² (capped at
@@ -1174,5 +1257,5 @@ class RECKF(_CubatureFilter):
     def _posterior_1(self, P_pred, Pxz, Pzz, K):
         P_inv = 1.0 / P_pred
         H = Pxz * P_inv
-        measured = H * H / float(self._R[0, 0])
+        measured = H * H / self._R_rows()[0][0]
         return self._scalar_bracket(P_inv, measured)
