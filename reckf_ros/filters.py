@@ -348,9 +348,11 @@ def _mul22_t(A, B) -> tuple:
     return (a * e + b * f, a * g + b * h), (c * e + d * f, c * g + d * h)
 
 
-def _transpose22(A) -> tuple:
+def _mul22_tn(A, B) -> tuple:
+    """A^T B of two 2x2 matrices given as rows of floats."""
     (a, b), (c, d) = A
-    return (a, c), (b, d)
+    (e, f), (g, h) = B
+    return (a * e + c * g, a * f + c * h), (b * e + d * g, b * f + d * h)
 
 
 def _smallest_eigenvalue_rows(A) -> float:
@@ -359,6 +361,16 @@ def _smallest_eigenvalue_rows(A) -> float:
     half_trace = 0.5 * (a + d)
     det = a * d - b * c
     return half_trace - math.sqrt(max(half_trace * half_trace - det, 0.0))
+
+
+def _inv2_symmetric_rows(A) -> Optional[tuple]:
+    """``_symmetric_rows(_inv2_rows(A))`` in one step (the same numbers)."""
+    (a, b), (c, d) = A
+    det = a * d - b * c
+    if det > 0.0 and a > 0.0 and math.isfinite(det):
+        off = 0.5 * (-b / det + -c / det)
+        return (d / det, off), (off, a / det)
+    return None
 
 
 def _symmetric_rows(A) -> Optional[tuple]:
@@ -652,7 +664,8 @@ class _CubatureFilter:
         raise NotImplementedError
 
     def _posterior_22(self, P_pred, Pxz, Pzz, K):
-        """:meth:`_posterior` for n = m = 2 on Python floats (2x2 matrices as rows)."""
+        """:meth:`_posterior` for n = m = 2 on Python floats (2x2 matrices as rows); P
+        exactly symmetric."""
         raise NotImplementedError
 
     def _posterior_12(self, P_pred: float, Pxz, Pzz, K) -> tuple:
@@ -898,7 +911,8 @@ class _CubatureFilter:
         if c.__class__ is not list:
             c = np.broadcast_to(np.asarray(c, dtype=float), (self.m,)).tolist()
         m, n = self.m, self.n
-        if not (len(H) == m and len(c) == m and all(len(row) == n for row in H)):
+        # m <= 2 here: the first and the last row are all the rows
+        if not (len(H) == m and len(c) == m and len(H[0]) == n and len(H[-1]) == n):
             raise ValueError(f'hx_linear must return H of shape ({m}, {n}) and c of ({m},)')
         return H, c
 
@@ -977,7 +991,7 @@ class _CubatureFilter:
             return (y0, y1), Pzz, nis, None
         x_new = (x0 + (K[0][0] * y0 + K[0][1] * y1), x1 + (K[1][0] * y0 + K[1][1] * y1))  # (26)
         P_new, capped, not_pd = self._posterior_22(P, Pxz, Pzz, K)   # Eq. (27) / CKF
-        (a, b), (_, d) = P_new = _symmetric_rows(P_new)
+        (a, b), (_, d) = P_new                                       # symmetric by construction
         if not (math.isfinite(x_new[0] + x_new[1] + a + b + d) and a > 0.0 and d > 0.0):
             raise ValueError('update produced a non-finite or non-positive state; state kept')
         return (y0, y1), Pzz, nis, (x_new, P_new, K, capped, not_pd)
@@ -1051,7 +1065,8 @@ class CKF(_CubatureFilter):
     def _posterior_22(self, P_pred, Pxz, Pzz, K):
         (p00, p01), (p10, p11) = P_pred
         (k00, k01), (k10, k11) = _mul22_t(K, Pxz)                     # K Pxz^T
-        return ((p00 - k00, p01 - k01), (p10 - k10, p11 - k11)), False, False
+        off = 0.5 * ((p01 - k01) + (p10 - k10))                        # P - K Pxz^T, symmetrised
+        return ((p00 - k00, off), (off, p11 - k11)), False, False
 
     def _posterior_21(self, P_pred, Pxz, Pzz, K):
         (p00, p01), (p10, p11) = P_pred
@@ -1185,10 +1200,10 @@ class RECKF(_CubatureFilter):
         if theta > 0.0 and self._cap is not None:
             theta, capped = 0.0, True                    # rank(H^T R^-1 H) = 1 < n
         info, not_pd = _bracket_rows(info, theta)
-        P = _inv2_rows(info)
+        P = _inv2_symmetric_rows(info)
         if P is None:
             return self._posterior_21_arrays(P_pred, Pxz, Pzz, K)
-        return _symmetric_rows(P), capped, not_pd
+        return P, capped, not_pd
 
     def _posterior_22(self, P_pred, Pxz, Pzz, K):
         # _posterior line for line, n = m = 2
@@ -1196,8 +1211,8 @@ class RECKF(_CubatureFilter):
         R_inv = _inv2_rows(self._R_rows())
         if P_inv is None or R_inv is None:               # as the array code does
             return self._posterior_22_arrays(P_pred, Pxz, Pzz, K)
-        H = _mul22(_transpose22(Pxz), P_inv)             # statistically linearised h
-        measured = _symmetric_rows(_mul22(_transpose22(H), _mul22(R_inv, H)))  # H^T R^-1 H
+        H = _mul22_tn(Pxz, P_inv)                        # statistically linearised h
+        measured = _symmetric_rows(_mul22_tn(H, _mul22(R_inv, H)))  # H^T R^-1 H
         (i00, i01), (i10, i11) = P_inv
         (m00, m01), (m10, m11) = measured
         info = (i00 + m00, i01 + m01), (i10 + m10, i11 + m11)
@@ -1207,7 +1222,7 @@ class RECKF(_CubatureFilter):
             if theta > limit:
                 theta, capped = limit, True
         info, not_pd = _bracket_rows(info, theta)
-        P = _inv2_rows(info)
+        P = _inv2_symmetric_rows(info)
         if P is None:
             return self._posterior_22_arrays(P_pred, Pxz, Pzz, K)
         return P, capped, not_pd
@@ -1229,7 +1244,7 @@ class RECKF(_CubatureFilter):
         """:meth:`_posterior_22` through the array code."""
         P, capped, not_pd = self._posterior(np.array(P_pred), np.array(Pxz), np.array(Pzz),
                                             np.array(K))
-        return _tuples(P), capped, not_pd
+        return _tuples(_symmetric(P)), capped, not_pd
 
     def _posterior_21_arrays(self, P_pred, Pxz, Pzz, K):
         """:meth:`_posterior_21` through the array code (a matrix the closed form cannot

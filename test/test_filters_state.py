@@ -175,3 +175,19 @@ def test_identity_predict_on_the_tuples_is_P_plus_Q(n):
         P = np.array(fast.P_floats)
         fast.predict()
         assert np.array_equal(fast.P, P + pb['Q']) and np.array_equal(fast.P, fast.P.T)
+
+
+def test_2x2_row_helpers():
+    """The fused 2x2 helpers: the symmetric inverse is ``_symmetric_rows(_inv2_rows)``
+    bit for bit (None where that is), A^T B numpy's product to round-off."""
+    import reckf_ros.filters as F
+    rng = np.random.default_rng(21)
+    for k in range(200):
+        A = rng.standard_normal((2, 2))
+        A = A @ A.T + 0.1 * np.eye(2) if k % 4 else A      # PD, or anything
+        B = rng.standard_normal((2, 2))
+        rows = tuple(map(tuple, A.tolist()))
+        assert F._inv2_symmetric_rows(rows) == F._symmetric_rows(F._inv2_rows(rows))
+        np.testing.assert_allclose(F._mul22_tn(rows, B.tolist()), A.T @ B, rtol=1e-14,
+                                   atol=1e-14)
+    assert F._inv2_symmetric_rows(((1.0, 2.0), (2.0, 1.0))) is None
