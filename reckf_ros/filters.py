@@ -45,8 +45,12 @@ positive definite, so the r = inf posterior was taken).
 Speed: the rule's weighted products are precomputed, the small linear
 algebra calls numpy's LAPACK kernels without the ``np.linalg`` wrappers
 (:func:`_lapack_kernels`), and n = 1 runs the same lines on Python floats
-(predict for every m, update for m = 1); ``test/test_filters_paths.py``
-checks that branch against the array code.
+(predict for every m, update for m = 1), as do the ``hx_linear`` updates
+for n, m <= 2 and the identity predict for n <= 2; those branches keep the
+state as tuples of floats and build the arrays only when read (``x_floats``,
+``P_floats``, ``y_floats`` read it without them).
+``test/test_filters_paths.py`` and ``test/test_filters_state.py`` check
+them against the array code.
 """
 from __future__ import annotations
 
