@@ -104,7 +104,7 @@ class Trace:
         if y is None:
             self._innov.extend(self._nan_row)
         else:
-            y = np.ravel(y).tolist()
+            y = list(y) if y.__class__ is tuple else np.ravel(y).tolist()
             self._innov.extend(y if len(y) == self.m else (y + self._nan_row)[:self.m])
         cols = self._extra
         for key, value in est.extra.items():

@@ -56,7 +56,7 @@ class Estimate:
     stddev: float
     updated: bool                    # an update was accepted at this sample
     skipped: Optional[str] = None    # why not, if not
-    innovation: Optional[np.ndarray] = None
+    innovation: Optional[tuple] = None   # y of the update, floats (None if none)
     extra: dict = field(default_factory=dict)
 
 
@@ -150,11 +150,11 @@ class _Estimator:
 
     @property
     def estimate(self) -> float:
-        return float(self.filter.x[0])
+        return self.filter.x_floats[0]
 
     @property
     def stddev(self) -> float:
-        return math.sqrt(float(self.filter.P[0, 0]))
+        return math.sqrt(self.filter.P_floats[0][0])
 
     @property
     def algorithm(self) -> str:
@@ -416,7 +416,7 @@ class _Estimator:
     def _emit(self, t: float, updated: bool, skipped: Optional[str], **extra) -> Estimate:
         if skipped:
             self.skipped[skipped] += 1
-        innov = self.filter.y.copy() if updated else None
+        innov = self.filter.y_floats if updated else None
         return Estimate(t, self.estimate, self.stddev, updated, skipped, innov, extra)
 
     def _predict_to(self, t: float, dt: float, q: float):

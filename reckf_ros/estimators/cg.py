@@ -248,11 +248,11 @@ class CGEstimator(_Estimator):
     @property
     def height(self) -> float:
         """CG height h above ground, m (the prior ``cg_height`` until a_x has varied)."""
-        return float(self.filter.x[1]) if self.filter.n == 2 else self.params['cg_height']
+        return self.filter.x_floats[1] if self.filter.n == 2 else self.params['cg_height']
 
     @property
     def height_stddev(self) -> float:
-        return math.sqrt(float(self.filter.P[1, 1])) if self.filter.n == 2 else 0.0
+        return math.sqrt(self.filter.P_floats[1][1]) if self.filter.n == 2 else 0.0
 
     @property
     def rolling_radius(self) -> tuple[float, float]:

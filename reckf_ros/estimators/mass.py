@@ -177,12 +177,12 @@ class MassEstimator(_Estimator):
 
     @property
     def estimate(self) -> float:
-        return self._m_ref / float(self.filter.x[0])
+        return self._m_ref / self.filter.x_floats[0]
 
     @property
     def stddev(self) -> float:
-        mu = float(self.filter.x[0])
-        return self._m_ref * math.sqrt(float(self.filter.P[0, 0])) / (mu * mu)
+        mu = self.filter.x_floats[0]
+        return self._m_ref * math.sqrt(self.filter.P_floats[0][0]) / (mu * mu)
 
     def _R(self):
         return np.array([[self.params['accel_noise_stddev'] ** 2]])
@@ -220,7 +220,7 @@ class MassEstimator(_Estimator):
     @property
     def offset(self) -> float:
         """d, m/s^2: accelerometer offset against the configured road load."""
-        return float(self.filter.x[1])
+        return self.filter.x_floats[1]
 
     def pitch_force(self, total: float) -> float:
         r"""The pitch regressor's driver, :math:`(\sum F_x - \hat m g f_{roll})/m_{ref}`
@@ -291,7 +291,7 @@ class MassEstimator(_Estimator):
             return self._emit(t, False, 'time_restart')
         p = self.params
         # the mass's random walk in mu units at the current estimate
-        q_mu = p['mass_process_noise'] * float(self.filter.x[0]) / self.estimate
+        q_mu = p['mass_process_noise'] * self.filter.x_floats[0] / self.estimate
         forces, why = self._predict_to(t, dt, (q_mu, p['offset_process_noise']))
         if why:
             if why == 'standstill':
