@@ -401,13 +401,30 @@ def run(node_class, name: str, args=None) -> int:
         rclpy.try_shutdown()
         return 1
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spin(node)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def spin(node, executor=None) -> None:
+    """``rclpy.spin(node)`` until shutdown; a shutdown in the middle of an executor
+    step is a shutdown too, not a crash.
+
+    rclpy's SIGINT handler shuts the context down from its own thread: an
+    executor step already past its ``ok()`` check then fails making its wait
+    set (``RCLError: ... the given context is not valid``), and Ctrl-C printed
+    a traceback and exited 1 (seen in CI on a loaded machine). Raised again
+    while the context is still valid.
+    """
+    try:
+        rclpy.spin(node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RCLError:
+        if node.context.ok():
+            raise
 
 
 # ------------------------------------------------------------- config files

@@ -26,6 +26,15 @@ import pytest  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 BAGS = REPO / 'bags'
+
+
+def sigint_as_from_a_terminal() -> None:
+    """``preexec_fn`` of a child process a test stops with SIGINT: the signal's
+    default action back. A test session run as a background job of a script
+    (``cmd &``) has SIGINT ignored, the child would inherit that, and Python
+    installs no KeyboardInterrupt handler for an ignored SIGINT."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 BAG_WAIT = float(os.environ.get('RECKF_BAG_WAIT', '300'))   # s, for bags still being made
 
 

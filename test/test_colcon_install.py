@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import sigint_as_from_a_terminal
+
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
 
 REPO = Path(__file__).resolve().parents[1]
@@ -98,7 +100,8 @@ def test_installed_mass_node_runs_with_installed_config_and_stops_on_sigint(work
                                  QoSProfile(depth=10))
     proc = subprocess.Popen(cmd, env=installed_env(workspace), cwd=workspace,
                             stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                            stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=sigint_as_from_a_terminal)
     try:
         up = ros.spin_until(lambda: bool(seen) or proc.poll() is not None, timeout=30.0)
         alive = proc.poll() is None

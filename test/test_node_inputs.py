@@ -391,3 +391,34 @@ def test_best_effort_and_reliable_publishers_both_feed_the_node(ros, accel):
     from rclpy.qos import ReliabilityPolicy
     assert node.mass_pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE
     assert node.mass_pub.qos_profile.depth == 10
+
+
+def test_a_shutdown_in_the_middle_of_a_spin_step_ends_the_spin_quietly():
+    """What rclpy's SIGINT handler does from its thread: the context goes invalid
+    after the executor's ok() check, and the step fails making its wait set.
+    rclpy.spin raises RCLError there; node_common.spin (the nodes') returns."""
+    import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from reckf_ros import node_common
+
+    class ShutdownMidStep(SingleThreadedExecutor):
+        def spin_once(self, timeout_sec=None):
+            rclpy.shutdown(context=self.context)
+            super().spin_once(timeout_sec)
+
+    for spin, raises in ((rclpy.spin, True), (node_common.spin, False)):
+        ctx = Context()
+        rclpy.init(context=ctx)
+        node = rclpy.create_node('spinner', context=ctx)
+        try:
+            if raises:
+                with pytest.raises(RCLError):
+                    spin(node, ShutdownMidStep(context=ctx))
+            else:
+                spin(node, ShutdownMidStep(context=ctx))
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown(context=ctx)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import overrides, protocol_params
+from conftest import overrides, protocol_params, sigint_as_from_a_terminal
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -17,7 +17,8 @@ REPO = Path(__file__).resolve().parents[1]
 def start_play_bag(*args):
     cmd = [sys.executable, '-m', 'reckf_ros.play_bag', *map(str, args)]
     return subprocess.Popen(cmd, cwd=REPO, env=dict(os.environ, PYTHONUNBUFFERED='1'),
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=sigint_as_from_a_terminal)
 
 
 def stop(proc, timeout=10.0):
