@@ -242,8 +242,8 @@ class Replay:
                     continue
                 fed = None
                 for feeder, method in methods:      # _guarded, inlined (hot path)
-                    wheels = feeder.estimator.wheels
                     if of_wheels:
+                        wheels = feeder.estimator.wheels
                         if wheels is fed:
                             continue                # shared wheel inputs: fed once
                         fed = wheels

@@ -112,6 +112,13 @@ def test_tyre_forces_are_computed_once_per_sample():
     assert est_c._tyre_forces(0.096) is not first
     est_m.add_wheel_torque(0.1, [120.0] * 4)
     assert est_m._tyre_forces(0.096) != first
+    # a new sample invalidates the kept forces, even at the same IMU stamp
+    assert est_c._tyre_forces(0.095) != first
+    at_95 = est_c._tyre_forces(0.095)
+    est_m.add_wheel_speed(0.1, [31.0] * 4)
+    assert est_c._tyre_forces(0.095) != at_95
+    est_m.wheels.restart()
+    assert est_c._tyre_forces(0.095) is None
 
 
 def test_sharing_only_before_the_first_wheel_sample():

@@ -84,7 +84,7 @@ class _Estimator:
         self.standstill = StandstillDetector(self.params['standstill_speed'],
                                              self.params['standstill_min_duration'])
         self.standstill_releases = 0
-        self._spikes = {'imu': self._spike_filter('imu')}
+        self._spikes = {'imu': self._imu_spike_filter()}
         self._refusals = 0                   # innovation-gate refusals in a row
         self.gate_reopened = 0               # updates applied past the gate after refusals
         self._nis_median = 0.455             # running median of the NIS (chi2_1: 0.455)
@@ -209,7 +209,7 @@ class _Estimator:
             self._q_set = None
         self.wheels = self.wheels.detach()
         self.wheels.configure(new)
-        self._spikes = {'imu': self._spike_filter('imu')}
+        self._spikes = {'imu': self._imu_spike_filter()}
         self.standstill.speed_threshold = new['standstill_speed']
         self.standstill.min_duration = new['standstill_min_duration']
         self._on_params_changed(old)
@@ -218,8 +218,8 @@ class _Estimator:
         pass
 
     # ------------------------------------------------------------ inputs
-    def _spike_filter(self, name: str) -> SpikeFilter:
-        return wheels_mod.spike_filter(self.params, f'{name}_spike_floor', 1)
+    def _imu_spike_filter(self) -> SpikeFilter:
+        return wheels_mod.spike_filter(self.params, 'imu_spike_floor', 1)
 
     def _despike_imu_sample(self, a_x: float) -> float:
         """One IMU sample with an isolated spike replaced (:class:`SpikeFilter`);
