@@ -53,12 +53,12 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'mass_node = reckf_ros.mass_node:main',
-            'cg_node = reckf_ros.cg_node:main',
-            'play_bag = reckf_ros.play_bag:main',
+            'mass_node = reckf_ros.nodes.mass_node:main',
+            'cg_node = reckf_ros.nodes.cg_node:main',
+            'play_bag = reckf_ros.offline.play_bag:main',
             'simulate = reckf_ros.simulate:main',
-            'evaluate = reckf_ros.evaluate:main',
-            'estimate = reckf_ros.estimate:main',
+            'evaluate = reckf_ros.offline.evaluate:main',
+            'estimate = reckf_ros.offline.estimate:main',
         ],
     },
 )

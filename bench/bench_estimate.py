@@ -59,7 +59,7 @@ from bench_evaluate import ensure_bag, machine  # noqa: E402
 _CHILD = r'''
 import json, sys, time
 t0 = time.perf_counter()
-from reckf_ros.estimate import main
+from reckf_ros.offline.estimate import main
 rc = main(sys.argv[1:])
 wall = time.perf_counter() - t0
 hwm = next(int(l.split()[1]) for l in open('/proc/self/status') if l.startswith('VmHWM:'))
@@ -101,11 +101,11 @@ def rosbags_deserialize(bag: Path, cpu: bool = False):
 
 
 def breakdown(bag: Path) -> dict:
-    from reckf_ros.bag_io import read_decoded, read_raw
-    from reckf_ros.conversions import joint_values, stamp_seconds
+    from reckf_ros.offline.bag_io import read_decoded, read_raw
+    from reckf_ros.nodes.conversions import joint_values, stamp_seconds
     from reckf_ros.estimators import CGEstimator, MassEstimator
-    from reckf_ros.evaluate import build_params
-    from reckf_ros.replay import TOPICS, Replay
+    from reckf_ros.offline.protocol import build_params
+    from reckf_ros.offline.replay import TOPICS, Replay
     out = {}
     t0 = time.process_time()
     n = sum(1 for _ in read_raw(bag, list(TOPICS)))
@@ -167,7 +167,7 @@ def breakdown(bag: Path) -> dict:
 
 
 def estimate_in_process(bag: Path, out_dir: Path) -> float:
-    from reckf_ros.estimate import main
+    from reckf_ros.offline.estimate import main
     t0 = time.process_time()
     main([str(bag), '--out', str(out_dir), '--workers', '1'])
     return time.process_time() - t0
@@ -220,7 +220,7 @@ def more(args, res, bag_dir: Path, work: Path, est) -> None:
           f' (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)')
 
     # 5. profile
-    from reckf_ros.estimate import main as est_main
+    from reckf_ros.offline.estimate import main as est_main
     prof = cProfile.Profile()
     prof.enable()
     est_main([str(sbag), '--out', str(work / 'prof'), '--workers', '1'])

@@ -102,7 +102,7 @@ def params_file_text() -> str:
 
 
 def ensure_bag(bag_dir: Path, duration: float) -> tuple[Path, float]:
-    from reckf_ros.bag_io import write_bag
+    from reckf_ros.offline.bag_io import write_bag
     bag = bag_dir / f'drive_{int(duration)}s'
     spent = 0.0
     if not (bag / 'metadata.yaml').is_file():
@@ -118,7 +118,7 @@ def ensure_bag(bag_dir: Path, duration: float) -> tuple[Path, float]:
 _CHILD = r'''
 import json, resource, sys, time
 t0 = time.perf_counter()
-from reckf_ros.evaluate import main
+from reckf_ros.offline.evaluate import main
 rc = main(sys.argv[1:])
 wall = time.perf_counter() - t0
 print(json.dumps({"rc": rc, "wall_s": wall,
@@ -151,10 +151,10 @@ def main(argv=None) -> int:
                     help='filter of the in-process replay and profile (default ckf)')
     ap.add_argument('--json', metavar='FILE')
     args = ap.parse_args(argv)
-    from reckf_ros.bag_io import build_messages
-    from reckf_ros.evaluate import bag_messages
-    from reckf_ros.replay import replay
-    from reckf_ros import metrics
+    from reckf_ros.offline.bag_io import build_messages
+    from reckf_ros.offline.bag_io import bag_messages
+    from reckf_ros.offline.replay import replay
+    from reckf_ros.offline import metrics
 
     res = {'machine': machine(), 'duration_s': args.duration}
     bag, write_s = ensure_bag(Path(args.bag_dir), args.duration)
@@ -184,7 +184,7 @@ def main(argv=None) -> int:
     samples = synth_samples(args.duration)
     msgs = build_messages(samples)
     del samples
-    from reckf_ros.evaluate import build_params
+    from reckf_ros.offline.protocol import build_params
     mass_p, cg_p = build_params(bag / 'params.yaml')     # as evaluate: the protocol
     t0 = time.perf_counter()
     result = replay(msgs, mass_p, cg_p, args.algorithm)

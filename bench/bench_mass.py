@@ -21,8 +21,8 @@ from pathlib import Path
 TOP = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(TOP))
 
-from reckf_ros import evaluate  # noqa: E402
-from reckf_ros.conversions import joint_values, stamp_seconds  # noqa: E402
+from reckf_ros.offline import bag_io, protocol  # noqa: E402
+from reckf_ros.nodes.conversions import joint_values, stamp_seconds  # noqa: E402
 from reckf_ros.estimators import MassEstimator  # noqa: E402
 
 #: the timer (``--clock``)
@@ -30,11 +30,11 @@ CLOCK = [time.perf_counter]
 
 
 def calls(bag: Path, algorithm: str):
-    mass_p, _ = evaluate.build_params(bag / 'params.yaml')
+    mass_p, _ = protocol.build_params(bag / 'params.yaml')
     mass_p['algorithm'] = algorithm
     joints = mass_p['wheel_joints']
     out = []
-    for topic, _t_ns, msg in evaluate.bag_messages(bag):
+    for topic, _t_ns, msg in bag_io.bag_messages(bag):
         if topic in ('/wheel_torque', '/wheel_speed', '/joint_states'):
             t = stamp_seconds(msg.header.stamp)
             if len(msg.effort):

@@ -94,7 +94,7 @@ def expected_estimates(inputs) -> dict:
     A value repeats while the gating skips updates; answers are matched to
     the first index not yet used.
     """
-    from reckf_ros.conversions import MessageFeeder
+    from reckf_ros.nodes.conversions import MessageFeeder
     from reckf_ros.estimators import MassEstimator
     feeder = MessageFeeder(MassEstimator({'initial_mass': 800.0}))
     out: dict = {}

@@ -28,7 +28,7 @@ import tempfile
 from pathlib import Path
 
 from reckf_ros import parameters
-from reckf_ros.bag_io import STORAGES, write_bag
+from reckf_ros.offline.bag_io import STORAGES, write_bag
 from reckf_ros.sim import effects as fx
 from reckf_ros.sim import run
 from reckf_ros.sim.scenarios import DEFAULT_SEED, SCENARIOS, Scenario, get

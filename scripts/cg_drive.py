@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from reckf_ros.evaluate import evaluate_bag, parse_sets
-from reckf_ros.replay import TRUTH_A
+from reckf_ros.offline.evaluate import evaluate_bag
+from reckf_ros.offline.protocol import parse_sets
+from reckf_ros.offline.replay import TRUTH_A
 
 
 def max_error_after_30s(res, truth) -> float:

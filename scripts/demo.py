@@ -32,7 +32,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-from reckf_ros import metrics  # noqa: E402  (the repository, as evaluate uses it)
+from reckf_ros.offline import metrics  # noqa: E402  (the repository, as evaluate uses it)
 
 STOP_TIMEOUT = 10.0         # s: SIGINT, then kill
 
@@ -142,7 +142,7 @@ class Listener:
 
     @staticmethod
     def scores(rows, **band) -> tuple:
-        """RMSE, final error and settle time (reckf_ros.metrics, as evaluate)."""
+        """RMSE, final error and settle time (reckf_ros.offline.metrics, as evaluate)."""
         if not rows:
             return math.nan, math.nan, None
         t, est, true = (list(c) for c in zip(*rows))

@@ -18,7 +18,8 @@ import sys
 
 import numpy as np
 
-from reckf_ros.evaluate import evaluate_bag, parse_sets
+from reckf_ros.offline.evaluate import evaluate_bag
+from reckf_ros.offline.protocol import parse_sets
 
 
 def score(bag, sets=None, algorithm='reckf') -> dict:

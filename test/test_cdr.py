@@ -5,8 +5,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from reckf_ros import cdr
-from reckf_ros.bag_io import read_raw, typestore
+from reckf_ros.offline import cdr
+from reckf_ros.offline.bag_io import read_raw, typestore
 
 TOP = pathlib.Path(__file__).resolve().parents[1]
 FIXTURES = sorted(p.parent for p in (TOP / 'bags').glob('*/metadata.yaml'))
@@ -154,7 +154,7 @@ def test_read_decoded_turns_a_bad_message_into_a_cdr_error():
     """read_decoded keeps cdr.decoder's check: a truncated or foreign message of a
     fixed type is a CdrError naming the type, as the decoder alone gives."""
     from types import SimpleNamespace as NS
-    from reckf_ros.bag_io import read_decoded
+    from reckf_ros.offline.bag_io import read_decoded
     ts, messages = edge_messages()
     good = {t: bytes(ts.serialize_cdr(m, t)) for t, m in reversed(messages)}
     conns = [NS(id=i, topic=f'/t{i}', msgtype=t) for i, t in enumerate(sorted(good))]

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from reckf_ros import evaluate
-from reckf_ros.replay import TRUTH_A
+from reckf_ros.offline import evaluate
+from reckf_ros.offline.replay import TRUTH_A
 
 pytestmark = pytest.mark.slow
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from reckf_ros import evaluate, metrics
+from reckf_ros.offline import evaluate, metrics
 
 BAGS = Path(__file__).resolve().parents[1] / 'bags'
 MIS_SET = {

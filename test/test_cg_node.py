@@ -11,7 +11,7 @@ pytestmark = pytest.mark.ros
 def test_cg_height_published_per_imu_message_with_the_learned_values(ros, bag):
     from rclpy.qos import QoSProfile
     from std_msgs.msg import Float64
-    from reckf_ros.cg_node import CGNode
+    from reckf_ros.nodes.cg_node import CGNode
     path, messages = bag('acceleration')
     node = ros.node(CGNode, parameter_overrides=overrides(protocol_params(path, 'cg_node')))
     driver = Driver(ros, node)

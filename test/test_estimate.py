@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 import yaml
 
-from reckf_ros import estimate, evaluate, parameters
-from reckf_ros.bag_io import read_decoded, read_messages, read_raw, topic_types, typestore
-from reckf_ros.replay import TOPICS, replay
+from reckf_ros import parameters
+
+from reckf_ros.offline import estimate, evaluate, protocol
+from reckf_ros.offline.bag_io import read_decoded, read_messages, read_raw, topic_types, typestore
+from reckf_ros.offline.replay import TOPICS, replay
 
 TOP = pathlib.Path(__file__).resolve().parents[1]
 FIXTURES = sorted(p.parent for p in (TOP / 'bags').glob('*/metadata.yaml'))
@@ -46,7 +48,7 @@ def protocol_params_file(bag, path):
     doc = yaml.safe_load((bag / 'params.yaml').read_text())
     wheelbase = doc['cg_node']['ros__parameters'].get(
         'wheelbase', parameters.PARAMS['wheelbase'].default)
-    doc['mass_node']['ros__parameters']['initial_mass'] = evaluate.PROTOCOL_INITIAL_MASS
+    doc['mass_node']['ros__parameters']['initial_mass'] = protocol.PROTOCOL_INITIAL_MASS
     doc['cg_node']['ros__parameters']['initial_front_axle_distance'] = wheelbase / 2.0
     path.write_text(yaml.safe_dump(doc))
     return path
@@ -115,7 +117,7 @@ def test_estimate_equals_evaluate_exactly(tmp_path, fixture, storage):
 
 @pytest.mark.parametrize('fixture', FIXTURES, ids=lambda p: p.name)
 def test_straight_decoding_gives_the_estimates_rosbags_messages_give(fixture):
-    """evaluate/estimate read through reckf_ros.cdr: the estimates are those of rosbags'."""
+    """evaluate/estimate read through reckf_ros.offline.cdr: the estimates are those of rosbags'."""
     def stream(reader):
         return ((topic, t_ns, msg) for topic, _ty, t_ns, msg in reader(fixture, list(TOPICS)))
     fast = replay(stream(read_decoded), algorithm='reckf')
@@ -278,7 +280,7 @@ def test_evaluate_without_ground_truth_prints_the_estimates_unscored(tmp_path, c
 
 
 def test_evaluate_scores_the_cg_height_against_its_truth(tmp_path):
-    from reckf_ros.cdr import encode_float64
+    from reckf_ros.offline.cdr import encode_float64
     src = FIXTURES[0]
     truth = [(t_ns, encode_float64(0.60)) for _tp, _ty, t_ns, _r in
              read_raw(src, ['/ground_truth/mass'])]

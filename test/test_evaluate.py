@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 import yaml
 
-from reckf_ros import evaluate, metrics, parameters
-from reckf_ros.conversions import MessageFeeder
+from reckf_ros import parameters
+
+from reckf_ros.offline import evaluate, metrics, protocol
+from reckf_ros.nodes.conversions import MessageFeeder
 from reckf_ros.estimators import CGEstimator, MassEstimator
-from reckf_ros.replay import TRUTH_A, TRUTH_MASS, replay
+from reckf_ros.offline.replay import TRUTH_A, TRUTH_MASS, replay
 from synthetic import TRUTH, drive
 
 TOP = pathlib.Path(__file__).resolve().parents[1]
@@ -256,7 +258,7 @@ def test_protocol_overrides_the_params_file(tmp_path):
     res = evaluate.evaluate_bag(BAGS['deceleration'], params, ['reckf'])['reckf']
     assert res.mass.value[0] == 800.0
     assert res.cg.value[0] == pytest.approx(1.5)
-    sets = evaluate.parse_sets(['initial_mass=1270', 'initial_front_axle_distance=1.2'])
+    sets = protocol.parse_sets(['initial_mass=1270', 'initial_front_axle_distance=1.2'])
     res = evaluate.evaluate_bag(BAGS['deceleration'], params, ['reckf'], sets)['reckf']
     assert res.mass.value[0] == 1270.0 and res.cg.value[0] == pytest.approx(1.2)
 
@@ -270,7 +272,7 @@ def test_one_pass_for_both_filters_equals_separate_runs():
 
 
 def test_parse_sets_reads_yaml_values():
-    got = evaluate.parse_sets(['robust_bound=.inf', 'wheel_accel_window=7',
+    got = protocol.parse_sets(['robust_bound=.inf', 'wheel_accel_window=7',
                                'mass_process_noise=1e-1'])
     assert got == {'robust_bound': math.inf, 'wheel_accel_window': 7,
                    'mass_process_noise': 0.1}

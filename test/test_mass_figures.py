@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reckf_ros.evaluate import evaluate_bag
+from reckf_ros.offline.evaluate import evaluate_bag
 
 TOP = Path(__file__).resolve().parents[1]
 

@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reckf_ros.evaluate import bag_messages, build_params
-from reckf_ros.replay import replay
+from reckf_ros.offline.bag_io import bag_messages
+from reckf_ros.offline.protocol import build_params
+from reckf_ros.offline.replay import replay
 
 BAGS = Path(__file__).resolve().parents[1] / 'bags'
 SIGMA = 0.15          # the fixtures' true accelerometer noise (the simulator's)

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from reckf_ros import metrics
-from reckf_ros.replay import truth_at
+from reckf_ros.offline import metrics
+from reckf_ros.offline.replay import truth_at
 
 
 def test_rmse_hand_computed():

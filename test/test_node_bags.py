@@ -31,10 +31,10 @@ def run_bag(ros, path, messages):
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Float64
 
-    from reckf_ros.cg_node import CGNode
-    from reckf_ros.conversions import InputError, MessageFeeder
+    from reckf_ros.nodes.cg_node import CGNode
+    from reckf_ros.nodes.conversions import InputError, MessageFeeder
     from reckf_ros.estimators import CGEstimator, MassEstimator
-    from reckf_ros.mass_node import MassNode
+    from reckf_ros.nodes.mass_node import MassNode
 
     mass_params, cg_params = protocol_params(path, 'mass_node'), protocol_params(path, 'cg_node')
     mass_node = ros.node(MassNode, parameter_overrides=overrides(mass_params))
@@ -146,15 +146,15 @@ def test_final_front_axle_distance_within_5_cm(bag_run):
 
 @pytest.mark.slow
 def test_node_output_equals_offline_replay(bag_run):
-    """``evaluate``'s driver (reckf_ros.replay) predicts the nodes' output exactly.
+    """``evaluate``'s driver (reckf_ros.offline.replay) predicts the nodes' output exactly.
 
     No skip: if the driver cannot be imported the test fails and says why
     (an import-or-skip would let the equality go unchecked without notice).
     """
     try:
-        from reckf_ros import replay
+        from reckf_ros.offline import replay
     except ImportError as err:
-        pytest.fail(f'reckf_ros.replay (the offline driver of evaluate) cannot be imported '
+        pytest.fail(f'reckf_ros.offline.replay (the offline driver of evaluate) cannot be imported '
                     f'({err}): the node-versus-offline equality cannot be checked')
     r = bag_run
     result = replay.replay([(m.topic, m.t_ns, m.msg) for m in r.messages],

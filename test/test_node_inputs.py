@@ -28,12 +28,12 @@ def make_node(ros, path, node_class, **extra):
 
 
 def mass_node(ros, path, **extra):
-    from reckf_ros.mass_node import MassNode
+    from reckf_ros.nodes.mass_node import MassNode
     return make_node(ros, path, MassNode, **extra)
 
 
 def cg_node(ros, path, **extra):
-    from reckf_ros.cg_node import CGNode
+    from reckf_ros.nodes.cg_node import CGNode
     node, driver = make_node(ros, path, CGNode, **extra)
     return node, driver
 
@@ -254,9 +254,9 @@ def test_joint_states_remap(ros, accel):
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import Imu, JointState
 
-    from reckf_ros.conversions import InputError, MessageFeeder
+    from reckf_ros.nodes.conversions import InputError, MessageFeeder
     from reckf_ros.estimators import MassEstimator
-    from reckf_ros.mass_node import MassNode
+    from reckf_ros.nodes.mass_node import MassNode
 
     path, messages = accel
     params = protocol_params(path, 'mass_node')
@@ -347,7 +347,7 @@ def test_use_sim_time_stamps_from_headers_timer_from_clock(ros, accel):
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
-    from reckf_ros.mass_node import MassNode
+    from reckf_ros.nodes.mass_node import MassNode
     path, messages = accel
     params = protocol_params(path, 'mass_node')
     node = ros.node(MassNode, parameter_overrides=overrides(params)
@@ -402,7 +402,7 @@ def test_a_shutdown_in_the_middle_of_a_spin_step_ends_the_spin_quietly():
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    from reckf_ros import node_common
+    from reckf_ros.nodes import node_common
 
     class ShutdownMidStep(SingleThreadedExecutor):
         def spin_once(self, timeout_sec=None):

@@ -24,7 +24,7 @@ def set_params(ros, client_node, node_name, **values):
 
 @pytest.fixture
 def mass_setup(ros, bag):
-    from reckf_ros.mass_node import MassNode
+    from reckf_ros.nodes.mass_node import MassNode
     path, messages = bag('acceleration')
     node = ros.node(MassNode, parameter_overrides=overrides(protocol_params(path, 'mass_node')))
     return node, Driver(ros, node), messages
@@ -32,7 +32,7 @@ def mass_setup(ros, bag):
 
 @pytest.fixture
 def cg_setup(ros, bag):
-    from reckf_ros.cg_node import CGNode
+    from reckf_ros.nodes.cg_node import CGNode
     path, messages = bag('acceleration')
     node = ros.node(CGNode, parameter_overrides=overrides(protocol_params(path, 'cg_node')))
     return node, Driver(ros, node), messages
@@ -144,8 +144,8 @@ def test_reset_service(ros, mass_setup, cg_setup, which):
 
 
 def test_bad_start_value_fails_node_construction(ros):
-    from reckf_ros.mass_node import MassNode
-    from reckf_ros.node_common import StartupError
+    from reckf_ros.nodes.mass_node import MassNode
+    from reckf_ros.nodes.node_common import StartupError
     from rclpy.parameter import Parameter
     for bad in (Parameter('wheel_radius', value=-0.3), Parameter('algorithm', value='kalman'),
                 Parameter('initial_mass', value=math.nan)):
@@ -154,7 +154,7 @@ def test_bad_start_value_fails_node_construction(ros):
 
 
 def test_integer_start_value_taken_as_double(ros):
-    from reckf_ros.mass_node import MassNode
+    from reckf_ros.nodes.mass_node import MassNode
     from rclpy.parameter import Parameter
     node = ros.node(MassNode, parameter_overrides=[
         Parameter('initial_mass', Parameter.Type.INTEGER, 800)])
@@ -164,8 +164,8 @@ def test_integer_start_value_taken_as_double(ros):
 
 def test_every_table_parameter_declared_with_description(ros):
     from reckf_ros import parameters
-    from reckf_ros.cg_node import CGNode
-    from reckf_ros.mass_node import MassNode
+    from reckf_ros.nodes.cg_node import CGNode
+    from reckf_ros.nodes.mass_node import MassNode
     for node_class, table in ((MassNode, parameters.MASS), (CGNode, parameters.CG)):
         node = ros.node(node_class)
         for name in parameters.names_for(table):
@@ -182,7 +182,7 @@ def test_executable_exits_1_on_bad_params_file(tmp_path):
     """``mass_node --ros-args --params-file bad.yaml``: exit 1 with the reason, quickly."""
     bad = tmp_path / 'bad.yaml'
     bad.write_text('mass_node:\n  ros__parameters:\n    wheel_radius: -0.31\n')
-    cmd = [sys.executable, '-m', 'reckf_ros.mass_node', '--ros-args', '--params-file', str(bad)]
+    cmd = [sys.executable, '-m', 'reckf_ros.nodes.mass_node', '--ros-args', '--params-file', str(bad)]
     env = dict(os.environ, PYTHONUNBUFFERED='1')
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=env, cwd=Path(__file__).resolve().parents[1])
@@ -200,10 +200,10 @@ def test_executable_exits_1_on_bad_params_file(tmp_path):
 def test_config_file_matches_parameter_table(node):
     """config/<node>.yaml is generated from the table and loads into the node's defaults."""
     from reckf_ros import parameters
-    from reckf_ros.node_common import config_yaml
+    from reckf_ros.nodes.node_common import config_yaml
     path = Path(__file__).resolve().parents[1] / 'config' / f'{node}.yaml'
     assert path.read_text(encoding='utf-8') == config_yaml(node), \
-        'regenerate with reckf_ros.node_common.write_configs'
+        'regenerate with reckf_ros.nodes.node_common.write_configs'
     values = parameters.load_params_file(path, node)
     assert sorted(values) == sorted(parameters.names_for(node))
     assert parameters.resolve(node, values) == parameters.defaults(node)
@@ -243,7 +243,7 @@ def test_help_prints_topics_and_parameters_and_exits(module, topics):
 
 
 def test_zero_drag_and_rolling_resistance_accepted_by_the_node(ros):
-    from reckf_ros.mass_node import MassNode
+    from reckf_ros.nodes.mass_node import MassNode
     from rclpy.parameter import Parameter
     node = ros.node(MassNode, parameter_overrides=[
         Parameter('drag_coefficient', value=0.0), Parameter('rolling_resistance', value=0.0),

@@ -15,7 +15,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def start_play_bag(*args):
-    cmd = [sys.executable, '-m', 'reckf_ros.play_bag', *map(str, args)]
+    cmd = [sys.executable, '-m', 'reckf_ros.offline.play_bag', *map(str, args)]
     return subprocess.Popen(cmd, cwd=REPO, env=dict(os.environ, PYTHONUNBUFFERED='1'),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             preexec_fn=sigint_as_from_a_terminal)
@@ -48,7 +48,7 @@ def test_play_bag_feeds_mass_node_with_clock(ros, bag):
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64
 
-    from reckf_ros.mass_node import MassNode
+    from reckf_ros.nodes.mass_node import MassNode
     path, messages = bag('deceleration')
     node = ros.node(MassNode, parameter_overrides=overrides(protocol_params(path, 'mass_node')))
     _listener, got = listen(ros, {'mass': Float64, '/clock': Clock})
@@ -79,8 +79,8 @@ def test_play_bag_loses_nothing_at_the_start(ros, bag):
     get every IMU message from the first on, a reliable listener every message."""
     from sensor_msgs.msg import Imu
 
-    from reckf_ros.cg_node import CGNode
-    from reckf_ros.mass_node import MassNode
+    from reckf_ros.nodes.cg_node import CGNode
+    from reckf_ros.nodes.mass_node import MassNode
     path, messages = bag('deceleration')
     mass = ros.node(MassNode, parameter_overrides=overrides(protocol_params(path, 'mass_node')))
     cg = ros.node(CGNode, parameter_overrides=overrides(protocol_params(path, 'cg_node')))
@@ -107,7 +107,7 @@ def test_play_bag_names_the_topics_whose_subscribers_never_match(ros, bag):
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from sensor_msgs.msg import Imu
 
-    from reckf_ros.play_bag import Player
+    from reckf_ros.offline.play_bag import Player
     path, _messages = bag('deceleration')
     other = ros.node(Node, 'latched_listener')
     other.create_subscription(Imu, '/imu', lambda m: None,
@@ -123,7 +123,7 @@ def test_play_bag_publishers_are_reliable_with_seconds_of_history(ros, bag):
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, ReliabilityPolicy
 
-    from reckf_ros import play_bag
+    from reckf_ros.offline import play_bag
     path, _messages = bag('deceleration')
     player = play_bag.Player(ros.node(Node, 'player'), path, rate=4.0)
     for topic, pub in player.publishers.items():
@@ -141,7 +141,7 @@ def test_a_context_shut_down_under_play_is_a_shutdown_not_a_crash(bag):
     import rclpy
     from rclpy.context import Context
 
-    from reckf_ros import play_bag
+    from reckf_ros.offline import play_bag
     path, _messages = bag('deceleration')
     ctx = Context()
     rclpy.init(context=ctx)
@@ -244,7 +244,7 @@ class _EmptyGraphNode:
 
 
 def _player(publishers, node=None):
-    from reckf_ros import play_bag
+    from reckf_ros.offline import play_bag
     player = play_bag.Player.__new__(play_bag.Player)
     player.node, player.publishers = node, publishers
     return player

@@ -6,8 +6,8 @@ metadata), and the bytes it serializes must equal the Jazzy store's.
 """
 import pytest
 
-from reckf_ros.bag_io import OUTPUT_MSGS, output_typestore, typestore
-from reckf_ros.estimate import OUTPUT_TOPICS
+from reckf_ros.offline.bag_io import OUTPUT_MSGS, output_typestore, typestore
+from reckf_ros.offline.estimate import OUTPUT_TOPICS
 
 
 @pytest.mark.parametrize('msgtype', sorted(OUTPUT_MSGS))

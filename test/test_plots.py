@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_hex
 
-from reckf_ros import evaluate
-from reckf_ros.plots import COLORS, DPI, FIGURES, make_figures, write_figures
-from reckf_ros.replay import TRUTH_A, TRUTH_MASS
+from reckf_ros.offline import evaluate
+from reckf_ros.offline.plots import COLORS, DPI, FIGURES, make_figures, write_figures
+from reckf_ros.offline.replay import TRUTH_A, TRUTH_MASS
 
 TOP = pathlib.Path(__file__).resolve().parents[1]
 

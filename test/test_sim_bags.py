@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 import yaml
 
-from reckf_ros import bag_io, parameters
-from reckf_ros.bag_io import BAG_TOPICS, read_messages, read_raw, stamp_ns, topic_types
+from reckf_ros import parameters
+
+from reckf_ros.offline import bag_io
+from reckf_ros.offline.bag_io import BAG_TOPICS, read_messages, read_raw, stamp_ns, topic_types
 from reckf_ros.sim import scenarios
 from reckf_ros.simulate import generate, main
 

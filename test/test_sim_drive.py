@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from reckf_ros import parameters
-from reckf_ros.bag_io import read_messages, read_raw
+from reckf_ros.offline.bag_io import read_messages, read_raw
 from reckf_ros.sim import effects as fx
 from reckf_ros.sim.scenarios import DRIVE_ROAD
 from reckf_ros.sim.vehicle import VehicleParams

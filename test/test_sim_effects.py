@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from reckf_ros.bag_io import read_raw
+from reckf_ros.offline.bag_io import read_raw
 from reckf_ros.sim import effects as fx
 from reckf_ros.sim import run, scenarios
 from reckf_ros.sim.body import (PITCH_GRADIENT, Suspension, imu_kinematics,
@@ -334,7 +334,7 @@ def decel_bags(tmp_path_factory):
 
 
 def _ax(rows):
-    from reckf_ros.bag_io import typestore
+    from reckf_ros.offline.bag_io import typestore
     ts = typestore()
     return np.array([ts.deserialize_cdr(r, 'sensor_msgs/msg/Imu').linear_acceleration.x
                      for _, r in rows])

@@ -6,11 +6,11 @@ import pathlib
 import numpy as np
 import pytest
 
-from reckf_ros.bag_io import read_decoded
+from reckf_ros.offline.bag_io import read_decoded
 from reckf_ros.estimators import CGEstimator, MassEstimator
 from reckf_ros.estimators.wheels import WheelInputs
-from reckf_ros.evaluate import build_params
-from reckf_ros.replay import TOPICS, Replay
+from reckf_ros.offline.protocol import build_params
+from reckf_ros.offline.replay import TOPICS, Replay
 
 TOP = pathlib.Path(__file__).resolve().parents[1]
 BAG = TOP / 'bags' / 'acceleration'

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from typing import Optional, Sequence
 
-from .estimators import Estimate
+from ..estimators import Estimate
 
 
 class InputError(ValueError):

@@ -7,9 +7,9 @@
 
 For a real vehicle's logs (``/work/shared/spec/interface.md``, 'estimate').
 A BAG is a rosbag2 directory, or a directory searched (recursively) for them.
-Each bag goes through the one offline path, :class:`reckf_ros.replay.Replay`
-(the nodes' :class:`~reckf_ros.conversions.MessageFeeder` and estimator
-objects; the inputs decoded straight from CDR by :mod:`reckf_ros.cdr`),
+Each bag goes through the one offline path, :class:`reckf_ros.offline.replay.Replay`
+(the nodes' :class:`~reckf_ros.nodes.conversions.MessageFeeder` and estimator
+objects; the inputs decoded straight from CDR by :mod:`reckf_ros.offline.cdr`),
 starting from the params file's own initial values (not the evaluation
 protocol): ``--params FILE``, else the bag's ``params.yaml``, else the
 defaults. It writes ``DIR/<bag name>/`` (default ``DIR`` = ``estimates``):
@@ -24,7 +24,7 @@ defaults. It writes ``DIR/<bag name>/`` (default ``DIR`` = ``estimates``):
   ``front_axle_distance_stddev_m``, ``cg_height_m``; ``nan`` where an
   estimator gave nothing for the sample (the CG before its first mass);
   floats written with ``repr`` (they read back bit for bit);
-- with ``--plots``, the figures of :func:`reckf_ros.plots.write_figures`
+- with ``--plots``, the figures of :func:`reckf_ros.offline.plots.write_figures`
   (these keep the run's traces in memory; without ``--plots`` the outputs
   are streamed in chunks of :data:`CHUNK` samples and memory stays flat).
 
@@ -37,7 +37,7 @@ estimated, 1 when some had an error, 2 for a usage error.
 
 Parallel: ``--workers N`` processes on this machine (default: the cores);
 ``--scheduler ADDRESS`` sends each bag as one task to a running Dask
-distributed cluster (:mod:`reckf_ros.fleet`; ``pip install .[fleet]``; the
+distributed cluster (:mod:`reckf_ros.offline.fleet`; ``pip install .[fleet]``; the
 workers must see the bag and output paths). A progress bar over bags (and
 over messages when one bag runs in this process) on a terminal; plain
 lines otherwise.
@@ -57,7 +57,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Optional, Sequence
 
 from . import cdr
-from .evaluate import EvaluateError, build_params
+from .protocol import EvaluateError, build_params
 from .replay import DEFAULT_ROUTES, TOPICS, Replay
 
 CSV_COLUMNS = ('t', 'mass_kg', 'mass_stddev_kg', 'front_axle_distance_m',
@@ -233,7 +233,7 @@ class OutputBag:
 class Recorder:
     """Streams each IMU sample's estimates into the CSV and the output bag, in chunks.
 
-    ``on_imu`` is :class:`~reckf_ros.replay.Replay`'s hook; rows wait in a
+    ``on_imu`` is :class:`~reckf_ros.offline.replay.Replay`'s hook; rows wait in a
     list of at most :data:`CHUNK` tuples, then go out together.
     """
 

@@ -24,7 +24,7 @@ elements, whose alignment is applied only when the count is not zero (as
 Fast CDR and ``rosbags`` do).
 
 The decoded objects carry the same field names as ``rosbags``' and rclpy's
-messages (so :class:`~reckf_ros.conversions.MessageFeeder` takes them
+messages (so :class:`~reckf_ros.nodes.conversions.MessageFeeder` takes them
 unchanged); float arrays are tuples of Python floats instead of numpy
 arrays (the feeder only indexes them). ``test/test_cdr.py`` checks every
 message of every fixture bag, and edge cases (empty arrays, every string

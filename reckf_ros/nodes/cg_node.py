@@ -16,7 +16,7 @@ been seen both ways); ``/diagnostics`` at 1 Hz, with the learned tyre values
 ``~/reset``.
 
 Thin shell around :class:`~reckf_ros.estimators.CGEstimator` and
-:class:`~reckf_ros.conversions.MessageFeeder`; see :mod:`reckf_ros.node_common`.
+:class:`~reckf_ros.nodes.conversions.MessageFeeder`; see :mod:`reckf_ros.nodes.node_common`.
 """
 import sys
 
@@ -24,7 +24,7 @@ from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
-from .estimators import CGEstimator
+from ..estimators import CGEstimator
 from .node_common import OUTPUT_QOS, EstimatorNode, run
 
 

@@ -42,7 +42,7 @@ main thread between two Python instructions, never inside ``publish``; a
 context shut down by anything else ends the playback as a shutdown, too.
 
 Bags are read with the pure-Python ``rosbags`` library
-(:func:`reckf_ros.bag_io.read_raw` when present).
+(:func:`reckf_ros.offline.bag_io.read_raw` when present).
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Bags on a running Dask distributed cluster (``estimate --scheduler ADDRESS``).
 
 Optional: ``pip install .[fleet]`` (the ``distributed`` package). Each bag
-is one task (``client.map`` of :func:`reckf_ros.estimate.estimate_bag` over
+is one task (``client.map`` of :func:`reckf_ros.offline.estimate.estimate_bag` over
 the jobs, ``pure=False``); a task returns the bag's summary row, so the
 client gathers a few hundred bytes per bag while the outputs are written by
 the worker where it ran. The workers therefore need the same paths as the

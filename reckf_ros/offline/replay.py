@@ -3,7 +3,7 @@
 ``replay(messages, mass_params, cg_params, algorithm)`` builds one
 :class:`~reckf_ros.estimators.MassEstimator` and one
 :class:`~reckf_ros.estimators.CGEstimator`, each behind its own
-:class:`~reckf_ros.conversions.MessageFeeder` (the adapter the nodes use), and
+:class:`~reckf_ros.nodes.conversions.MessageFeeder` (the adapter the nodes use), and
 feeds them ``(topic, t_ns, msg)`` tuples in log-time order:
 
 - ``/wheel_torque``, ``/wheel_speed``, ``/velocity`` go to both estimators
@@ -25,7 +25,7 @@ given, receives ``(imu msg, mass Estimate or None, CG Estimate or None,
 height)``: ``estimate`` streams its outputs from there with
 ``keep_traces=False``, so its memory does not grow with the bag.
 
-An input the adapter refuses (:class:`~reckf_ros.conversions.InputError`) is
+An input the adapter refuses (:class:`~reckf_ros.nodes.conversions.InputError`) is
 already counted by the estimator; the replay goes on. Any other exception
 from an estimator is handled as the nodes' callback guard does: counted as
 ``<input>_exception``, no output for that message, kept in
@@ -44,8 +44,8 @@ from typing import Any, Iterable, Mapping, Optional
 
 import numpy as np
 
-from .conversions import InputError, MessageFeeder, joint_values
-from .estimators import CGEstimator, MassEstimator
+from ..nodes.conversions import InputError, MessageFeeder, joint_values
+from ..estimators import CGEstimator, MassEstimator
 
 TRUTH_MASS = '/ground_truth/mass'
 TRUTH_A = '/ground_truth/front_axle_distance'

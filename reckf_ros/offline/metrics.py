@@ -88,7 +88,7 @@ def _scored(result, topic: str) -> bool:
 
 
 def summarize(result) -> dict:
-    """The spec's metrics of one :class:`~reckf_ros.replay.ReplayResult`.
+    """The spec's metrics of one :class:`~reckf_ros.offline.replay.ReplayResult`.
 
     The :data:`KEYS` always (``None`` where the bag has no truth to score
     against: a bag without ground truth gives only ``cg_height_final_m``),

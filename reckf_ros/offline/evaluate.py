@@ -5,8 +5,8 @@
     evaluate BAG [--params FILE] [--algorithm reckf|ckf|both] [--json FILE]
                  [--plots DIR] [--set name=value ...]
 
-The messages go through :func:`reckf_ros.replay.replay`, i.e. through the same
-:class:`~reckf_ros.conversions.MessageFeeder` and estimator objects the nodes
+The messages go through :func:`reckf_ros.offline.replay.replay`, i.e. through the same
+:class:`~reckf_ros.nodes.conversions.MessageFeeder` and estimator objects the nodes
 run, so an offline result predicts the online one.
 
 Evaluation protocol (the spec's, for every outside check alike):
@@ -34,12 +34,12 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Mapping, Optional, Sequence
+from typing import Any, Iterable, Mapping, Optional, Sequence
 
-from . import metrics, parameters
+from . import metrics
+from .bag_io import bag_messages
+from .protocol import EvaluateError, build_params, parse_sets
 from .replay import TOPICS, Replay
-
-PROTOCOL_INITIAL_MASS = 800.0
 
 #: the paper's RMSE (Tables 4 and 5): test -> algorithm -> (mass kg, a m)
 PAPER_RMSE = {
@@ -50,101 +50,7 @@ PAPER_TABLE = {'acceleration': 'Table 4', 'deceleration': 'Table 5'}
 
 ALGORITHM_CHOICES = {'reckf': ('reckf',), 'ckf': ('ckf',), 'both': ('ckf', 'reckf')}
 
-#: file keys that are ROS's own, not estimator parameters (silently ignored)
-_ROS_KEYS = {'use_sim_time', 'qos_overrides', 'start_type_description_service'}
-
-
-class EvaluateError(Exception):
-    """A usage problem (bad parameter, missing file): exit code 2."""
-
-
-# ------------------------------------------------------------------ params
-
-def parse_sets(items: Sequence[str]) -> dict[str, Any]:
-    """``name=value`` strings to validated values (YAML syntax: ``.inf``, lists).
-
-    Raises :class:`EvaluateError` naming the parameter for an unknown name or
-    a refused value.
-    """
-    import yaml
-    out: dict[str, Any] = {}
-    for item in items or ():
-        name, sep, text = item.partition('=')
-        name = name.strip()
-        if not sep or not name:
-            raise EvaluateError(f'--set {item!r}: expected name=value')
-        if name not in parameters.PARAMS:
-            raise EvaluateError(f'--set {item}: unknown parameter {name!r} (known: '
-                                f'{", ".join(n for n in parameters.PARAMS if n != "algorithm")})')
-        if name == 'algorithm':
-            raise EvaluateError(f'--set {item}: choose the filter with --algorithm')
-        try:
-            parsed = yaml.safe_load(text)
-        except yaml.YAMLError:
-            parsed = text
-        try:
-            out[name] = parameters.coerce(name, parsed)
-        except ValueError as err:
-            try:
-                out[name] = parameters.coerce(name, text)
-            except ValueError:
-                raise EvaluateError(f'--set {item}: {err}') from None
-    return out
-
-
-def build_params(params_file, sets: Optional[Mapping[str, Any]] = None,
-                 warn=None, protocol: bool = True) -> tuple[dict, dict]:
-    """(mass_node params, cg_node params) under the evaluation protocol.
-
-    ``sets`` are already-validated overrides (see :func:`parse_sets`). Keys
-    of the file that are no estimator parameter are dropped (reported through
-    ``warn``); refused file values raise :class:`EvaluateError`. With
-    ``protocol=False`` (``estimate``) the initial values are the file's own;
-    ``params_file=None`` is the defaults.
-    """
-    sets = dict(sets or {})
-    out = []
-    for node in parameters.BOTH:
-        try:
-            raw = parameters.load_params_file(params_file, node) if params_file else {}
-        except (OSError, ValueError) as err:
-            raise EvaluateError(f'cannot read params file {params_file}: {err}') from None
-        values = {}
-        for name, value in raw.items():
-            if name in parameters.PARAMS:
-                if node in parameters.PARAMS[name].nodes:
-                    values[name] = value
-            elif name not in _ROS_KEYS and warn:
-                warn(f'{params_file}: {node}: ignoring {name!r} (not an estimator parameter)')
-        if node == parameters.MASS and protocol:
-            values['initial_mass'] = PROTOCOL_INITIAL_MASS
-        values.update({k: v for k, v in sets.items() if node in parameters.PARAMS[k].nodes})
-        if node == parameters.CG and protocol and 'initial_front_axle_distance' not in sets:
-            try:
-                wheelbase = parameters.coerce('wheelbase', values.get(
-                    'wheelbase', parameters.PARAMS['wheelbase'].default))
-            except ValueError as err:
-                raise EvaluateError(f'{params_file}: {node}: {err}') from None
-            values['initial_front_axle_distance'] = wheelbase / 2.0
-        try:
-            out.append(parameters.resolve(node, values))
-        except (KeyError, ValueError) as err:
-            raise EvaluateError(f'{params_file}: {node}: {err}') from None
-    return out[0], out[1]
-
-
 # -------------------------------------------------------------------- bags
-
-def bag_messages(bag, topics: Iterable[str] = TOPICS) -> Iterator[tuple]:
-    """``(topic, t_ns, msg)`` of a rosbag2 directory, in log-time order.
-
-    The spec's fixed types are decoded straight from CDR
-    (:func:`reckf_ros.bag_io.read_decoded`, checked equal to rosbags).
-    """
-    from .bag_io import read_decoded
-    for topic, _msgtype, t_ns, msg in read_decoded(str(bag), topics=list(topics)):
-        yield topic, t_ns, msg
-
 
 def _message_count(bag, topics: Iterable[str] = TOPICS) -> Optional[int]:
     from .bag_io import message_counts

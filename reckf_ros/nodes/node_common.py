@@ -3,7 +3,7 @@
 A node here is a thin shell around one estimator object
 (:class:`~reckf_ros.estimators.MassEstimator` or
 :class:`~reckf_ros.estimators.CGEstimator`) and its
-:class:`~reckf_ros.conversions.MessageFeeder`: callbacks hand messages to the
+:class:`~reckf_ros.nodes.conversions.MessageFeeder`: callbacks hand messages to the
 feeder and publish what the estimator returns; they do no math.
 
 Parameters come from the one table, :mod:`reckf_ros.parameters`:
@@ -47,7 +47,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from std_srvs.srv import Trigger
 
-from . import parameters
+from .. import parameters
 from .conversions import InputError, MessageFeeder, stamp_seconds
 
 #: inputs: best effort matches reliable and best-effort publishers alike
@@ -435,7 +435,7 @@ Every key: meaning [unit]; default. Units are SI. Every parameter can be
 changed at run time with `ros2 param set /{node} NAME VALUE`; a value that
 makes no sense is refused with a reason and the estimate is kept.
 Generated from reckf_ros/parameters.py (the one parameter table) by
-`python -c "from reckf_ros.node_common import write_configs; write_configs('config')"`;
+`python -c "from reckf_ros.nodes.node_common import write_configs; write_configs('config')"`;
 a test checks that this file still matches the table."""
 
 _WHAT = {parameters.MASS: 'online vehicle mass estimation',

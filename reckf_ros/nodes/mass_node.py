@@ -12,8 +12,8 @@ Publishes (reliable): ``mass`` (std_msgs/Float64, kg), one message per ``imu``
 message from the first on; ``/diagnostics`` at 1 Hz. Service ``~/reset``.
 
 The node is a thin shell: all conversion goes through
-:class:`~reckf_ros.conversions.MessageFeeder`, all estimation through
-:class:`~reckf_ros.estimators.MassEstimator`; see :mod:`reckf_ros.node_common`.
+:class:`~reckf_ros.nodes.conversions.MessageFeeder`, all estimation through
+:class:`~reckf_ros.estimators.MassEstimator`; see :mod:`reckf_ros.nodes.node_common`.
 """
 import sys
 
@@ -21,7 +21,7 @@ from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
-from .estimators import MassEstimator
+from ..estimators import MassEstimator
 from .node_common import OUTPUT_QOS, EstimatorNode, run
 
 

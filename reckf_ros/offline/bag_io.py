@@ -10,7 +10,7 @@ Reading (used by evaluate, play_bag and the tests):
 
 * :func:`read_messages` -> ``(topic, msgtype, t_ns, msg)``, deserialized by rosbags,
 * :func:`read_decoded` -> the same, the spec's fixed types decoded straight
-  from their CDR bytes (:mod:`reckf_ros.cdr`; what evaluate and estimate read),
+  from their CDR bytes (:mod:`reckf_ros.offline.cdr`; what evaluate and estimate read),
 * :func:`read_raw` -> ``(topic, msgtype, t_ns, cdr_bytes)``,
 * :func:`topic_types` -> ``{topic: msgtype}``,
 
@@ -20,7 +20,7 @@ leading slash.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Iterable, Iterator
+from typing import Iterable, Iterator, Optional
 
 import numpy as np
 
@@ -276,7 +276,7 @@ def read_messages(bag_dir, topics: Iterable[str] | None = None
 
 def read_decoded(bag_dir, topics: Iterable[str] | None = None, reader=None
                  ) -> Iterator[tuple[str, str, int, object]]:
-    """As :func:`read_messages`, the fixed types through :mod:`reckf_ros.cdr`.
+    """As :func:`read_messages`, the fixed types through :mod:`reckf_ros.offline.cdr`.
 
     A type without a straight decoder falls back to rosbags. Streams: one
     message in memory at a time (rosbags reads the storage in pages/chunks).
@@ -317,3 +317,18 @@ def stamp_ns(msg) -> int | None:
     if h is None:
         return None
     return int(h.stamp.sec) * 1_000_000_000 + int(h.stamp.nanosec)
+
+
+def bag_messages(bag, topics: Optional[Iterable[str]] = None) -> Iterator[tuple]:
+    """``(topic, t_ns, msg)`` of a rosbag2 directory, in log-time order.
+
+    ``topics`` defaults to those a replay reads
+    (:data:`reckf_ros.offline.replay.TOPICS`).
+
+    The spec's fixed types are decoded straight from CDR
+    (:func:`reckf_ros.offline.bag_io.read_decoded`, checked equal to rosbags).
+    """
+    if topics is None:
+        from .replay import TOPICS as topics
+    for topic, _msgtype, t_ns, msg in read_decoded(str(bag), topics=list(topics)):
+        yield topic, t_ns, msg
