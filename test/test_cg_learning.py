@@ -63,9 +63,11 @@ def test_cg_height_learned_from_the_load_transfer_both_ways():
 
 
 def test_height_stays_at_its_prior_with_one_sign_of_acceleration():
-    """Accelerating only, g a + h a_x is all the data say: h keeps its prior."""
+    """Accelerating only, g a + h a_x is all the data say: h keeps its prior,
+    and its stddev is the prior's (the truth, 0.1 m off, inside its 2 sigma)."""
     est, _, truths = final(pieces=((20.0, 2000.0),), v0=5.0, h=0.65)
-    assert est.height == 0.55 and est.height_stddev == 0.0
+    assert est.height == 0.55 and est.height_stddev == est.params['cg_height_stddev']
+    assert abs(est.height - 0.65) < 2 * est.height_stddev
     assert est.filter.n == 1
 
 

@@ -80,9 +80,9 @@ def test_estimate_equals_evaluate_exactly(tmp_path, fixture, storage):
     ref = evaluate.evaluate_bag(fixture, algorithms=['reckf'])['reckf']
     got = read_csv(out / fixture.name / 'estimates.csv')
     n = ref.imu_samples
-    assert got.shape == (n, 6) and len(ref.mass) == n and len(ref.cg) == n
+    assert got.shape == (n, 7) and len(ref.mass) == n and len(ref.cg) == n
     for col, values in enumerate((ref.mass.t, ref.mass.value, ref.mass.stddev, ref.cg.value,
-                                  ref.cg.stddev, ref.cg.height)):
+                                  ref.cg.stddev, ref.cg.height, ref.cg.height_stddev)):
         np.testing.assert_array_equal(got[:, col], values, err_msg=estimate.CSV_COLUMNS[col])
     # the bag of the estimates: same storage, one message per topic and IMU sample
     result = out / fixture.name
@@ -91,14 +91,18 @@ def test_estimate_equals_evaluate_exactly(tmp_path, fixture, storage):
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in meta['topics_with_message_count']}
     assert counts['/mass'] == counts['/cg/height'] == n
+    assert counts['/mass/stddev'] == counts['/cg/height/stddev'] == n
     assert meta['message_count'] == sum(counts.values())
     assert meta['starting_time']['nanoseconds_since_epoch'] == min(
         t for _tp, _ty, t, _r in read_raw(fixture, ['/imu']))
     topics = output_topics(result)
     imu_ns = [t_ns for topic, _ty, t_ns, _m in read_raw(fixture, ['/imu'])]
-    for topic, values in (('/mass', ref.mass.value), ('/cg/front_axle_distance', ref.cg.value),
+    for topic, values in (('/mass', ref.mass.value), ('/mass/stddev', ref.mass.stddev),
+                          ('/cg/front_axle_distance', ref.cg.value),
+                          ('/cg/front_axle_distance/stddev', ref.cg.stddev),
                           ('/cg/rear_axle_distance', ref.cg_estimator.params['wheelbase']
-                           - ref.cg.value), ('/cg/height', ref.cg.height)):
+                           - ref.cg.value), ('/cg/height', ref.cg.height),
+                          ('/cg/height/stddev', ref.cg.height_stddev)):
         assert [t for t, _ in topics[topic]] == imu_ns, topic         # log time = IMU stamp
         np.testing.assert_array_equal([m.data for _, m in topics[topic]], values, topic)
     diag = topics['/diagnostics']

@@ -104,7 +104,8 @@ def test_replay_records_truth_in_force_and_scores_it():
     np.testing.assert_array_equal(got, np.where(res.mass.t < T0 + 2.0, 1270.0, 1370.0))
     assert np.all(res.truth_at(TRUTH_A, res.cg.t) == TRUTH['a'])
     s = metrics.summarize(res)
-    assert set(s) == set(metrics.KEYS)
+    consistency = {k for which in ('mass', 'a') for k in metrics.CONSISTENCY_KEYS[which]}
+    assert set(s) == set(metrics.KEYS) | consistency
     assert s['mass_final_error_kg'] == pytest.approx(res.mass.value[-1] - 1370.0)
     assert s['mass_rmse_kg'] == pytest.approx(
         math.sqrt(np.mean((res.mass.value - got) ** 2)))

@@ -99,3 +99,18 @@ def test_keys_are_the_specs():
         'front_axle_distance_rmse_m', 'front_axle_distance_final_error_m',
         'front_axle_distance_settle_time_s', 'cg_height_final_m')
     assert metrics.HEIGHT_KEYS == ('cg_height_rmse_m', 'cg_height_final_error_m')
+
+
+def test_coverage_counts_the_truth_within_two_sigma_after_the_warm_up():
+    t = np.arange(10.0)
+    truth = np.zeros(10)
+    est = np.array([9.0] * 5 + [0.5, 1.5, 2.5, -3.0, 0.0])   # first 5 s: not counted
+    sd = np.ones(10)
+    assert metrics.coverage(t, est, sd, truth, t0=0.0, warmup=5.0) == pytest.approx(3 / 5)
+    assert metrics.coverage(t, est, sd, truth, t0=0.0, warmup=20.0) is None
+
+
+def test_final_error_sigma():
+    assert metrics.final_error_sigma([1.0, 3.0], [1.0, 0.5], [0.0, 2.0]) == pytest.approx(2.0)
+    assert metrics.final_error_sigma([1.0], [0.0], [0.0]) is None
+    assert metrics.final_error_sigma([], [], []) is None

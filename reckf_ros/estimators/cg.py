@@ -252,7 +252,11 @@ class CGEstimator(_Estimator):
 
     @property
     def height_stddev(self) -> float:
-        return math.sqrt(self.filter.P_floats[1][1]) if self.filter.n == 2 else 0.0
+        """h's standard deviation, m: the prior's (``cg_height_stddev``) until h is
+        estimated."""
+        if self.filter.n == 2:
+            return math.sqrt(self.filter.P_floats[1][1])
+        return self.params['cg_height_stddev']
 
     @property
     def rolling_radius(self) -> tuple[float, float]:

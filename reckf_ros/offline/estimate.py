@@ -15,13 +15,16 @@ protocol): ``--params FILE``, else the bag's ``params.yaml``, else the
 defaults. It writes ``DIR/<bag name>/`` (default ``DIR`` = ``estimates``):
 
 - a rosbag2 bag in the input's storage (sqlite3 or mcap) with ``/mass``,
-  ``/cg/front_axle_distance``, ``/cg/rear_axle_distance``, ``/cg/height``
+  ``/mass/stddev``, ``/cg/front_axle_distance``,
+  ``/cg/front_axle_distance/stddev``, ``/cg/rear_axle_distance``,
+  ``/cg/height``, ``/cg/height/stddev``
   (std_msgs/Float64, one each per IMU sample as the nodes publish them, log
   time = that IMU message's stamp) and ``/diagnostics`` (both estimators'
   status, once per second of bag time and at the end);
 - ``estimates.csv``: one row per IMU sample, ``t`` (the IMU stamp, s),
   ``mass_kg``, ``mass_stddev_kg``, ``front_axle_distance_m``,
-  ``front_axle_distance_stddev_m``, ``cg_height_m``; ``nan`` where an
+  ``front_axle_distance_stddev_m``, ``cg_height_m``, ``cg_height_stddev_m``;
+  ``nan`` where an
   estimator gave nothing for the sample (the CG before its first mass);
   floats written with ``repr`` (they read back bit for bit);
 - with ``--plots``, the figures of :func:`reckf_ros.offline.plots.write_figures`
@@ -61,15 +64,18 @@ from .protocol import EvaluateError, build_params
 from .replay import DEFAULT_ROUTES, TOPICS, Replay
 
 CSV_COLUMNS = ('t', 'mass_kg', 'mass_stddev_kg', 'front_axle_distance_m',
-               'front_axle_distance_stddev_m', 'cg_height_m')
+               'front_axle_distance_stddev_m', 'cg_height_m', 'cg_height_stddev_m')
 FLOAT64 = 'std_msgs/msg/Float64'
 DIAGNOSTICS = 'diagnostic_msgs/msg/DiagnosticArray'
 #: output topic -> type, in the order written for one IMU sample
 OUTPUT_TOPICS = {
     '/mass': FLOAT64,
+    '/mass/stddev': FLOAT64,
     '/cg/front_axle_distance': FLOAT64,
+    '/cg/front_axle_distance/stddev': FLOAT64,
     '/cg/rear_axle_distance': FLOAT64,
     '/cg/height': FLOAT64,
+    '/cg/height/stddev': FLOAT64,
     '/diagnostics': DIAGNOSTICS,
 }
 SUMMARY_KEYS = ('bag', 'imu_samples', 'seconds', 'mass_final_kg', 'mass_final_stddev_kg',
@@ -177,19 +183,20 @@ class OutputBag:
         self.writer.open()
         self.conns = {t: self.writer.add_connection(t, ty, typestore=self.ts)
                       for t, ty in OUTPUT_TOPICS.items()}
-        self._float_conns = [self.conns[t] for t in list(OUTPUT_TOPICS)[:4]]
+        self._float_conns = [c for t, c in self.conns.items() if OUTPUT_TOPICS[t] == FLOAT64]
 
     def write_rows(self, rows) -> None:
-        """Rows of (t_ns, mass or None, a or None, b, h): one message per value, in time order."""
+        """Rows of (t_ns, (mass, its stddev) or None, (a, its stddev, b, h, its stddev)
+        or None): one message per value, in time order."""
         ids = [c.id for c in self._float_conns]
-        mass_id, a_id, b_id, h_id = ids
+        mass_ids, cg_ids = ids[:2], ids[2:]
         enc = cdr.encode_float64
         out = []                                   # (connection id, t_ns, CDR bytes)
-        for t_ns, mass, a, b, h in rows:
+        for t_ns, mass, cg in rows:
             if mass is not None:
-                out.append((mass_id, t_ns, enc(mass)))
-            if a is not None:
-                out += ((a_id, t_ns, enc(a)), (b_id, t_ns, enc(b)), (h_id, t_ns, enc(h)))
+                out += [(i, t_ns, enc(v)) for i, v in zip(mass_ids, mass)]
+            if cg is not None:
+                out += [(i, t_ns, enc(v)) for i, v in zip(cg_ids, cg)]
         if not self._write_many_sqlite(out):
             conns = dict(zip(ids, self._float_conns))
             write = self.writer.write
@@ -249,7 +256,7 @@ class Recorder:
         self.last_t_ns: Optional[int] = None
         self.samples = 0
 
-    def on_imu(self, msg, mass_est, cg_est, height) -> None:
+    def on_imu(self, msg, mass_est, cg_est, height, height_stddev) -> None:
         stamp = msg.header.stamp
         t_ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
         t = stamp.sec + stamp.nanosec * 1e-9          # as the estimators' est.t
@@ -263,6 +270,7 @@ class Recorder:
                           nan if cg_est is None else cg_est.value,
                           nan if cg_est is None else cg_est.stddev,
                           height if cg_est is not None else nan,
+                          height_stddev if cg_est is not None else nan,
                           cg_est is not None))
         self.samples += 1
         if self.next_diag is None:
@@ -288,12 +296,10 @@ class Recorder:
             return
         lines, out = [], []
         wheelbase = self.replay().cg_estimator.params['wheelbase']
-        for t, t_ns, mv, ms, has_m, av, asd, hv, has_c in self.rows:
-            if has_c:
-                out.append((t_ns, mv if has_m else None, av, wheelbase - av, hv))
-            else:
-                out.append((t_ns, mv if has_m else None, None, None, None))
-            lines.append(f'{t!r},{mv!r},{ms!r},{av!r},{asd!r},{hv!r}\n')
+        for t, t_ns, mv, ms, has_m, av, asd, hv, hsd, has_c in self.rows:
+            out.append((t_ns, (mv, ms) if has_m else None,
+                        (av, asd, wheelbase - av, hv, hsd) if has_c else None))
+            lines.append(f'{t!r},{mv!r},{ms!r},{av!r},{asd!r},{hv!r},{hsd!r}\n')
         self.csv.write(''.join(lines))
         self.bag.write_rows(out)
         self.rows.clear()

@@ -184,6 +184,17 @@ def format_table(bag, scores: Mapping[str, Mapping[str, Any]], results=None) -> 
         lines.append(row([label] + [_fmt(scores[a][key], digits, signed,
                                          none='n/a' if 'final' in key else 'never')
                                     for a in algs]))
+    lines.append('')
+    lines.append(f'Consistency after {metrics.CONSISTENCY_WARMUP_S:g} s: share of estimates '
+                 'with the truth within 2 sigma (honest: about 0.95), final error in sigma')
+    lines.append(row(['Symbol'] + head))
+    for label, which in (('m', 'mass'), ('a', 'a'), ('h', 'h')):
+        cov_key, sigma_key = metrics.CONSISTENCY_KEYS[which]
+        if any(cov_key in scores[a] for a in algs):
+            lines.append(row([f'{label} in 2 sigma'] + [_fmt(scores[a].get(cov_key), 3, none='n/a')
+                                                      for a in algs]))
+            lines.append(row([f'{label} final [sigma]'] + [_fmt(scores[a].get(sigma_key), 2, True,
+                                                                none='n/a') for a in algs]))
     if results:
         lines.append('')
         for a in algs:

@@ -5,6 +5,9 @@ Definitions (``/work/shared/spec/interface.md``, 'evaluate --json'):
 - RMSE over every estimate, from the first to the end of the bag, against the
   ground truth in force at that time (transient included);
 - final error: last estimate minus truth, signed;
+- consistency (issue 16; Bar-Shalom §5.4): the share of estimates, after
+  :data:`CONSISTENCY_WARMUP_S`, whose truth lies within ±2σ of them (an
+  honest σ gives about 0.95), and the final error in σ;
 - settle time: seconds from the bag's first message until the error stays
   within 2 % of the truth (mass) or 0.05 m (a) to the end; ``None`` if it
   never does. The settle instant is the stamp of the first estimate of the
@@ -22,6 +25,9 @@ import numpy as np
 
 MASS_REL_TOLERANCE = 0.02       # settle band for the mass: 2 % of the truth
 A_ABS_TOLERANCE = 0.05          # settle band for a: 0.05 m
+#: s after the bag's first message before the consistency counts: the
+#: protocol's start (800 kg, L/2) is an assumption, not an estimate
+CONSISTENCY_WARMUP_S = 5.0
 
 #: the JSON keys per algorithm, in the spec's order (always present)
 KEYS = ('mass_rmse_kg', 'mass_final_error_kg', 'mass_settle_time_s',
@@ -29,6 +35,11 @@ KEYS = ('mass_rmse_kg', 'mass_final_error_kg', 'mass_settle_time_s',
         'front_axle_distance_settle_time_s', 'cg_height_final_m')
 #: added when the bag has ``ground_truth/cg_height``
 HEIGHT_KEYS = ('cg_height_rmse_m', 'cg_height_final_error_m')
+#: the consistency of each scored estimate (``None`` without samples after the warm-up)
+CONSISTENCY_KEYS = {'mass': ('mass_coverage_2sigma', 'mass_final_error_sigma'),
+                    'a': ('front_axle_distance_coverage_2sigma',
+                          'front_axle_distance_final_error_sigma'),
+                    'h': ('cg_height_coverage_2sigma', 'cg_height_final_error_sigma')}
 
 
 def _pair(estimate, truth):
@@ -53,6 +64,34 @@ def final_error(estimate, truth) -> Optional[float]:
     if e.size == 0:
         return None
     return float(e[-1] - g[-1])
+
+
+def coverage(t, estimate, stddev, truth, t0: float,
+             warmup: float = CONSISTENCY_WARMUP_S) -> Optional[float]:
+    r"""Share of the estimates at :math:`t - t_0 \ge` ``warmup`` with
+    :math:`|\hat x_k - x_k| \le 2\sigma_k`; ``None`` when there is none."""
+    e, g = _pair(estimate, truth)
+    sd, _ = _pair(stddev, truth)
+    late = np.asarray(t, dtype=float).reshape(-1) - t0 >= warmup
+    if not late.any():
+        return None
+    return float(np.mean(np.abs(e[late] - g[late]) <= 2.0 * sd[late]))
+
+
+def final_error_sigma(estimate, stddev, truth) -> Optional[float]:
+    """Last estimate minus truth, in units of the last stddev; ``None`` without
+    estimates or with a stddev of 0."""
+    e, g = _pair(estimate, truth)
+    sd, _ = _pair(stddev, truth)
+    if e.size == 0 or not sd[-1] > 0.0:
+        return None
+    return float((e[-1] - g[-1]) / sd[-1])
+
+
+def _consistency(out: dict, which: str, t, estimate, stddev, truth, t0: float) -> None:
+    cov_key, sigma_key = CONSISTENCY_KEYS[which]
+    out[cov_key] = coverage(t, estimate, stddev, truth, t0)
+    out[sigma_key] = final_error_sigma(estimate, stddev, truth)
 
 
 def settle_time(t, estimate, truth, t0: float, *, abs_tol: Optional[float] = None,
@@ -92,7 +131,8 @@ def summarize(result) -> dict:
 
     The :data:`KEYS` always (``None`` where the bag has no truth to score
     against: a bag without ground truth gives only ``cg_height_final_m``),
-    and the :data:`HEIGHT_KEYS` when it has ``ground_truth/cg_height``.
+    the :data:`HEIGHT_KEYS` when it has ``ground_truth/cg_height``, and the
+    :data:`CONSISTENCY_KEYS` of each estimate it has the truth of.
     """
     from .replay import TRUTH_A, TRUTH_H, TRUTH_MASS
     m, c = result.mass, result.cg
@@ -104,17 +144,20 @@ def summarize(result) -> dict:
                    mass_final_error_kg=final_error(m.value, m_true),
                    mass_settle_time_s=settle_time(m.t, m.value, m_true, t0,
                                                   rel_tol=MASS_REL_TOLERANCE))
+        _consistency(out, 'mass', m.t, m.value, m.stddev, m_true, t0)
     if _scored(result, TRUTH_A):
         a_true = result.truth_at(TRUTH_A, c.t)
         out.update(front_axle_distance_rmse_m=rmse(c.value, a_true),
                    front_axle_distance_final_error_m=final_error(c.value, a_true),
                    front_axle_distance_settle_time_s=settle_time(c.t, c.value, a_true, t0,
                                                                  abs_tol=A_ABS_TOLERANCE))
+        _consistency(out, 'a', c.t, c.value, c.stddev, a_true, t0)
     out['cg_height_final_m'] = float(c.height[-1]) if len(c) else None
     if _scored(result, TRUTH_H):
         h_true = result.truth_at(TRUTH_H, c.t)
         out['cg_height_rmse_m'] = rmse(c.height, h_true)
         out['cg_height_final_error_m'] = final_error(c.height, h_true)
+        _consistency(out, 'h', c.t, c.height, c.height_stddev, h_true, t0)
     return out
 
 

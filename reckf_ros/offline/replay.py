@@ -20,9 +20,9 @@ feeds them ``(topic, t_ns, msg)`` tuples in log-time order:
   ``/ground_truth/cg_height`` are recorded, never shown to the estimators.
 
 After each IMU sample the CG trace also records the CG estimator's
-``height`` (the estimator object's own property), and ``on_imu``, when
-given, receives ``(imu msg, mass Estimate or None, CG Estimate or None,
-height)``: ``estimate`` streams its outputs from there with
+``height`` and ``height_stddev`` (the estimator object's own properties), and
+``on_imu``, when given, receives ``(imu msg, mass Estimate or None, CG
+Estimate or None, height, height_stddev)``: ``estimate`` streams its outputs from there with
 ``keep_traces=False``, so its memory does not grow with the bag.
 
 An input the adapter refuses (:class:`~reckf_ros.nodes.conversions.InputError`) is
@@ -74,7 +74,8 @@ class Trace:
     ``t`` (s, the IMU stamp), ``value``, ``stddev``, ``updated`` (bool),
     ``skipped`` (object: reason or None), ``innovation`` (N, m; NaN where no
     update), ``a_x`` (the IMU's specific force), ``height`` (the CG
-    estimator's height for the CG trace, NaN for the mass) and ``extra[key]`` (float,
+    estimator's height for the CG trace, NaN for the mass), ``height_stddev`` (its
+    standard deviation, likewise) and ``extra[key]`` (float,
     NaN where the estimator did not report the key). Stored column-wise in
     ``array('d')`` while recording (about 8 bytes per number; a 1 h bag at
     100 Hz stays in tens of MB).
@@ -86,14 +87,17 @@ class Trace:
         self._nan_row = [math.nan] * m
         self._t, self._value, self._stddev = array('d'), array('d'), array('d')
         self._a_x, self._innov, self._height = array('d'), array('d'), array('d')
+        self._height_sd = array('d')
         self._updated = array('b')
         self._skipped: list = []
         self._extra: dict[str, array] = {}
         self.extra: dict[str, np.ndarray] = {}
         self._done = False
 
-    def add(self, est, a_x: float, height: float = math.nan) -> None:
+    def add(self, est, a_x: float, height: float = math.nan,
+            height_stddev: float = math.nan) -> None:
         self._height.append(height)
+        self._height_sd.append(height_stddev)
         self._t.append(est.t)
         self._value.append(est.value)
         self._stddev.append(est.stddev)
@@ -129,12 +133,13 @@ class Trace:
         self.stddev = np.frombuffer(self._stddev, dtype=float).copy()
         self.a_x = np.frombuffer(self._a_x, dtype=float).copy()
         self.height = np.frombuffer(self._height, dtype=float).copy()
+        self.height_stddev = np.frombuffer(self._height_sd, dtype=float).copy()
         self.updated = np.frombuffer(self._updated, dtype=np.int8).astype(bool)
         self.skipped = np.empty(self.n, dtype=object)
         self.skipped[:] = self._skipped
         self.innovation = np.frombuffer(self._innov, dtype=float).copy().reshape(self.n, self.m)
         self.extra = {k: np.frombuffer(c, dtype=float).copy() for k, c in sorted(self._extra.items())}
-        self._t = self._value = self._stddev = self._a_x = self._innov = self._height = None
+        self._t = self._value = self._stddev = self._a_x = self._innov = self._height = self._height_sd = None
         self._updated, self._skipped, self._extra = None, None, {}
         self._done = True
         return self
@@ -291,13 +296,14 @@ class Replay:
                 self.mass_trace.add(est, float(msg.linear_acceleration.x))
             self.cg_estimator.add_mass(est.t, est.value)
         cg_out = _guarded(self.cg_feeder, 'imu', msg, self.failures)
-        height = math.nan
+        height = height_sd = math.nan
         if cg_out is not None:
             height = self.cg_estimator.height
+            height_sd = self.cg_estimator.height_stddev
             if self.keep_traces:
-                self.cg_trace.add(cg_out, float(msg.linear_acceleration.x), height)
+                self.cg_trace.add(cg_out, float(msg.linear_acceleration.x), height, height_sd)
         if self.on_imu is not None:
-            self.on_imu(msg, est, cg_out, height)
+            self.on_imu(msg, est, cg_out, height, height_sd)
 
     def finish(self) -> ReplayResult:
         """The traces as arrays, the truth, the counters."""
