@@ -51,7 +51,8 @@ def executable(name: str) -> list[str]:
     found = shutil.which(name)
     if found:
         return [found]
-    return [sys.executable, '-m', f'reckf_ros.{name}']
+    package = 'nodes' if name.endswith('_node') else 'offline'
+    return [sys.executable, '-m', f'reckf_ros.{package}.{name}']
 
 
 class Processes:
