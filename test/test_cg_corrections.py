@@ -1,7 +1,7 @@
 """Each correction and gate of the CG update, on synthetic drives (test/cg_drive.py).
 
 Every test here fails when its correction is deleted (checked by deleting it:
-README, 'The estimators').
+docs/estimators.md, 'CG').
 """
 
 from cg_drive import MIXED, PROTOCOL, drive, run

@@ -1,4 +1,4 @@
-"""The CG on the ``drive`` scenario, every real-sensor effect on (README table).
+"""The CG on the ``drive`` scenario, every real-sensor effect on (docs/validation.md).
 
 The targets of issue 9 are asserted as targets (final a within 2 cm,
 max error of a after 30 s within 3 cm, final h within 5 cm, rolling radius

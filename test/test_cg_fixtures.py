@@ -1,4 +1,4 @@
-"""The README's CG figures on the fixtures, pinned (fast: one evaluate pass each).
+"""The CG figures of docs/validation.md on the fixtures, pinned (fast: one evaluate pass each).
 
 Final error of a (RECKF, evaluation protocol) with the vehicle data exact, the
 wheel radius +2 % (lever and rolling radius), both slip stiffnesses -20 %;
@@ -16,7 +16,7 @@ MIS_SET = {
     'radius+2%': {'wheel_radius': 0.3162},
     'stiffness-20%': {'slip_stiffness_front': 22.4, 'slip_stiffness_rear': 22.4},
 }
-#: (bag, case) -> final error of a, m (README, 'CG with roughly known tyres')
+#: (bag, case) -> final error of a, m (docs/validation.md, 'CG with tyres known only roughly')
 PINNED = {
     ('acceleration', 'exact'): +0.0062, ('deceleration', 'exact'): +0.0075,
     ('acceleration', 'radius+2%'): +0.3368, ('deceleration', 'radius+2%'): +0.0075,
@@ -45,7 +45,7 @@ def test_deceleration_learns_the_radius_in_its_coasting_second():
 
 def test_acceleration_never_rolls_freely_so_nothing_is_learned():
     """The 12 s launch never coasts: the radius keeps its prior, and with it the
-    slips are too uncertain for the stiffness scale (today's figure, README)."""
+    slips are too uncertain for the stiffness scale (docs/validation.md)."""
     cg = _run('acceleration', 'radius+2%').cg_estimator
     assert all(r.updates == 0 for r in cg.radius)
     assert cg.stiffness.updates == 0

@@ -1,8 +1,8 @@
-"""The README's mass figures, pinned: a change that costs accuracy fails here.
+"""The mass figures of docs/validation.md, pinned: a change that costs accuracy fails here.
 
 Fixtures under the evaluation protocol (``evaluate BAG``: 800 kg start), RECKF;
 and the ``drive`` scenario with every effect (scored by scripts/mass_drive.py).
-Limits are the README's figures plus a small margin (0.5 kg RMSE, 1 kg final),
+Limits are the figures there plus a small margin (0.5 kg RMSE, 1 kg final),
 so they track the measured values, not the issue's targets alone.
 """
 import importlib.util
@@ -15,7 +15,7 @@ from reckf_ros.offline.evaluate import evaluate_bag
 
 TOP = Path(__file__).resolve().parents[1]
 
-# README 'Mass: real sensors', fixtures: (RMSE kg, final error kg)
+# docs/validation.md 'Mass on the scenarios': (RMSE kg, final error kg)
 FIXTURES = {'acceleration': (44.4, -4.2), 'deceleration': (40.4, -3.3)}
 
 
@@ -42,7 +42,7 @@ def _mass_drive():
 
 def test_drive_all_effects_figures(drive_bag):
     s = _mass_drive().score(drive_bag)
-    # README: final -0.28 %, after 20 s (outside load +15 s) at most 1.87 %,
+    # docs/validation.md: final -0.28 %, after 20 s (outside load +15 s) at most 1.87 %,
     # within 2 % 4.3 s after driving off (issue 8's targets: 1 %, 2 %, 10 s)
     assert abs(s['final_pct']) <= 0.5
     assert s['steady_max_pct'] <= 2.0
