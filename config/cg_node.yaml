@@ -113,6 +113,8 @@ cg_node:
     radius_min_speed: 3.0
     # rolling radius learned only while |slip force / axle load| of the axle is below this (free rolling: coasting, cruising); default 0.03
     radius_max_force_ratio: 0.03
+    # rolling radius learning: relative uncertainty of the free-rolling slip predicted from the slip force (stiffness, rolling resistance); in speed: v x this x the slip; default 0.5
+    free_slip_uncertainty: 0.5
     # plausible band of the learned radius, relative to wheel_radius; outside: WARN and wheel_radius is used; default 0.05
     radius_band: 0.05
     # sqrt(P0) of the common slip-stiffness scale (slip_stiffness_front/rear are its prior); 0 disables the learning; default 0.3

@@ -101,8 +101,10 @@ mass_node:
     gate_scale_rate: 0.01
     # mass: the accelerometer offset at a stop is averaged from this long after stopping (body settled) [s]; default 1.0
     standstill_settle_time: 1.0
-    # mass: ... over this long, and compared with the same length ending 0.5 s before driving off; the difference moves the offset d (a load that tilts the body) [s]; default 3.0
+    # mass: ... over this long, and compared with the same length ending standstill_offset_gap before driving off; the difference moves the offset d (a load that tilts the body) [s]; default 3.0
     standstill_offset_window: 3.0
+    # mass: the late standstill window ends this long before driving off (the pedal's ramp-in is not a change of attitude) [s]; default 0.5
+    standstill_offset_gap: 0.5
     # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
     spike_threshold: 8.0
     # weight of the newest sample in the spike check's running slope and scale; default 0.2

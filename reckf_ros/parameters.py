@@ -16,8 +16,11 @@ human-readable reason otherwise; it is what ``ros2 param set`` answers with.
 """
 from __future__ import annotations
 
+import dataclasses
+import enum
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any, Mapping
 
 MASS = 'mass_node'
@@ -31,9 +34,31 @@ DEFAULT_WHEEL_JOINTS = ['front_left_wheel_joint', 'front_right_wheel_joint',
                         'rear_left_wheel_joint', 'rear_right_wheel_joint']
 
 
+class Rebuild(enum.Flag):
+    """What an estimator rebuilds when a parameter changes (``ParamSpec.rebuild``).
+
+    Every change is re-read (the estimators' configs are rebuilt, the running
+    estimate is kept); these flags name what is made anew besides.
+    """
+
+    NONE = 0
+    #: the estimator's filter, re-seeded with the current estimate and covariance
+    FILTER = enum.auto()
+    #: the wheel conditioning (:class:`~reckf_ros.estimators.wheels.WheelInputs`)
+    #: reads it: it is configured again, and two estimators share one only when
+    #: all of these are equal
+    WHEELS = enum.auto()
+    #: the tyre calibrators: their learning restarts from the priors
+    TYRE = enum.auto()
+
+
+FILTER, WHEELS, TYRE = Rebuild.FILTER, Rebuild.WHEELS, Rebuild.TYRE
+
+
 @dataclass(frozen=True)
 class ParamSpec:
-    """One parameter: name, default, unit, meaning, admissible range, owners."""
+    """One parameter: name, default, unit, meaning, admissible range, owners,
+    what its change rebuilds."""
 
     name: str
     default: Any
@@ -43,6 +68,7 @@ class ParamSpec:
     high: float | None = None     # inclusive
     nodes: tuple = BOTH
     low_open: bool = False        # True: value must be strictly above low
+    rebuild: Rebuild = Rebuild.NONE
 
     @property
     def kind(self) -> type:
@@ -57,9 +83,11 @@ _TABLE = [
     # --- the fixed interface (spec) -------------------------------------
     _p('wheel_joints', list(DEFAULT_WHEEL_JOINTS), '',
        'joint names of the four wheels, order front-left, front-right, '
-       'rear-left, rear-right'),
-    _p('wheel_radius', 0.31, 'm', 'effective rolling radius R', 0.05, 3.0, low_open=True),
-    _p('wheel_inertia', 1.2, 'kg m^2', 'J: one wheel with its motor', 0.0, 100.0, low_open=True),
+       'rear-left, rear-right', rebuild=WHEELS),
+    _p('wheel_radius', 0.31, 'm', 'effective rolling radius R', 0.05, 3.0, low_open=True,
+       rebuild=WHEELS | TYRE),
+    _p('wheel_inertia', 1.2, 'kg m^2', 'J: one wheel with its motor', 0.0, 100.0, low_open=True,
+       rebuild=WHEELS),
     _p('drag_coefficient', 0.30, '', 'C_D', 0.0, 3.0),
     _p('frontal_area', 2.2, 'm^2', 'A (Table 3)', 0.0, 50.0),
     _p('air_density', 1.206, 'kg/m^3', 'rho_air', 0.0, 5.0, low_open=True),
@@ -74,7 +102,8 @@ _TABLE = [
        'body pitch per unit longitudinal acceleration at the IMU (squat/dive, '
        'positive nose-up when accelerating); 0 for a road-aligned IMU',
        -0.02, 0.02),
-    _p('algorithm', 'reckf', '', "'reckf' (robust embedded CKF) or 'ckf' (baseline)"),
+    _p('algorithm', 'reckf', '', "'reckf' (robust embedded CKF) or 'ckf' (baseline)",
+       rebuild=FILTER),
     _p('initial_mass', 1270.0, 'kg', 'mass the estimate starts from',
        0.0, 1.0e6, nodes=(MASS,), low_open=True),
     _p('initial_front_axle_distance', 1.455, 'm',
@@ -83,7 +112,7 @@ _TABLE = [
     # --- filter tuning (the project's own) --------------------------------
     _p('cubature_rho', 1.5, '',
        'embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian '
-       'fourth moment)', 0.5, 100.0),
+       'fourth moment)', 0.5, 100.0, rebuild=FILTER),
     _p('robust_bound', 150.0, 'state unit',
        'r of Eq. (27); .inf disables the robust term', 0.0, math.inf,
        nodes=(MASS,), low_open=True),
@@ -137,9 +166,9 @@ _TABLE = [
        0.0, 60.0, low_open=True),
     _p('max_time_jump', 1.0, 's',
        'a stamp gap larger than this (or any backwards step) restarts the '
-       'time handling', 0.0, 3600.0, low_open=True),
+       'time handling', 0.0, 3600.0, low_open=True, rebuild=WHEELS),
     _p('wheel_accel_window', 5, 'samples',
-       'causal least-squares slope window for dw/dt (>= 2)', 2, 200),
+       'causal least-squares slope window for dw/dt (>= 2)', 2, 200, rebuild=WHEELS),
     _p('converged_mass_stddev', 25.0, 'kg',
        'diagnostics: converged once stddev is below this', 0.0, 1.0e5,
        nodes=(MASS,), low_open=True),
@@ -202,25 +231,28 @@ _TABLE = [
        'mass: the accelerometer offset at a stop is averaged from this long after '
        'stopping (body settled)', 0.0, 60.0, nodes=(MASS,)),
     _p('standstill_offset_window', 3.0, 's',
-       'mass: ... over this long, and compared with the same length ending 0.5 s before '
-       'driving off; the difference moves the offset d (a load that tilts the body)',
-       0.1, 60.0, nodes=(MASS,)),
+       'mass: ... over this long, and compared with the same length ending '
+       'standstill_offset_gap before driving off; the difference moves the offset d (a load '
+       'that tilts the body)', 0.1, 60.0, nodes=(MASS,)),
+    _p('standstill_offset_gap', 0.5, 's',
+       'mass: the late standstill window ends this long before driving off (the pedal\'s '
+       'ramp-in is not a change of attitude)', 0.0, 60.0, nodes=(MASS,)),
     _p('spike_threshold', 8.0, 'robust sigmas',
        'raw torque, wheel-speed and IMU samples further than this from their local '
-       'linear prediction are spikes and replaced by it', 1.0, 1000.0),
+       'linear prediction are spikes and replaced by it', 1.0, 1000.0, rebuild=WHEELS),
     _p('spike_smoothing', 0.2, '',
        'weight of the newest sample in the spike check\'s running slope and scale',
-       0.0, 1.0, low_open=True),
+       0.0, 1.0, low_open=True, rebuild=WHEELS),
     _p('spike_max_run', 3, 'samples',
        'spike check: at most this many samples in a row are replaced; the next is '
-       'taken as a new level', 1, 1000),
+       'taken as a new level', 1, 1000, rebuild=WHEELS),
     _p('spike_common_channels', 2, 'channels',
        'spike check: a jump that at least this many wheels make in the same direction in '
-       'one sample is a change (taken at once), not a spike; 0 disables', 0, 4),
+       'one sample is a change (taken at once), not a spike; 0 disables', 0, 4, rebuild=WHEELS),
     _p('torque_spike_floor', 5.0, 'N m', 'spike check: never flag a torque step smaller than this',
-       0.0, 1.0e5),
+       0.0, 1.0e5, rebuild=WHEELS),
     _p('wheel_speed_spike_floor', 0.02, 'rad/s',
-       'spike check: never flag a wheel-speed step smaller than this', 0.0, 1.0e4),
+       'spike check: never flag a wheel-speed step smaller than this', 0.0, 1.0e4, rebuild=WHEELS),
     _p('imu_spike_floor', 0.3, 'm/s^2',
        'spike check: never flag an accelerometer step smaller than this', 0.0, 1.0e4),
     # --- cg engineer: CG height, tyre calibration learned online ----------
@@ -238,22 +270,28 @@ _TABLE = [
        'random-walk intensity of the CG height h', 0.0, 10.0, nodes=(CG,)),
     _p('radius_prior_stddev', 0.02, '',
        'relative sqrt(P0) of the effective rolling radius learned per axle '
-       '(wheel_radius is its start value); 0 disables the learning', 0.0, 0.5, nodes=(CG,)),
+       '(wheel_radius is its start value); 0 disables the learning', 0.0, 0.5, nodes=(CG,),
+       rebuild=TYRE),
     _p('radius_process_noise', 1.0e-5, '1/sqrt(s)',
-       'relative random-walk intensity of the learned rolling radius', 0.0, 1.0, nodes=(CG,)),
+       'relative random-walk intensity of the learned rolling radius', 0.0, 1.0, nodes=(CG,),
+       rebuild=TYRE),
     _p('radius_min_speed', 3.0, 'm/s',
        'rolling radius learned only above this ground speed', 0.0, 100.0, nodes=(CG,)),
     _p('radius_max_force_ratio', 0.03, '',
        'rolling radius learned only while |slip force / axle load| of the axle is '
        'below this (free rolling: coasting, cruising)', 0.0, 1.0, nodes=(CG,), low_open=True),
+    _p('free_slip_uncertainty', 0.5, '',
+       'rolling radius learning: relative uncertainty of the free-rolling slip predicted '
+       'from the slip force (stiffness, rolling resistance); in speed: v x this x the slip',
+       0.0, 10.0, nodes=(CG,)),
     _p('radius_band', 0.05, '',
        'plausible band of the learned radius, relative to wheel_radius; outside: '
-       'WARN and wheel_radius is used', 0.0, 1.0, nodes=(CG,), low_open=True),
+       'WARN and wheel_radius is used', 0.0, 1.0, nodes=(CG,), low_open=True, rebuild=TYRE),
     _p('stiffness_scale_stddev', 0.3, '',
        'sqrt(P0) of the common slip-stiffness scale (slip_stiffness_front/rear are '
-       'its prior); 0 disables the learning', 0.0, 10.0, nodes=(CG,)),
+       'its prior); 0 disables the learning', 0.0, 10.0, nodes=(CG,), rebuild=TYRE),
     _p('stiffness_scale_process_noise', 0.002, '1/sqrt(s)',
-       'random-walk intensity of the slip-stiffness scale', 0.0, 10.0, nodes=(CG,)),
+       'random-walk intensity of the slip-stiffness scale', 0.0, 10.0, nodes=(CG,), rebuild=TYRE),
     _p('stiffness_max_slip_error', 0.1, '',
        'slip-stiffness scale learned only where the ground-speed error is at most this '
        'fraction of each axle slip (sigma_v / (v |s|)): the inversion 1/s is convex, '
@@ -267,25 +305,86 @@ _TABLE = [
        'this long (not in the transient of a pedal ramp)', 0.0, 60.0, nodes=(CG,)),
     _p('stiffness_scale_band', 2.0, '',
        'plausible band of the slip-stiffness scale: [1/x, x]; outside: WARN and 1 is used',
-       1.0, 100.0, nodes=(CG,), low_open=True),
+       1.0, 100.0, nodes=(CG,), low_open=True, rebuild=TYRE),
     _p('tyre_friction', 1.0, '',
        'prior of the tyre curve\'s peak friction mu (F_x/F_z = C s / (1 + (C s / 2 mu)^2), '
        'bending below the slope C at larger slips); .inf: the linear tyre of Eq. (6)',
-       0.0, math.inf, nodes=(CG,), low_open=True),
+       0.0, math.inf, nodes=(CG,), low_open=True, rebuild=TYRE),
     _p('tyre_friction_stddev', 0.3, '',
        'sqrt(P0) of mu, learned where a slip leaves the linear window; 0 keeps the prior',
-       0.0, 10.0, nodes=(CG,)),
+       0.0, 10.0, nodes=(CG,), rebuild=TYRE),
     _p('tyre_friction_process_noise', 0.001, '1/sqrt(s)',
-       'random-walk intensity of mu (the road changes)', 0.0, 10.0, nodes=(CG,)),
+       'random-walk intensity of mu (the road changes)', 0.0, 10.0, nodes=(CG,), rebuild=TYRE),
     _p('tyre_friction_band', 3.0, '',
        'plausible band of the learned mu: [prior/x, x prior]; outside: WARN and the '
-       'prior is used', 1.0, 100.0, nodes=(CG,), low_open=True),
+       'prior is used', 1.0, 100.0, nodes=(CG,), low_open=True, rebuild=TYRE),
     _p('calibration_gate', 16.0, '',
        'tyre calibrators refuse a sample whose normalised innovation squared '
-       'exceeds this (chi-square, 1 dof)', 0.0, math.inf, nodes=(CG,), low_open=True),
+       'exceeds this (chi-square, 1 dof)', 0.0, math.inf, nodes=(CG,), low_open=True,
+       rebuild=TYRE),
 ]
 
 PARAMS: dict[str, ParamSpec] = {p.name: p for p in _TABLE}
+
+
+# ---------------------------------------------------------------- typed configs
+def _field_type(spec: ParamSpec) -> type:
+    return tuple if spec.kind is list else spec.kind
+
+
+def _frozen(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value
+
+
+def config_class(node: str | None = None, rebuild: Rebuild | None = None,
+                 name: str | None = None) -> type:
+    """A frozen dataclass with one typed field per parameter, generated from the table.
+
+    The parameters of ``node`` (all when None) whose ``rebuild`` includes
+    ``rebuild`` (all when None), in table order; a list parameter is a
+    tuple field. One class per argument set (cached), so two configs of
+    the same parameters compare field by field. The estimators read their
+    parameters once into one (:func:`config`) and use attributes
+    (``cfg.wheel_radius``), never a name looked up at run time.
+    """
+    return _config_class(node, rebuild, name)
+
+
+@lru_cache(maxsize=None)
+def _config_class(node, rebuild, name) -> type:
+    specs = [p for p in _TABLE if (node is None or node in p.nodes)
+             and (rebuild is None or rebuild & p.rebuild)]
+    cls_name = name or ''.join(w.title() for w in (node or 'all').split('_')) + 'Config'
+    cls = dataclasses.make_dataclass(cls_name, [(p.name, _field_type(p)) for p in specs],
+                                     frozen=True, slots=True)
+    cls.__module__ = __name__
+    which = f' flagged {rebuild.name}' if rebuild else ''
+    cls.__doc__ = f'The parameters of {node or "every node"}{which}, typed and frozen (the table).'
+    globals().setdefault(cls_name, cls)     # found by name (pickle) when made at import
+    return cls
+
+
+def config(cls: type, values: Any):
+    """An instance of the config class ``cls`` from ``values``: a mapping of names (the
+    resolved parameters) or another config that has every field of ``cls``."""
+    get = values.__getitem__ if isinstance(values, Mapping) else values.__getattribute__
+    return cls(**{f.name: _frozen(get(f.name)) for f in dataclasses.fields(cls)})
+
+
+def rebuilds(old, new) -> Rebuild:
+    """What changing the config ``old`` into ``new`` (same class) rebuilds: the union of
+    the ``rebuild`` flags of the parameters that differ."""
+    out = Rebuild.NONE
+    for f in dataclasses.fields(new):
+        if getattr(old, f.name) != getattr(new, f.name):
+            out |= PARAMS[f.name].rebuild
+    return out
+
+
+#: the configs the estimators read (made here, at import, so that they pickle)
+MassNodeConfig = config_class(MASS)
+CgNodeConfig = config_class(CG)
+WheelConditioning = config_class(rebuild=WHEELS, name='WheelConditioning')
 
 
 def names_for(node: str) -> list[str]:

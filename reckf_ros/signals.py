@@ -9,6 +9,18 @@ import math
 from collections import deque
 from operator import mul
 
+#: SpikeFilter: the robust scale s (mean absolute prediction error) times this is sigma
+#: for Gaussian noise (sqrt(pi/2) = 1.2533, rounded): a unit of ``threshold``, not a tuning
+SPIKE_SIGMA_PER_SCALE = 1.25
+#: SpikeFilter: each error term of the scale is clipped at this many scales (plus the
+#: floor), so a spike barely moves it: a robust-statistics convention (the spike test
+#: itself is ``threshold``), not a tuning
+SPIKE_SCALE_CLIP = 3.0
+#: SpikeFilter: samples at a signal's start (and after a restart) taken unchecked while
+#: the scale settles (about 1/``alpha`` at the default 0.2); it acts on those few
+#: samples only, so it is not a tuning
+SPIKE_WARMUP = 5
+
 
 class CausalSlope:
     r"""Derivative of a sampled signal: least-squares slope over the last N samples.
@@ -93,18 +105,19 @@ class SpeedObserver:
         self.reset()
 
     @classmethod
-    def from_params(cls, p) -> 'SpeedObserver':
-        """The observer with its tunables from a parameter dict (the one table)."""
-        obs = cls(p['speed_noise_stddev'], p['speed_observer_accel_noise'],
-                  p['speed_observer_bias_drift'], p['speed_observer_bias_stddev'])
+    def from_params(cls, c) -> 'SpeedObserver':
+        """The observer with its tunables from a config of the one table
+        (:func:`~reckf_ros.parameters.config_class`)."""
+        obs = cls(c.speed_noise_stddev, c.speed_observer_accel_noise,
+                  c.speed_observer_bias_drift, c.speed_observer_bias_stddev)
         return obs
 
-    def set_params(self, p) -> None:
-        """Take new tunables from a parameter dict; the state is kept."""
-        self.speed_noise = p['speed_noise_stddev']
-        self.accel_noise = p['speed_observer_accel_noise']
-        self.bias_drift = p['speed_observer_bias_drift']
-        self.bias_stddev = p['speed_observer_bias_stddev']
+    def set_params(self, c) -> None:
+        """Take new tunables from a config of the one table; the state is kept."""
+        self.speed_noise = c.speed_noise_stddev
+        self.accel_noise = c.speed_observer_accel_noise
+        self.bias_drift = c.speed_observer_bias_drift
+        self.bias_stddev = c.speed_observer_bias_stddev
 
     def reset(self) -> None:
         self.v: float | None = None
@@ -212,12 +225,14 @@ class SpikeFilter:
     :math:`\hat y_k = y_{k-1} + \bar d_{k-1}` (:math:`\bar d`: exponentially
     weighted mean of the accepted differences, weight ``alpha``), and a robust
     scale :math:`s` of the prediction error (exponentially weighted mean of
-    :math:`|y_k - \hat y_k|`, each term clipped at :math:`3 s`, so a spike
-    barely moves it). A sample is a spike when
+    :math:`|y_k - \hat y_k|`, each term clipped at :math:`3 s` (:data:`SPIKE_SCALE_CLIP`),
+    so a spike barely moves it). A sample is a spike when
 
     .. math:: |y_k - \hat y_k| > \max(c \cdot 1.25\, s, \; \text{floor})
 
-    (``threshold`` c in robust sigmas; 1.25 s is sigma for Gaussian noise).
+    (``threshold`` c in robust sigmas; 1.25 s is sigma for Gaussian noise,
+    :data:`SPIKE_SIGMA_PER_SCALE`); none is flagged in the first
+    :data:`SPIKE_WARMUP` samples.
     A spike is replaced by the prediction. At most ``max_run`` samples in a
     row are replaced (two spikes can follow each other); the next one is
     taken as it is: as a new level (slope 0) when it agrees with the last
@@ -272,16 +287,17 @@ class SpikeFilter:
             self._y = list(y)
             return y, [False] * self.size
         self._count += 1
-        warm = self._count > 5               # the scale needs a few samples first
-        c, floor, a = self.threshold * 1.25, self.floor, self.alpha
+        warm = self._count > SPIKE_WARMUP    # the scale needs a few samples first
+        c, floor, a = self.threshold * SPIKE_SIGMA_PER_SCALE, self.floor, self.alpha
         b = 1 - a
+        k_clip = SPIKE_SCALE_CLIP
         new_d, new_s = [], []
         for yi, last, d, s in zip(y, self._y, self._d, self._s):
             err = abs(yi - (last + d))
             cs = c * s
             if warm and err > (cs if cs > floor else floor):
                 return self._filter_outliers(y, c, floor)
-            clip = 3.0 * s + floor           # accepted: the statistics follow the sample
+            clip = k_clip * s + floor        # accepted: the statistics follow the sample
             new_d.append(b * d + a * (yi - last))
             new_s.append(b * s + a * (err if err < clip else clip))
         self._d, self._s, self._y = new_d, new_s, y.copy()
@@ -298,13 +314,13 @@ class SpikeFilter:
         if last is not None:
             d, s = self._d[0], self._s[0]
             err = abs(y - (last[0] + d))
-            c, floor = self.threshold * 1.25, self.floor
+            c, floor = self.threshold * SPIKE_SIGMA_PER_SCALE, self.floor
             cs = c * s
-            if not (self._count >= 5 and err > (cs if cs > floor else floor)):
+            if not (self._count >= SPIKE_WARMUP and err > (cs if cs > floor else floor)):
                 self._count += 1             # accepted, warm or not: as filter()
                 a = self.alpha
                 b = 1 - a
-                clip = 3.0 * s + floor
+                clip = SPIKE_SCALE_CLIP * s + floor
                 self._d = [b * d + a * (y - last[0])]
                 self._s = [b * s + a * (err if err < clip else clip)]
                 self._y = [y]
@@ -349,7 +365,7 @@ class SpikeFilter:
             else:
                 runs[i] = 0
                 ds[i] = b * d + a * (yi - last)
-                clip = 3.0 * s + floor
+                clip = SPIKE_SCALE_CLIP * s + floor
                 ss[i] = b * s + a * (err if err < clip else clip)
             last_y[i] = y[i]
         return y, flags

@@ -210,7 +210,7 @@ def test_config_file_matches_parameter_table(node):
 
 
 def _run_node(module, *args, timeout=30):
-    cmd = [sys.executable, '-m', f'reckf_ros.{module}', *args]
+    cmd = [sys.executable, '-m', f'reckf_ros.nodes.{module}', *args]
     env = dict(os.environ, PYTHONUNBUFFERED='1')
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout,
                           cwd=Path(__file__).resolve().parents[1])

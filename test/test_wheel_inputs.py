@@ -28,7 +28,7 @@ def _run(messages, shared: bool, during=None, mass_sets=None):
     mp.update(mass_sets or {})
     r = Replay(mp, cp)
     if not shared:
-        r.cg_estimator.wheels = WheelInputs(r.cg_estimator.params)
+        r.cg_estimator.wheels = WheelInputs(r.cg_estimator.cfg)
     assert (r.cg_estimator.wheels is r.mass_estimator.wheels) == shared
     for k, item in enumerate(messages):
         if during is not None:

@@ -43,8 +43,16 @@ from ..signals import SpikeFilter, StandstillDetector
 from . import wheels as wheels_mod
 from .wheels import WheelInputs
 
-_FILTER_KEYS = ('algorithm', 'cubature_rho')
 _WHEEL_INPUTS = ('wheel_torque', 'wheel_speed')
+
+#: Q is set again only when dt or q changes by more than this fraction: a speed-up,
+#: not a tuning (sample-time jitter would re-set it at every sample); the estimators'
+#: figures were validated with it
+Q_REFRESH = 0.05
+
+#: the median of chi-square with one degree of freedom: the NIS's median when the
+#: told R is the true one (the gate's unit, not a tuning)
+CHI2_1_MEDIAN = 0.455
 
 
 @dataclass
@@ -65,11 +73,9 @@ class _Estimator:
 
     node = ''
     state_name = ''
-    _robust_key = ''
-    _converged_key = ''
 
     def __init__(self, params: Optional[Mapping[str, Any]] = None):
-        self.params = parameters.resolve(self.node, params)
+        self._take_params(parameters.resolve(self.node, params))
         self.filter = None
         self._rejected: Counter = Counter()  # inputs refused, by reason (and the wheels')
         self.skipped: Counter = Counter()    # IMU samples without update, by reason
@@ -79,15 +85,15 @@ class _Estimator:
         self._reset_unreported = False
         self._stamps: dict[str, float] = {}
         self._last_imu_t: Optional[float] = None
-        self.wheels = WheelInputs(self.params)
+        self.wheels = WheelInputs(self.cfg)
         self._ground_speed: Optional[float] = None
-        self.standstill = StandstillDetector(self.params['standstill_speed'],
-                                             self.params['standstill_min_duration'])
+        self.standstill = StandstillDetector(self.cfg.standstill_speed,
+                                             self.cfg.standstill_min_duration)
         self.standstill_releases = 0
         self._spikes = {'imu': self._imu_spike_filter()}
         self._refusals = 0                   # innovation-gate refusals in a row
         self.gate_reopened = 0               # updates applied past the gate after refusals
-        self._nis_median = 0.455             # running median of the NIS (chi2_1: 0.455)
+        self._nis_median = CHI2_1_MEDIAN     # running median of the NIS
         self._init_filter(*self._initial_state())
 
     # ----------------------------------------------------------- filter
@@ -114,34 +120,40 @@ class _Estimator:
         fx, hx = self._models()
         Q = np.zeros((len(x0), len(x0)))
         linear = self._linear_model()
-        if self.params['algorithm'] == 'ckf':
+        c = self.cfg
+        if c.algorithm == 'ckf':
             self.filter = CKF(fx, hx, x0, P0, Q, self._R(), vectorized=self._vectorized,
                               hx_linear=linear)
         else:
-            self.filter = RECKF(fx, hx, x0, P0, Q, self._R(), rho=self.params['cubature_rho'],
+            self.filter = RECKF(fx, hx, x0, P0, Q, self._R(), rho=c.cubature_rho,
                                 r=self._robust_bound(),
-                                inflation_cap=self.params['robust_inflation_cap'],
+                                inflation_cap=c.robust_inflation_cap,
                                 vectorized=self._vectorized, hx_linear=linear)
         self._q_dt = 0.0
         self._q_set = None
 
     def _robust_bound(self) -> float:
         """r of Eq. (27) in the filter's state units."""
-        return self.params[self._robust_key]
+        raise NotImplementedError
+
+    def _converged_stddev(self) -> float:
+        """The stddev below which the estimate counts as converged."""
+        raise NotImplementedError
 
     def _set_process_noise(self, dt: float, q) -> None:
         # Q = diag(q^2) dt (random walks; q a number or one per state);
-        # re-set only when dt or q changes noticeably (5 %); plain floats, and the
+        # re-set only when dt or q changes noticeably (Q_REFRESH); plain floats, and the
         # filter takes the diagonal matrix unchecked (it is one by construction)
         n = self.filter.n
         qq = (float(q),) * n if not hasattr(q, '__len__') else tuple(map(float, q))
         if len(qq) != n:
             raise ValueError(f'process noise for {n} states, got {len(qq)}')
         last = self._q_set
-        changed = last is None or abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9)
+        refresh = Q_REFRESH
+        changed = last is None or abs(dt - self._q_dt) > refresh * max(self._q_dt, 1e-9)
         if not changed:
             for a, b in zip(qq, last):
-                if abs(a - b) > 0.05 * abs(b):
+                if abs(a - b) > refresh * abs(b):
                     changed = True
                     break
         if changed:
@@ -158,12 +170,12 @@ class _Estimator:
 
     @property
     def algorithm(self) -> str:
-        return self.params['algorithm']
+        return self.cfg.algorithm
 
     @property
     def converged(self) -> bool:
-        return (self.updates >= self.params['converged_min_updates']
-                and self.stddev <= self.params[self._converged_key])
+        return (self.updates >= self.cfg.converged_min_updates
+                and self.stddev <= self._converged_stddev())
 
     def reset(self) -> None:
         """Back to the initial value and variance (the ``~/reset`` service)."""
@@ -180,13 +192,22 @@ class _Estimator:
         self.reset()
 
     # ------------------------------------------------------- parameters
+    def _take_params(self, values: dict) -> None:
+        """The resolved parameters: ``params`` (the dict, as given to the nodes and
+        tools) and ``cfg``, the same values read once into this node's frozen
+        config (:func:`~reckf_ros.parameters.config_class`), which the estimator
+        code reads."""
+        self.params = values
+        self.cfg = parameters.config(parameters.config_class(self.node), values)
+
     def set_params(self, changes: Mapping[str, Any]) -> None:
         """Apply parameter changes; all or nothing.
 
         Raises ``KeyError``/``ValueError`` (with the reason) and changes
         nothing when a value is refused. The running estimate is kept: a new
         ``algorithm`` or ``cubature_rho`` re-seeds the new filter from the
-        current estimate and variance.
+        current estimate and variance (the parameters flagged
+        :attr:`~reckf_ros.parameters.Rebuild.FILTER` in the table).
         """
         new = dict(self.params)
         for name, value in changes.items():
@@ -196,30 +217,32 @@ class _Estimator:
         reason = parameters.validate_together(new)
         if reason:
             raise ValueError(reason)
-        old, self.params = self.params, new
-        if any(new[k] != old[k] for k in _FILTER_KEYS):
+        old = self.cfg
+        self._take_params(new)
+        c = self.cfg
+        if parameters.rebuilds(old, c) & parameters.FILTER:
             x, P = self.filter.x.copy(), self.filter.P.copy()
             self._init_filter(x, P)
         else:
             self.filter.R = self._R()
             if isinstance(self.filter, RECKF):
                 self.filter.r = self._robust_bound()
-                self.filter.inflation_cap = new['robust_inflation_cap']
+                self.filter.inflation_cap = c.robust_inflation_cap
             self._q_dt = 0.0
             self._q_set = None
         self.wheels = self.wheels.detach()
-        self.wheels.configure(new)
+        self.wheels.configure(c)
         self._spikes = {'imu': self._imu_spike_filter()}
-        self.standstill.speed_threshold = new['standstill_speed']
-        self.standstill.min_duration = new['standstill_min_duration']
+        self.standstill.speed_threshold = c.standstill_speed
+        self.standstill.min_duration = c.standstill_min_duration
         self._on_params_changed(old)
 
-    def _on_params_changed(self, old: Mapping[str, Any]) -> None:
-        pass
+    def _on_params_changed(self, old) -> None:
+        """After a parameter change (``old``: the config before it)."""
 
     # ------------------------------------------------------------ inputs
     def _imu_spike_filter(self) -> SpikeFilter:
-        return wheels_mod.spike_filter(self.params, 'imu_spike_floor', 1)
+        return wheels_mod.spike_filter(self.cfg, self.cfg.imu_spike_floor, 1)
 
     def _despike_imu_sample(self, a_x: float) -> float:
         """One IMU sample with an isolated spike replaced (:class:`SpikeFilter`);
@@ -245,7 +268,7 @@ class _Estimator:
         mine, theirs = self.wheels, other.wheels
         if mine is theirs:
             return True
-        if mine.stamps or theirs.stamps or mine.rejected or not theirs.same_conditioning(self.params):
+        if mine.stamps or theirs.stamps or mine.rejected or not theirs.same_conditioning(self.cfg):
             return False
         self.wheels = theirs.share()
         return True
@@ -291,7 +314,7 @@ class _Estimator:
             ts = self._stamp(name)
             if ts is None:
                 return f'no_{name}'
-            if t - ts > self.params['max_input_age']:
+            if t - ts > self.cfg.max_input_age:
                 return f'stale_{name}'
         return None
 
@@ -316,12 +339,12 @@ class _Estimator:
     def _road_specific_force(self, a_x: float) -> float:
         """The IMU's specific force: despiked (when ``_despike_imu``), pitch removed
         (when ``imu_pitch_gradient`` is set)."""
-        p = self.params
+        c = self.cfg
         if self._despike_imu:
             a_x = self._despike_imu_sample(a_x)
-        if not p['imu_pitch_gradient']:
+        if not c.imu_pitch_gradient:
             return a_x
-        return models.road_specific_force(a_x, p['imu_pitch_gradient'], p['gravity'])
+        return models.road_specific_force(a_x, c.imu_pitch_gradient, c.gravity)
 
     # -------------------------------------------------------- standstill
     #: state indices whose variance a standstill release raises (default: all)
@@ -337,7 +360,7 @@ class _Estimator:
             self._rejected['velocity_non_finite'] += 1
             return False
         last = self._stamps.get('velocity')
-        jumped = last is not None and (t < last or t - last > self.params['max_time_jump'])
+        jumped = last is not None and (t < last or t - last > self.cfg.max_time_jump)
         self._use_velocity(t, v, jumped)
         self._stamps['velocity'] = t
         self._ground_speed = v
@@ -348,14 +371,14 @@ class _Estimator:
 
     def _standstill_speed(self, t: float) -> Optional[float]:
         """|v| for the standstill check: fresh ground speed, else mean wheel speed x R."""
-        age = self.params['max_input_age']
+        age = self.cfg.max_input_age
         ts = self._stamps.get('velocity')
         if ts is not None and t - ts <= age and self._ground_speed is not None:
             return abs(self._ground_speed)
         ts = self.wheels.stamps.get('wheel_speed')
         o = self.wheels.omega
         if ts is not None and t - ts <= age and o is not None:
-            return abs(0.25 * (o[0] + o[1] + o[2] + o[3])) * self.params['wheel_radius']
+            return abs(0.25 * (o[0] + o[1] + o[2] + o[3])) * self.cfg.wheel_radius
         return None
 
     def _watch_standstill(self, t: float) -> None:
@@ -396,7 +419,7 @@ class _Estimator:
         if last is None:
             return None
         dt = t - last
-        if dt < 0.0 or dt > self.params['max_time_jump']:
+        if dt < 0.0 or dt > self.cfg.max_time_jump:
             self.time_resets += 1
             self._restart_time(keep_imu=True)
             return None
@@ -461,12 +484,12 @@ class _Estimator:
         as after a standstill and the next update is applied without the gate
         (``gate_reopened``): a genuine change cannot be locked out. Returns ``None`` when applied, else the skip reason.
         """
-        p = self.params
-        gate = p['innovation_gate']
-        open_ = (not math.isfinite(gate)) or self._refusals >= p['gate_max_refusals']
+        c = self.cfg
+        gate = c.innovation_gate
+        open_ = (not math.isfinite(gate)) or self._refusals >= c.gate_max_refusals
         if open_ and math.isfinite(gate):
             self._raise_variance()           # a genuine change: let the estimate move
-        self.filter.gate = None if open_ else gate * self._nis_median / 0.455
+        self.filter.gate = None if open_ else gate * self._nis_median / CHI2_1_MEDIAN
         try:
             applied = self.filter.update(z, u)
         except (ValueError, np.linalg.LinAlgError, OverflowError):
@@ -474,7 +497,7 @@ class _Estimator:
             return 'filter_failure'
         nis = self.filter.nis
         if math.isfinite(nis):
-            eta = p['gate_scale_rate']
+            eta = c.gate_scale_rate
             self._nis_median *= math.exp(eta if nis > self._nis_median else -eta)
         if not applied:
             self._refusals += 1
@@ -511,7 +534,7 @@ class _Estimator:
             values[f'rejected.{reason}'] = str(count)
         for reason, count in sorted(self.skipped.items()):
             values[f'skipped.{reason}'] = str(count)
-        stale = not age <= self.params['max_input_age']
+        stale = not age <= self.cfg.max_input_age
         if self._reset_unreported:
             self._reset_unreported = False
             return 'ERROR', 'estimator was reset after a filter failure', values

@@ -8,16 +8,10 @@ import numpy as np
 
 from .. import models, parameters
 from ..filters import identity
-from .base import Estimate, _Estimator
+from .base import Q_REFRESH, Estimate, _Estimator
 from .cg_speed import GradeSpeedObserver
-from .tyre import (RollingRadius, SlipStiffnessScale, TyreFriction, effective_slip,
-                   effective_slip_derivative, free_slip)
-
-#: parameters whose change rebuilds the tyre calibrators (their learning restarts)
-_TYRE_KEYS = ('wheel_radius', 'radius_prior_stddev', 'radius_process_noise', 'radius_band',
-              'stiffness_scale_stddev', 'stiffness_scale_process_noise',
-              'stiffness_scale_band', 'calibration_gate', 'tyre_friction',
-              'tyre_friction_stddev', 'tyre_friction_process_noise', 'tyre_friction_band')
+from .tyre import effective_slip_derivative
+from .tyre_calibration import TyreCalibration
 
 
 class AxleSample(NamedTuple):
@@ -51,13 +45,14 @@ class CGEstimator(_Estimator):
     4. **axle sample** (:meth:`_axle_sample`): per axle, the wheel speeds
        carried from their stamp to the IMU stamp with dω/dt (:meth:`_omega_at`)
        and the slip of Eq. (7) with the learned rolling radius;
-    5. **rolling radius** (:meth:`_learn_radius`): where an axle rolls freely,
-       its effective radius is learned (:class:`~.tyre.RollingRadius`);
+    5. **rolling radius** (:meth:`.TyreCalibration.learn_radius`): where an
+       axle rolls freely, its effective radius is learned
+       (:class:`~.tyre.RollingRadius`);
     6. **gates** (:meth:`_gate`): no update below ``min_speed``, with a slip
        outside [``min_slip``, ``max_slip``], an axle force below
        ``min_axle_force``, or slip and force of opposite sign (a slip that a
        radius or speed error produced, not the force);
-    7. **tyre** (:meth:`_learn_stiffness`): the two loads must add up to the
+    7. **tyre** (:meth:`.TyreCalibration.learn_stiffness`): the two loads must add up to the
        weight: the slip-stiffness scale where both slips are in the linear
        window (:class:`~.tyre.SlipStiffnessScale`), the curve's bend beyond it
        (:class:`~.tyre.TyreFriction`);
@@ -102,27 +97,30 @@ class CGEstimator(_Estimator):
 
     node = parameters.CG
     state_name = 'front_axle_distance'
-    _robust_key = 'cg_robust_bound'
-    _converged_key = 'converged_cg_stddev'
 
     def __init__(self, params=None):
         self.mass: Optional[float] = None
         self._height_active = False
         self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
-        self._stiffness_since: Optional[float] = None
         self._withheld = 0.0                 # speed a replaced IMU run withheld, m/s
         self._gyro = None                    # [t, rate, angle] (:meth:`_gyro_pitch`)
         self._gyro_grade = 0.0               # g sin(angle) taken off a_x, m/s^2
         self._pitch_rate = None              # (t, rad/s) of the last IMU message
         super().__init__(params)
-        self.speed = GradeSpeedObserver.from_params(self.params)
-        self._make_calibrators()
+        self.speed = GradeSpeedObserver.from_params(self.cfg)
+        self.tyres = TyreCalibration(self.cfg)
 
     # ------------------------------------------------------------ filter
     def _initial_state(self):
-        p = self.params
-        a0, sa = p['initial_front_axle_distance'], p['initial_front_axle_distance_stddev']
+        c = self.cfg
+        a0, sa = c.initial_front_axle_distance, c.initial_front_axle_distance_stddev
         return np.array([a0]), np.array([[sa * sa]])
+
+    def _robust_bound(self) -> float:
+        return self.cfg.cg_robust_bound
+
+    def _converged_stddev(self) -> float:
+        return self.cfg.converged_cg_stddev
 
     def _activate_height(self) -> None:
         r"""x = [a] -> [a, h]: h from its prior (``cg_height``, ``cg_height_stddev``).
@@ -133,12 +131,12 @@ class CGEstimator(_Estimator):
         one sign of :math:`a_x` only, a and h are known only in the combination
         :math:`g a + h a_x`, and any model error would move both along it.
         """
-        p = self.params
-        if self._height_active or not p['cg_height_stddev'] > 0.0:
+        c = self.cfg
+        if self._height_active or not c.cg_height_stddev > 0.0:
             return
         self._height_active = True
-        x = np.array([float(self.filter.x[0]), p['cg_height']])
-        P = np.diag([float(self.filter.P[0, 0]), p['cg_height_stddev'] ** 2])
+        x = np.array([float(self.filter.x[0]), c.cg_height])
+        P = np.diag([float(self.filter.P[0, 0]), c.cg_height_stddev ** 2])
         self._init_filter(x, P)
 
     def _release_after_standstill(self) -> None:
@@ -147,28 +145,28 @@ class CGEstimator(_Estimator):
         A load change at a stop moves the CG (cargo, passengers); the estimates
         themselves are kept. The tyre calibration is not released.
         """
-        p = self.params
-        floor = [p['initial_front_axle_distance_stddev'] ** 2]
+        c = self.cfg
+        floor = [c.initial_front_axle_distance_stddev ** 2]
         if self.filter.n == 2:
-            floor.append(p['cg_height_stddev'] ** 2)
+            floor.append(c.cg_height_stddev ** 2)
         P = self.filter.P.copy()
         for i, v in enumerate(floor):
             P[i, i] += max(0.0, v - P[i, i])
         self.filter.P = P
 
     def _count_transfer(self, a_x: float) -> None:
-        lim = self.params['height_min_accel']
+        lim = self.cfg.height_min_accel
         if a_x >= lim:
             self._transfer_updates[0] += 1
         elif a_x <= -lim:
             self._transfer_updates[1] += 1
         if (not self._height_active
-                and min(self._transfer_updates) >= self.params['height_min_updates']):
+                and min(self._transfer_updates) >= self.cfg.height_min_updates):
             self._activate_height()
 
     def _R(self, extra_f: float = 0.0, extra_r: float = 0.0) -> np.ndarray:
         """R = diag(``load_noise_stddev``^2 + the slip terms of :meth:`_adaptive_R`)."""
-        base = self.params['load_noise_stddev'] ** 2
+        base = self.cfg.load_noise_stddev ** 2
         R = np.zeros((2, 2))                 # (cheaper than np.diag, at every update)
         R[0, 0] = base + extra_f
         R[1, 1] = base + extra_r
@@ -179,8 +177,8 @@ class CGEstimator(_Estimator):
     _vectorized = True
 
     def _models(self):
-        p = self.params
-        L, g = p['wheelbase'], p['gravity']
+        c = self.cfg
+        L, g = c.wheelbase, c.gravity
 
         fx = identity                        # random walks (the core's closed form)
 
@@ -191,16 +189,16 @@ class CGEstimator(_Estimator):
         else:
             def hx(X, u):
                 return np.column_stack(models.axle_loads(u[0], X[:, 0], u[1], L,
-                                                         p['cg_height'], g))
+                                                         c.cg_height, g))
         return fx, hx
 
     def _linear_model(self):
         """hx_linear: Eq. (4)-(5) are linear in [a, h] (or in a, h fixed) given
         u = [m, a_G] (:func:`~reckf_ros.models.axle_loads_linear`): the filter's
         moments in closed form, the same numbers as ``hx``'s points."""
-        p = self.params
-        L, g = p['wheelbase'], p['gravity']
-        h = None if self._height_active else p['cg_height']
+        c = self.cfg
+        L, g = c.wheelbase, c.gravity
+        h = None if self._height_active else c.cg_height
         linear = models.axle_loads_linear
 
         def hx_linear(u):
@@ -211,48 +209,49 @@ class CGEstimator(_Estimator):
 
     def _set_process_noise(self, dt, q):
         # Q = diag(q_a^2, q_h^2) dt (random walks); re-set only when dt changes noticeably
-        if abs(dt - self._q_dt) > 0.05 * max(self._q_dt, 1e-9):
+        if abs(dt - self._q_dt) > Q_REFRESH * max(self._q_dt, 1e-9):
             self._q_dt = dt
             qs = [q * q]
             if self.filter.n == 2:
-                qs.append(self.params['cg_height_process_noise'] ** 2)
+                qs.append(self.cfg.cg_height_process_noise ** 2)
             self.filter.set_noise(Q=np.diag(qs) * dt, check=False)   # diagonal, >= 0
-
-    def _make_calibrators(self):
-        p = self.params
-        R0 = p['wheel_radius']
-        self.radius = tuple(RollingRadius(R0, p['radius_prior_stddev'],
-                                          p['radius_process_noise'], p['radius_band'],
-                                          p['calibration_gate']) for _ in range(2))
-        self.stiffness = SlipStiffnessScale(p['stiffness_scale_stddev'],
-                                            p['stiffness_scale_process_noise'],
-                                            p['stiffness_scale_band'], p['calibration_gate'])
-        self.friction = TyreFriction(p['tyre_friction'], p['tyre_friction_stddev'],
-                                     p['tyre_friction_process_noise'], p['tyre_friction_band'],
-                                     p['calibration_gate'])
-        self._calibrators = (*self.radius, self.stiffness, self.friction)
 
     def reset(self):
         """Back to the initial a, h and variances; the tyre calibration starts again too."""
         self._height_active = False
         self._transfer_updates = [0, 0]
         super().reset()
-        if hasattr(self, 'radius'):
-            self._make_calibrators()
+        if hasattr(self, 'tyres'):
+            self.tyres = TyreCalibration(self.cfg)
 
     # --------------------------------------------------------- estimates
     @property
     def rear_axle_distance(self) -> float:
-        return self.params['wheelbase'] - self.estimate
+        return self.cfg.wheelbase - self.estimate
 
     @property
     def height(self) -> float:
         """CG height h above ground, m (the prior ``cg_height`` until a_x has varied)."""
-        return self.filter.x_floats[1] if self.filter.n == 2 else self.params['cg_height']
+        return self.filter.x_floats[1] if self.filter.n == 2 else self.cfg.cg_height
 
     @property
     def height_stddev(self) -> float:
         return math.sqrt(self.filter.P_floats[1][1]) if self.filter.n == 2 else 0.0
+
+    @property
+    def radius(self):
+        """The rolling-radius calibrators (front, rear) of :attr:`tyres`."""
+        return self.tyres.radius
+
+    @property
+    def stiffness(self):
+        """The slip-stiffness scale calibrator of :attr:`tyres`."""
+        return self.tyres.stiffness
+
+    @property
+    def friction(self):
+        """The tyre-friction calibrator of :attr:`tyres`."""
+        return self.tyres.friction
 
     @property
     def rolling_radius(self) -> tuple[float, float]:
@@ -278,16 +277,16 @@ class CGEstimator(_Estimator):
         return self.friction.friction
 
     def _on_params_changed(self, old):
-        self.speed.set_params(self.params)
-        if self._height_active and not self.params['cg_height_stddev'] > 0.0:
+        self.speed.set_params(self.cfg)
+        if self._height_active and not self.cfg.cg_height_stddev > 0.0:
             self._height_active = False          # h fixed again at cg_height
             self._init_filter(self.filter.x[:1].copy(), self.filter.P[:1, :1].copy())
-        if any(old[k] != self.params[k] for k in _TYRE_KEYS):
-            self._make_calibrators()
+        self.tyres.configure(self.cfg)
 
     def _restart_time(self, keep_imu=False):
         super()._restart_time(keep_imu)
-        self._stiffness_since = None
+        if hasattr(self, 'tyres'):
+            self.tyres.restart()
         self._withheld = 0.0
         self._gyro = None                    # [t, rate, angle]: the gyro's pitch
         self._pitch_rate = None
@@ -324,21 +323,21 @@ class CGEstimator(_Estimator):
             return None
         if dt is None:
             return self._emit(t, False, 'time_restart')
-        for calibrator in self._calibrators:
-            calibrator.predict(dt)
-        forces, why = self._predict_to(t, dt, self.params['cg_process_noise'])
+        self.tyres.predict(dt)
+        forces, why = self._predict_to(t, dt, self.cfg.cg_process_noise)
         if why:
             return self._emit(t, False, why)
         sample = self._axle_sample(t, forces)
         if sample is None:
             return self._emit(t, False, 'low_speed')
         transfer = self._transfer_accel(sample)
-        self._learn_radius(sample, transfer)
+        tyres = self.tyres
+        tyres.learn_radius(sample, self.mass, self.estimate, self.height, transfer)
         why = self._gate(sample)
         if why:
             return self._emit(t, False, why, slip_front=sample.slip_f, slip_rear=sample.slip_r)
-        self._learn_stiffness(t, sample)
-        tyre = self._tyre(sample)            # with what step 7 learned
+        tyres.learn_stiffness(t, sample, self.mass, self.speed.b + self._gyro_grade)
+        tyre = tyres.tyre(sample)            # with what step 7 learned
         loads = self._invert_loads(sample, tyre)
         self._adaptive_R(sample, loads, tyre)
         ok = self._safe_update(list(loads), [self.mass, transfer])
@@ -360,17 +359,17 @@ class CGEstimator(_Estimator):
         15 m/s (half a braking slip) that its ground-speed correction takes
         seconds to remove.
         """
-        p = self.params
+        c = self.cfg
         pitch = self._gyro_pitch(t)
         if pitch is None:
-            raw = a_x if not p['imu_pitch_gradient'] else models.road_specific_force(
-                a_x, p['imu_pitch_gradient'], p['gravity'])
+            raw = a_x if not c.imu_pitch_gradient else models.road_specific_force(
+                a_x, c.imu_pitch_gradient, c.gravity)
             a_x = self._road_specific_force(a_x)
             grade = 0.0
         else:                                # the gyro's angle holds grade and body pitch
             raw = a_x
             a_x = self._despike_imu_sample(a_x) if self._despike_imu else a_x
-            grade = p['gravity'] * math.sin(pitch)
+            grade = c.gravity * math.sin(pitch)
         last = self.speed._t
         self._gyro_grade = grade
         self.speed.propagate(t, a_x - grade)
@@ -427,14 +426,15 @@ class CGEstimator(_Estimator):
     def _axle_sample(self, t: float, forces) -> Optional[AxleSample]:
         """Step 4: axle speeds at the IMU stamp, forces, slips; ``None`` below ``min_speed``."""
         v = self.speed.v
-        v_min = self.params['min_speed']
+        v_min = self.cfg.min_speed
         if not v >= v_min:
             return None
         f_fl, f_fr, f_rl, f_rr = forces
         w_fl, w_fr, w_rl, w_rr = self._omega_at(t)
         w_f, w_r = 0.5 * (w_fl + w_fr), 0.5 * (w_rl + w_rr)
-        s_f = models.slip_ratio(w_f, v, self.radius[0].used, v_min)
-        s_r = models.slip_ratio(w_r, v, self.radius[1].used, v_min)
+        radius = self.tyres.radius
+        s_f = models.slip_ratio(w_f, v, radius[0].used, v_min)
+        s_r = models.slip_ratio(w_r, v, radius[1].used, v_min)
         return AxleSample(v, self.speed.speed_stddev, w_f, w_r, f_fl + f_fr, f_rl + f_rr,
                           s_f, s_r)
 
@@ -451,46 +451,13 @@ class CGEstimator(_Estimator):
         came out short by the fraction :math:`g k`, 2.6 % at 1.5 deg/g), plus
         its bias, the cargo's settling at a stop and 0.15 m/s^2 of noise.
         """
-        p = self.params
-        return (s.force_f + s.force_r) / self.mass - p['rolling_resistance'] * p['gravity']
-
-    def _axle_loads_now(self, a_x: float):
-        """The model's axle loads at the current estimate (Eq. 4-5)."""
-        p = self.params
-        return models.axle_loads(self.mass, self.estimate, a_x, p['wheelbase'], self.height,
-                                 p['gravity'])
-
-    def _learn_radius(self, s: AxleSample, a_x: float) -> None:
-        """Step 5: where an axle rolls freely, learn its effective rolling radius.
-
-        Free rolling: speed at least ``radius_min_speed`` and the axle's slip
-        force (force from torque less the rolling resistance) at most
-        ``radius_max_force_ratio`` of its load. The slip there, predicted
-        from that force (:func:`~.tyre.free_slip`), is not zero.
-        """
-        p = self.params
-        if not s.v >= p['radius_min_speed']:
-            return
-        f_roll, max_ratio = p['rolling_resistance'], p['radius_max_force_ratio']
-        loads = self._axle_loads_now(a_x)
-        for radius, force, omega, load, C in (
-                (self.radius[0], s.force_f, s.omega_f, loads[0], p['slip_stiffness_front']),
-                (self.radius[1], s.force_r, s.omega_r, loads[1], p['slip_stiffness_rear'])):
-            if not load > 0.0:
-                continue
-            ratio = force / load - f_roll
-            if abs(ratio) > max_ratio:
-                continue
-            slip = free_slip(ratio, self.stiffness.used * C)
-            # the predicted free-rolling slip is uncertain by about half itself
-            # (stiffness, rolling resistance): in speed, v * 0.5 |slip|
-            radius.update(s.v, omega, slip,
-                          p['speed_noise_stddev'] ** 2 + (0.5 * slip * s.v) ** 2)
+        c = self.cfg
+        return (s.force_f + s.force_r) / self.mass - c.rolling_resistance * c.gravity
 
     def _gate(self, s: AxleSample) -> Optional[str]:
         """Step 6: the reason this sample carries no load information, or ``None``."""
-        p = self.params
-        lo, hi, f_min = p['min_slip'], p['max_slip'], p['min_axle_force']
+        c = self.cfg
+        lo, hi, f_min = c.min_slip, c.max_slip, c.min_axle_force
         for force, slip in ((s.force_f, s.slip_f), (s.force_r, s.slip_r)):
             if not abs(slip) >= lo:
                 return 'small_slip'
@@ -502,69 +469,18 @@ class CGEstimator(_Estimator):
                 return 'slip_force_sign_mismatch'
         return None
 
-    def _slip_variances(self, s: AxleSample) -> tuple[float, float]:
-        """Variance of each axle's slip: ground speed and learned radius."""
-        sv = s.v_stddev / s.v
-        return tuple(sv * sv + (r.stddev / r.used) ** 2 if r.in_band else sv * sv
-                     for r in self.radius)
-
-    def _learn_stiffness(self, t: float, s: AxleSample) -> None:
-        """Step 7: the tyre from the sum of the two loads: the common slip-stiffness
-        scale where both slips are in the linear window, the curve's bend
-        (:class:`~.tyre.TyreFriction`) where one leaves it."""
-        p = self.params
-        # Jensen: E[1/(C s)] > 1/(C E[s]); only precise slips (the radius error is
-        # a bias, not noise: it is in R, via the slip variances)
-        lim = p['stiffness_max_slip_error'] * s.v / s.v_stddev
-        if not (abs(s.slip_f) * lim >= 1.0 and abs(s.slip_r) * lim >= 1.0):
-            self._stiffness_since = None
-            return
-        hi = p['stiffness_max_slip']     # above: the tyre's secant leaves its slope
-        window = 'linear' if abs(s.slip_f) <= hi and abs(s.slip_r) <= hi else 'bend'
-        if self._stiffness_since is None or self._stiffness_since[0] != window:
-            self._stiffness_since = (window, t)
-        if t - self._stiffness_since[1] < p['stiffness_min_steady']:
-            return                       # a pedal ramp passes through the window
-        g = p['gravity']
-        b = self.speed.b + self._gyro_grade   # g sin(theta) (+ accelerometer offset)
-        cos_theta = math.sqrt(max(0.0, 1.0 - (b / g) ** 2))
-        weight, forces = self.mass * g * cos_theta, (s.force_f, s.force_r)
-        f_roll, slip_vars = p['rolling_resistance'], self._slip_variances(s)
-        weight_var = 2.0 * p['load_noise_stddev'] ** 2
-        C_f, C_r, _, e_f, e_r = self._tyre(s)
-        if window == 'linear':
-            self.stiffness.update(weight, forces, (e_f, e_r),
-                                  (p['slip_stiffness_front'], p['slip_stiffness_rear']),
-                                  f_roll, slip_vars, weight_var)
-        else:
-            self.friction.update(weight, forces, (s.slip_f, s.slip_r), (C_f, C_r),
-                                 f_roll, slip_vars, weight_var)
-
-    def _tyre(self, s: AxleSample) -> tuple[float, float, float, float, float]:
-        r"""The tyre with the learned calibration, for this sample:
-        :math:`(c C_{xf}, c C_{xr}, u, s_{e,f}, s_{e,r})`, the axles' stiffnesses,
-        the curve's bend :math:`u = 1/\mu^2` and the effective slips, the slips
-        of the linear tyre that give the curved tyre's forces
-        (:func:`~.tyre.effective_slip`; u = 0: the slips themselves)."""
-        c, u = self.stiffness.used, self.friction.used
-        p = self.params
-        C_f, C_r = c * p['slip_stiffness_front'], c * p['slip_stiffness_rear']
-        if not u:
-            return C_f, C_r, u, s.slip_f, s.slip_r
-        return C_f, C_r, u, effective_slip(s.slip_f, C_f, u), effective_slip(s.slip_r, C_r, u)
-
     def _invert_loads(self, s: AxleSample, tyre) -> tuple[float, float]:
         """Step 8: Eq. (6) inverted per axle, with the rolling resistance (``tyre``:
-        :meth:`_tyre`)."""
-        f_roll = self.params['rolling_resistance']
+        :meth:`.TyreCalibration.tyre`)."""
+        f_roll = self.cfg.rolling_resistance
         C_f, C_r, _, e_f, e_r = tyre
         return (models.normal_load_from_slip(s.force_f, e_f, C_f, f_roll),
                 models.normal_load_from_slip(s.force_r, e_r, C_r, f_roll))
 
     def _adaptive_R(self, s: AxleSample, loads, tyre) -> None:
         """Step 9: the filter's R from the slip's precision (see the class docstring;
-        ``tyre``: :meth:`_tyre`)."""
-        f_roll = self.params['rolling_resistance']
+        ``tyre``: :meth:`.TyreCalibration.tyre`)."""
+        f_roll = self.cfg.rolling_resistance
         C_f, C_r, u, e_f, e_r = tyre
         sv = s.v_stddev / s.v
         var_f = var_r = sv * sv          # the radius error is a bias common to all samples
@@ -586,20 +502,7 @@ class CGEstimator(_Estimator):
 
     def calibration_warnings(self) -> list[str]:
         """Learned tyre values outside their plausible band (then not used)."""
-        out = []
-        for name, r in zip(('front', 'rear'), self.radius):
-            if not r.in_band:
-                out.append(f'learned {name} rolling radius {r.value:.4f} m is outside '
-                           f'+-{100 * r.band:g} % of wheel_radius; wheel_radius used')
-        st = self.stiffness
-        if not st.in_band:
-            out.append(f'learned slip-stiffness scale {st.value:.3f} is outside '
-                       f'[1/{st.band:g}, {st.band:g}]; configured stiffnesses used')
-        fr = self.friction
-        if not fr.in_band:
-            out.append(f'learned tyre friction {fr.friction:.3f} is outside '
-                       f'[1/{fr.band:g}, {fr.band:g}] x tyre_friction; tyre_friction used')
-        return out
+        return self.tyres.warnings()
 
     def diagnostics(self, now=None):
         level, msg, values = super().diagnostics(now)
@@ -607,18 +510,7 @@ class CGEstimator(_Estimator):
         values['mass_used'] = f'{self.mass:.6g}' if self.mass else 'none'
         values['height'] = f'{self.height:.6g}'
         values['height_stddev'] = f'{self.height_stddev:.6g}'
-        for name, r in zip(('front', 'rear'), self.radius):
-            values[f'rolling_radius_{name}'] = f'{r.value:.6g}'
-            values[f'rolling_radius_{name}_stddev'] = f'{r.stddev:.3g}'
-            values[f'rolling_radius_{name}_updates'] = str(r.updates)
-        values['stiffness_scale'] = f'{self.stiffness.value:.6g}'
-        values['stiffness_scale_stddev'] = f'{self.stiffness.stddev:.3g}'
-        values['stiffness_scale_updates'] = str(self.stiffness.updates)
-        values['tyre_friction'] = f'{self.friction.friction:.6g}'
-        values['tyre_friction_stddev'] = f'{self.friction.friction_stddev:.3g}'
-        values['tyre_friction_updates'] = str(self.friction.updates)
-        values['calibration_rejections'] = str(
-            sum(c.rejections for c in (*self.radius, self.stiffness, self.friction)))
+        values.update(self.tyres.diagnostic_values())
         warnings = self.calibration_warnings()
         if self.mass is None and level == 'OK':
             level, msg = 'WARN', 'no mass received yet'

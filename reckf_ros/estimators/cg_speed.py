@@ -34,14 +34,15 @@ class GradeSpeedObserver(SpeedObserver):
         super().__init__(speed_noise, accel_noise, bias_drift, bias_stddev)
 
     @classmethod
-    def from_params(cls, p) -> 'GradeSpeedObserver':
-        return cls(p['speed_noise_stddev'], p['speed_observer_accel_noise'],
-                   p['speed_observer_bias_drift'], p['speed_observer_bias_stddev'],
-                   p['speed_observer_grade_drift'])
+    def from_params(cls, c) -> 'GradeSpeedObserver':
+        """The observer from a config of the one table (the CG estimator's)."""
+        return cls(c.speed_noise_stddev, c.speed_observer_accel_noise,
+                   c.speed_observer_bias_drift, c.speed_observer_bias_stddev,
+                   c.speed_observer_grade_drift)
 
-    def set_params(self, p) -> None:
-        super().set_params(p)
-        self.grade_drift = p['speed_observer_grade_drift']
+    def set_params(self, c) -> None:
+        super().set_params(c)
+        self.grade_drift = c.speed_observer_grade_drift
 
     def _extra_offset_noise(self, v: float, dt: float) -> float:
         r"""The grade's part of Q_b (module docstring): :math:`\sigma_s^2\,|v|\,\Delta t`."""

@@ -70,6 +70,12 @@ class KinematicObserver:
         s = self.pitch_stddev ** 2 if pk is None or not keep_gain else pk[2][2]
         self.P = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, s]]
 
+    def take_state(self, old: 'KinematicObserver') -> None:
+        """Continue from ``old``'s running state (a parameter change: this observer has
+        the new tunables): speed, offset, gain, regressor, covariance, clock, count."""
+        self.v, self.c, self.kappa, self.p, self.P = old.v, old.c, old.kappa, old.p, old.P
+        self._t, self._f, self.updates = old._t, old._f, old.updates
+
     @property
     def pitch_gain(self) -> float:
         """kappa = g k: the accelerometer reads kappa p of the body's pitch."""
@@ -148,6 +154,13 @@ class KinematicObserver:
 __all__ = ['KinematicObserver']
 
 
+#: the pitch observer's prior variances of the road's angle (rad^2) and pitch rate
+#: ((rad/s)^2): diffuse starts that the first gyro samples replace, not tunings (the
+#: angle is relative to the start, its start value 0 is a convention)
+ROAD_ANGLE_VAR0 = 1.0
+ROAD_RATE_VAR0 = 0.01
+
+
 def _diag3(a: float, b: float, c: float) -> list:
     return [[a, 0.0, 0.0], [0.0, b, 0.0], [0.0, 0.0, c]]
 
@@ -186,7 +199,7 @@ class GyroPitchObserver:
         # x and P as plain floats (lists, as KinematicObserver's): a 3x3 numpy
         # round trip per sample cost more than the filter's arithmetic
         self.x = [0.0, 0.0, 0.0]
-        self.P = _diag3(1.0, 0.01, (gain_stddev / gravity) ** 2)
+        self.P = _diag3(ROAD_ANGLE_VAR0, ROAD_RATE_VAR0, (gain_stddev / gravity) ** 2)
         self._reset_angle()
 
     def _reset_angle(self) -> None:
@@ -198,8 +211,14 @@ class GyroPitchObserver:
         """Restart the angle (time jump); the gain and its variance are kept."""
         k, pk = self.x[2], self.P[2][2]
         self.x = [0.0, 0.0, k]
-        self.P = _diag3(1.0, 0.01, pk)
+        self.P = _diag3(ROAD_ANGLE_VAR0, ROAD_RATE_VAR0, pk)
         self._reset_angle()
+
+    def take_state(self, old: 'GyroPitchObserver') -> None:
+        """Continue from ``old``'s running state (a parameter change: this observer has
+        the new tunables): state, covariance, angle, clock, last rate, count."""
+        self.x, self.P, self.psi = old.x, old.P, old.psi
+        self._t, self._rate, self.updates = old._t, old._rate, old.updates
 
     @property
     def gain(self) -> float:

@@ -12,6 +12,11 @@ from ..filters import identity
 from .base import Estimate, _Estimator
 from .kinematic import GyroPitchObserver, KinematicObserver
 
+#: the measurement noise R is set again only when it changes by more than this
+#: fraction (it follows the pitch gain's variance at every sample): a speed-up, not a
+#: tuning; the mass figures were validated with it
+R_REFRESH = 0.02
+
 
 class MassEstimator(_Estimator):
     r"""Vehicle mass and an accelerometer offset (x = [mu, d], z = [f - kappa p]).
@@ -61,8 +66,6 @@ class MassEstimator(_Estimator):
 
     node = parameters.MASS
     state_name = 'mass'
-    _robust_key = 'robust_bound'
-    _converged_key = 'converged_mass_stddev'
     _released_states = (0,)
     _despike_imu = False
     _vectorized = True
@@ -80,16 +83,16 @@ class MassEstimator(_Estimator):
         self.gyro = self._gyro_observer()
 
     def _gyro_observer(self) -> GyroPitchObserver:
-        p = self.params
-        return GyroPitchObserver(p['gyro_noise_stddev'], p['road_pitch_rate_change'],
-                                 p['pitch_model_error'], p['pitch_gain_stddev'], p['gravity'])
+        c = self.cfg
+        return GyroPitchObserver(c.gyro_noise_stddev, c.road_pitch_rate_change,
+                                 c.pitch_model_error, c.pitch_gain_stddev, c.gravity)
 
     def _pitch(self) -> tuple[float, float, float]:
         """(applied gain, its variance, regressor p): from the gyro when the IMU has
         one, else from the ground speed; shrunk by significance
         (:meth:`KinematicObserver.applied_gain`)."""
         kin = self.kinematics
-        source = self.params['pitch_source']
+        source = self.cfg.pitch_source
         if self.gyro.updates and source in ('auto', 'gyro'):
             k, var = self.gyro.gain, self.gyro.gain_variance
         elif kin.updates and source in ('auto', 'velocity'):
@@ -100,35 +103,36 @@ class MassEstimator(_Estimator):
         return applied, var, kin.p
 
     def _kinematic_observer(self) -> KinematicObserver:
-        p = self.params
-        return KinematicObserver(p['speed_noise_stddev'], p['accel_noise_stddev'],
-                                 p['kinematic_offset_stddev'], p['grade_change'],
-                                 p['pitch_gain_stddev'], p['pitch_gain_drift'], p['pitch_lag'])
+        c = self.cfg
+        return KinematicObserver(c.speed_noise_stddev, c.accel_noise_stddev,
+                                 c.kinematic_offset_stddev, c.grade_change,
+                                 c.pitch_gain_stddev, c.pitch_gain_drift, c.pitch_lag)
 
     def _initial_state(self):
-        p = self.params
+        c = self.cfg
         if not hasattr(self, '_m_ref'):
-            self._m_ref = p['initial_mass']
-        mu0 = self._m_ref / p['initial_mass']
-        sd_mu = mu0 * p['initial_mass_stddev'] / p['initial_mass']
-        return np.array([mu0, 0.0]), np.diag([sd_mu ** 2, p['offset_stddev'] ** 2])
+            self._m_ref = c.initial_mass
+        mu0 = self._m_ref / c.initial_mass
+        sd_mu = mu0 * c.initial_mass_stddev / c.initial_mass
+        return np.array([mu0, 0.0]), np.diag([sd_mu ** 2, c.offset_stddev ** 2])
 
     def _released_variances(self):
         # initial_mass_stddev (kg) about the current estimate, in mu units
         mu = float(self.filter.x[0])
-        sd_mu = mu * self.params['initial_mass_stddev'] / self.estimate
-        return np.array([sd_mu ** 2, self.params['offset_stddev'] ** 2])
+        sd_mu = mu * self.cfg.initial_mass_stddev / self.estimate
+        return np.array([sd_mu ** 2, self.cfg.offset_stddev ** 2])
 
     def _watch_attitude(self, t: float, f: float) -> None:
         r"""While standing, the accelerometer reads its offset alone,
         :math:`f = g\sin\theta_{road} + b + g\theta_{body}`, on a road that does
         not change under the car. Keep its mean over ``standstill_offset_window``
         seconds once the body has settled (``standstill_settle_time`` after
-        stopping) and the samples of the last window + 0.5 s (a change between
-        the two is the body settling under a new load, or the bias moving)."""
+        stopping) and the samples of the last window + ``standstill_offset_gap``
+        (a change between the two is the body settling under a new load, or the
+        bias moving)."""
         d = self.standstill.standstill_duration
-        settle = self.params['standstill_settle_time']
-        window = self.params['standstill_offset_window']
+        settle = self.cfg.standstill_settle_time
+        window = self.cfg.standstill_offset_window
         a = self._attitude
         if d < settle:
             a.update(n0=0, s0=0.0)
@@ -140,22 +144,22 @@ class MassEstimator(_Estimator):
             a['t_ref_end'] = t
         recent = a['recent']
         recent.append((t, f))
-        while recent and recent[0][0] < t - window - 0.5:
+        while recent and recent[0][0] < t - window - self.cfg.standstill_offset_gap:
             recent.popleft()
 
     def _release_after_standstill(self) -> None:
         """Driving off: the mass's variance back to its initial value (base) and
         the offset d (and the kinematic offset c) moved by the change the
         accelerometer saw while standing, between the settled window after
-        stopping and the window that ends 0.5 s before driving off (the
-        pedal's ramp-in is not a change of attitude). A load that tilts the
+        stopping and the window that ends ``standstill_offset_gap`` before
+        driving off (the pedal's ramp-in is not a change of attitude). A load that tilts the
         body changes the offset, which constant-force driving off could not
         tell from the mass."""
         super()._release_after_standstill()
         a = self._attitude
         if a['n0'] and a['recent']:
-            t_end = a['recent'][-1][0] - 0.5
-            t_start = t_end - self.params['standstill_offset_window']
+            t_end = a['recent'][-1][0] - self.cfg.standstill_offset_gap
+            t_start = t_end - self.cfg.standstill_offset_window
             late = [f for t, f in a['recent'] if t_start <= t <= t_end]
             if late and t_start > self._stop_t_settled():
                 shift = sum(late) / len(late) - a['s0'] / a['n0']
@@ -173,7 +177,10 @@ class MassEstimator(_Estimator):
 
     def _robust_bound(self) -> float:
         # r of Eq. (27) is given in kg; in mu units at the start value
-        return self.params['robust_bound'] / self._m_ref
+        return self.cfg.robust_bound / self._m_ref
+
+    def _converged_stddev(self) -> float:
+        return self.cfg.converged_mass_stddev
 
     @property
     def estimate(self) -> float:
@@ -185,18 +192,18 @@ class MassEstimator(_Estimator):
         return self._m_ref * math.sqrt(self.filter.P_floats[0][0]) / (mu * mu)
 
     def _R(self):
-        return np.array([[self.params['accel_noise_stddev'] ** 2]])
+        return np.array([[self.cfg.accel_noise_stddev ** 2]])
 
     def _models(self):
-        p = self.params
+        c = self.cfg
 
         fx = identity                        # random walks (the core's closed form)
 
         def hx(X, u):
             # all points at once: X (k, 2) = [mu, d]; u = [sum of tyre forces, speed]
             a = models.longitudinal_acceleration_inverse_mass(
-                X[:, 0] / self._m_ref, u[0], u[1], p['drag_coefficient'], p['frontal_area'],
-                p['air_density'], p['rolling_resistance'], p['gravity'])
+                X[:, 0] / self._m_ref, u[0], u[1], c.drag_coefficient, c.frontal_area,
+                c.air_density, c.rolling_resistance, c.gravity)
             return (a + X[:, 1])[:, None]
 
         return fx, hx
@@ -205,15 +212,15 @@ class MassEstimator(_Estimator):
         """h is linear in x = [mu, d]: H = [k / m_ref, 1], c = -g f_roll with k the
         drag-reduced tyre force (:func:`~reckf_ros.models.inverse_mass_regressor`);
         the filter's moments in closed form, the same numbers as ``hx``'s points."""
-        p = self.params
-        consts = (p['drag_coefficient'], p['frontal_area'], p['air_density'],
-                  p['rolling_resistance'], p['gravity'])
+        c = self.cfg
+        consts = (c.drag_coefficient, c.frontal_area, c.air_density,
+                  c.rolling_resistance, c.gravity)
         regressor = models.inverse_mass_regressor
 
         def hx_linear(u):
             force, v = u.tolist()                    # u = [sum of tyre forces, speed]
-            k, c = regressor(force, v, *consts)
-            return [[k / self._m_ref, 1.0]], [c]
+            k, c0 = regressor(force, v, *consts)
+            return [[k / self._m_ref, 1.0]], [c0]
 
         return hx_linear
 
@@ -228,8 +235,8 @@ class MassEstimator(_Estimator):
         :math:`h \sum F_{x,ground}/L` and so the body's pitch follow (fixed
         springs), per the constant :math:`m_{ref}` (a unit, not the current
         mass: see :mod:`~reckf_ros.estimators.kinematic`)."""
-        p = self.params
-        return (total - self.estimate * p['gravity'] * p['rolling_resistance']) / self._m_ref
+        c = self.cfg
+        return (total - self.estimate * c.gravity * c.rolling_resistance) / self._m_ref
 
     @property
     def pitch_gain(self) -> float:
@@ -243,14 +250,15 @@ class MassEstimator(_Estimator):
         self._r_set = None                   # the new filter has R = _R()
 
     def _on_params_changed(self, old):
+        """New tunables for the two pitch observers; each hands its running state
+        over to its successor (:meth:`KinematicObserver.take_state`,
+        :meth:`GyroPitchObserver.take_state`)."""
         self._r_set = None
         kin = self._kinematic_observer()
-        kin.__dict__.update({k: v for k, v in self.kinematics.__dict__.items()
-                             if k in ('v', 'c', 'kappa', 'p', 'P', '_t', '_f', 'updates')})
+        kin.take_state(self.kinematics)
         self.kinematics = kin
         gyro = self._gyro_observer()
-        gyro.__dict__.update({k: v for k, v in self.gyro.__dict__.items()
-                              if k in ('x', 'P', 'psi', '_t', '_rate', 'updates')})
+        gyro.take_state(self.gyro)
         self.gyro = gyro
 
     def _restart_time(self, keep_imu=False):
@@ -269,12 +277,12 @@ class MassEstimator(_Estimator):
 
     def _speed(self, t: float) -> float:
         ts = self._stamps.get('velocity')
-        if ts is not None and t - ts <= self.params['max_input_age']:
+        if ts is not None and t - ts <= self.cfg.max_input_age:
             self.speed_source = 'velocity'
             kin = self.kinematics.v
             return kin if kin is not None else self._v
         self.speed_source = 'wheel_speed'
-        return float(np.mean(self._omega)) * self.params['wheel_radius']
+        return float(np.mean(self._omega)) * self.cfg.wheel_radius
 
     def add_imu(self, t: float, a_x: float) -> Estimate:
         """One IMU sample (specific force along x, m/s²): predict, maybe update."""
@@ -289,10 +297,10 @@ class MassEstimator(_Estimator):
             self.gyro.step(t, self._pitch_rate[1], self.kinematics.p)
         if dt is None:
             return self._emit(t, False, 'time_restart')
-        p = self.params
+        c = self.cfg
         # the mass's random walk in mu units at the current estimate
-        q_mu = p['mass_process_noise'] * self.filter.x_floats[0] / self.estimate
-        forces, why = self._predict_to(t, dt, (q_mu, p['offset_process_noise']))
+        q_mu = c.mass_process_noise * self.filter.x_floats[0] / self.estimate
+        forces, why = self._predict_to(t, dt, (q_mu, c.offset_process_noise))
         if why:
             if why == 'standstill':
                 self._pitch_force = 0.0
@@ -303,14 +311,14 @@ class MassEstimator(_Estimator):
         total = axles['force_front'] + axles['force_rear']
         self._pitch_force = self.pitch_force(total)
         v = self._speed(t)
-        if abs(total) < p['min_tyre_force'] and not abs(v) >= p['coast_min_speed']:
+        if abs(total) < c.min_tyre_force and not abs(v) >= c.coast_min_speed:
             return self._emit(t, False, 'low_excitation', force=total, **axles)
         gain, var, reg = self._pitch()
         pitch = gain * reg
         # the pitch gain's own uncertainty enters the measurement noise
-        r = p['accel_noise_stddev'] ** 2 + reg * reg * var
-        if self._r_set is None or abs(r - self._r_set) > 0.02 * self._r_set:
-            # only on a 2 % change; a positive finite r needs no validation
+        r = c.accel_noise_stddev ** 2 + reg * reg * var
+        if self._r_set is None or abs(r - self._r_set) > R_REFRESH * self._r_set:
+            # only on a noticeable change; a positive finite r needs no validation
             self.filter.set_noise(R=np.array([[r]]), check=not (0.0 < r < math.inf))
             self._r_set = r
         why = self._gated_update([a_x - pitch], [total, v])
@@ -322,7 +330,7 @@ class MassEstimator(_Estimator):
         values['speed_source'] = self.speed_source
         values['offset'] = f'{self.offset:.4g}'
         values['pitch_gain'] = f'{self.pitch_gain:.4g}'
-        src = self.params['pitch_source']
+        src = self.cfg.pitch_source
         values['pitch_source'] = ('gyro' if self.gyro.updates and src in ('auto', 'gyro') else
                                   'velocity' if self.kinematics.updates
                                   and src in ('auto', 'velocity') else 'none')

@@ -9,8 +9,9 @@ forces of Eq. (1)-(2) (:func:`~reckf_ros.models.tyre_force`).
 
 Each estimator owns one :class:`WheelInputs` (in the nodes each estimator is
 alone in its process). An offline replay drives both estimators in one
-process; when they condition the wheels alike (equal
-:data:`CONDITIONING_PARAMS`), they share one object, which the replay feeds
+process; when they condition the wheels alike (equal :class:`WheelConditioning`:
+the parameters the table flags :attr:`~reckf_ros.parameters.Rebuild.WHEELS`),
+they share one object, which the replay feeds
 once per message: the same numbers, computed once (:meth:`share`). A shared
 object is left (:meth:`detach`) by an estimator that resets or changes one
 of those parameters, so the other keeps the state it would have kept alone.
@@ -20,24 +21,21 @@ from __future__ import annotations
 import copy
 import math
 from collections import Counter
-from typing import Any, Mapping, Optional, Sequence
+from typing import Optional, Sequence
 
-from .. import models
+from .. import models, parameters
 from ..signals import CausalSlope, SpikeFilter
 
-#: the parameters the conditioning reads; two estimators may share one object only
-#: when these are equal
-CONDITIONING_PARAMS = ('wheel_accel_window', 'spike_threshold', 'spike_smoothing',
-                       'spike_max_run', 'spike_common_channels', 'torque_spike_floor',
-                       'wheel_speed_spike_floor', 'max_time_jump', 'wheel_radius',
-                       'wheel_inertia', 'wheel_joints')
-_FLOORS = {'wheel_torque': 'torque_spike_floor', 'wheel_speed': 'wheel_speed_spike_floor'}
+#: the parameters the conditioning reads (flagged WHEELS in the table), typed and
+#: frozen; two estimators may share one object only when these are equal
+WheelConditioning = parameters.WheelConditioning
 
 
-def spike_filter(p: Mapping[str, Any], floor: str, size: int) -> SpikeFilter:
-    """The spike check of one raw signal, with its floor parameter ``floor``."""
-    return SpikeFilter(p['spike_threshold'], p[floor], p['spike_smoothing'], size=size,
-                       max_run=p['spike_max_run'], common=p['spike_common_channels'])
+def spike_filter(c, floor: float, size: int) -> SpikeFilter:
+    """The spike check of one raw signal (``c``: a config with the spike parameters),
+    never flagging a step below ``floor``."""
+    return SpikeFilter(c.spike_threshold, floor, c.spike_smoothing, size=size,
+                       max_run=c.spike_max_run, common=c.spike_common_channels)
 
 
 def four_floats(values: Sequence[float]) -> Optional[list]:
@@ -63,29 +61,32 @@ class WheelInputs:
     with their own counts.
     """
 
-    def __init__(self, params: Mapping[str, Any]):
+    def __init__(self, cfg):
         self.rejected: Counter = Counter()
         self.users = 1                      # estimators holding this object
-        self._p: dict = {}
-        self.configure(params)
+        self._c: Optional[WheelConditioning] = None
+        self.configure(cfg)
 
     # ------------------------------------------------------------ set-up
-    def configure(self, params: Mapping[str, Any]) -> None:
-        """Take the conditioning parameters; a new differentiator window restarts
-        the differentiator, and the spike checks start again (as a new estimator's)."""
-        p = {k: params[k] for k in CONDITIONING_PARAMS}
-        if p['wheel_accel_window'] != self._p.get('wheel_accel_window'):
-            self.slope = CausalSlope(p['wheel_accel_window'], size=4)
-        self.spikes = {name: spike_filter(p, floor, 4) for name, floor in _FLOORS.items()}
-        first = not self._p
-        self._p = p
+    def configure(self, cfg) -> None:
+        """Take the conditioning parameters from ``cfg`` (an estimator's config); a new
+        differentiator window restarts the differentiator, and the spike checks start
+        again (as a new estimator's)."""
+        c = parameters.config(WheelConditioning, cfg)
+        first = self._c is None
+        if first or c.wheel_accel_window != self._c.wheel_accel_window:
+            self.slope = CausalSlope(c.wheel_accel_window, size=4)
+        self.spikes = {'wheel_torque': spike_filter(c, c.torque_spike_floor, 4),
+                       'wheel_speed': spike_filter(c, c.wheel_speed_spike_floor, 4)}
+        self._c = c
         self._forces_at = None
         if first:
             self.restart()
 
-    def same_conditioning(self, params: Mapping[str, Any]) -> bool:
-        """True when ``params`` condition the wheels as this object does."""
-        return all(params[k] == v for k, v in self._p.items())
+    def same_conditioning(self, cfg) -> bool:
+        """True when ``cfg`` (an estimator's config) conditions the wheels as this
+        object does."""
+        return parameters.config(WheelConditioning, cfg) == self._c
 
     def share(self) -> 'WheelInputs':
         """One more estimator holds this object (see the module docstring)."""
@@ -132,7 +133,7 @@ class WheelInputs:
             self.rejected['wheel_torque_non_finite'] += 1
             return False
         last = self.stamps.get('wheel_torque')
-        fresh = last is not None and last < t <= last + self._p['max_time_jump']
+        fresh = last is not None and last < t <= last + self._c.max_time_jump
         self._torque_prev = (last, self.torque) if fresh and self.torque is not None else None
         self.torque = self._despike('wheel_torque', a)
         self.stamps['wheel_torque'] = t
@@ -147,7 +148,7 @@ class WheelInputs:
             self.rejected['wheel_speed_non_finite'] += 1
             return False
         last = self.stamps.get('wheel_speed')
-        if last is not None and (t < last or t - last > self._p['max_time_jump']):
+        if last is not None and (t < last or t - last > self._c.max_time_jump):
             self.slope.reset()
         self.omega = a = self._despike('wheel_speed', a)
         self.stamps['wheel_speed'] = t
@@ -188,7 +189,7 @@ class WheelInputs:
         if accel is None or self.torque is None:
             return None
         torque = self.torque if t is None else self.torque_at(t)
-        R, J = self._p['wheel_radius'], self._p['wheel_inertia']
+        R, J = self._c.wheel_radius, self._c.wheel_inertia
         force = models.tyre_force
         forces = [force(tq, acc, R, J) for tq, acc in zip(torque, accel)]
         self._forces_at = (t, forces)

@@ -1,0 +1,183 @@
+r"""The tyre calibration the CG estimator learns online (no ROS imports).
+
+:class:`TyreCalibration` holds the calibrators of :mod:`.tyre` (the rolling
+radius per axle, the common slip-stiffness scale, the curve's peak friction)
+and the two learning steps of :class:`~reckf_ros.estimators.cg.CGEstimator`
+that feed them (steps 5 and 7 of its docstring): the rolling radius where an
+axle rolls freely, and the stiffness scale or the friction from the sum of the
+two axle loads, which must add up to the weight. It gives the CG estimator
+the tyre to invert (:meth:`TyreCalibration.tyre`) and the slip variances the
+learned radius adds; it reads its parameters from the CG estimator's config.
+"""
+from __future__ import annotations
+
+import math
+
+from .. import models, parameters
+from .tyre import (RollingRadius, SlipStiffnessScale, TyreFriction, effective_slip,
+                   free_slip)
+
+#: the weight measured by the sum of the two axle loads carries the load noise of
+#: both (``load_noise_stddev`` each, independent): its variance is this many times
+#: theirs. It follows from the model (two axles), so it is not a tunable.
+AXLES_IN_WEIGHT = 2.0
+
+
+class TyreCalibration:
+    """Rolling radius (front, rear), slip-stiffness scale and tyre friction, learned.
+
+    ``cfg`` is the CG estimator's config (:func:`~reckf_ros.parameters.config_class`);
+    :meth:`configure` takes a new one, and a change of a parameter the table
+    flags :attr:`~reckf_ros.parameters.Rebuild.TYRE` starts the calibrators
+    again from their priors.
+    """
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+        self._since = None                   # (window, stamp) the slips entered it
+        self._make_calibrators()
+
+    def _make_calibrators(self) -> None:
+        c = self.cfg
+        R0 = c.wheel_radius
+        self.radius = tuple(RollingRadius(R0, c.radius_prior_stddev, c.radius_process_noise,
+                                          c.radius_band, c.calibration_gate)
+                            for _ in range(2))
+        self.stiffness = SlipStiffnessScale(c.stiffness_scale_stddev,
+                                            c.stiffness_scale_process_noise,
+                                            c.stiffness_scale_band, c.calibration_gate)
+        self.friction = TyreFriction(c.tyre_friction, c.tyre_friction_stddev,
+                                     c.tyre_friction_process_noise, c.tyre_friction_band,
+                                     c.calibration_gate)
+        self.calibrators = (*self.radius, self.stiffness, self.friction)
+
+    def configure(self, cfg) -> None:
+        """New parameters; the calibrators start again only when a TYRE-flagged one changed
+        (the steady-window clock is the time handling's, and kept)."""
+        old, self.cfg = self.cfg, cfg
+        if parameters.rebuilds(old, cfg) & parameters.TYRE:
+            self._make_calibrators()
+
+    def restart(self) -> None:
+        """A time restart: the slips' steady-window clock starts again."""
+        self._since = None
+
+    def predict(self, dt: float) -> None:
+        """The calibrators' random walks over ``dt``."""
+        for calibrator in self.calibrators:
+            calibrator.predict(dt)
+
+    # ----------------------------------------------------------- learning
+    def learn_radius(self, s, mass: float, a: float, h: float, a_x: float) -> None:
+        """Step 5: where an axle rolls freely, learn its effective rolling radius.
+
+        Free rolling: speed at least ``radius_min_speed`` and the axle's slip
+        force (force from torque less the rolling resistance) at most
+        ``radius_max_force_ratio`` of its load, the model's load at the CG
+        estimate (mass, a, h, load transfer driver a_x; Eq. 4-5). The slip there,
+        predicted from that force (:func:`~.tyre.free_slip`), is not zero.
+        """
+        c = self.cfg
+        if not s.v >= c.radius_min_speed:
+            return
+        f_roll, max_ratio = c.rolling_resistance, c.radius_max_force_ratio
+        loads = models.axle_loads(mass, a, a_x, c.wheelbase, h, c.gravity)
+        for radius, force, omega, load, C in (
+                (self.radius[0], s.force_f, s.omega_f, loads[0], c.slip_stiffness_front),
+                (self.radius[1], s.force_r, s.omega_r, loads[1], c.slip_stiffness_rear)):
+            if not load > 0.0:
+                continue
+            ratio = force / load - f_roll
+            if abs(ratio) > max_ratio:
+                continue
+            slip = free_slip(ratio, self.stiffness.used * C)
+            # the predicted free-rolling slip is uncertain by a fraction of itself
+            # (stiffness, rolling resistance): in speed, v * that * |slip|
+            radius.update(s.v, omega, slip,
+                          c.speed_noise_stddev ** 2
+                          + (c.free_slip_uncertainty * slip * s.v) ** 2)
+
+    def slip_variances(self, s) -> tuple[float, float]:
+        """Variance of each axle's slip: ground speed and learned radius."""
+        sv = s.v_stddev / s.v
+        return tuple(sv * sv + (r.stddev / r.used) ** 2 if r.in_band else sv * sv
+                     for r in self.radius)
+
+    def learn_stiffness(self, t: float, s, mass: float, offset: float) -> None:
+        """Step 7: the tyre from the sum of the two loads: the common slip-stiffness
+        scale where both slips are in the linear window, the curve's bend
+        (:class:`~.tyre.TyreFriction`) where one leaves it. ``offset`` is
+        :math:`g\\sin\\theta` (+ the accelerometer's offset) of the speed observer
+        and the gyro: the weight is :math:`m g\\cos\\theta`."""
+        c = self.cfg
+        # Jensen: E[1/(C s)] > 1/(C E[s]); only precise slips (the radius error is
+        # a bias, not noise: it is in R, via the slip variances)
+        lim = c.stiffness_max_slip_error * s.v / s.v_stddev
+        if not (abs(s.slip_f) * lim >= 1.0 and abs(s.slip_r) * lim >= 1.0):
+            self._since = None
+            return
+        hi = c.stiffness_max_slip        # above: the tyre's secant leaves its slope
+        window = 'linear' if abs(s.slip_f) <= hi and abs(s.slip_r) <= hi else 'bend'
+        if self._since is None or self._since[0] != window:
+            self._since = (window, t)
+        if t - self._since[1] < c.stiffness_min_steady:
+            return                       # a pedal ramp passes through the window
+        g = c.gravity
+        cos_theta = math.sqrt(max(0.0, 1.0 - (offset / g) ** 2))
+        weight, forces = mass * g * cos_theta, (s.force_f, s.force_r)
+        f_roll, slip_vars = c.rolling_resistance, self.slip_variances(s)
+        weight_var = AXLES_IN_WEIGHT * c.load_noise_stddev ** 2
+        C_f, C_r, _, e_f, e_r = self.tyre(s)
+        if window == 'linear':
+            self.stiffness.update(weight, forces, (e_f, e_r),
+                                  (c.slip_stiffness_front, c.slip_stiffness_rear),
+                                  f_roll, slip_vars, weight_var)
+        else:
+            self.friction.update(weight, forces, (s.slip_f, s.slip_r), (C_f, C_r),
+                                 f_roll, slip_vars, weight_var)
+
+    def tyre(self, s) -> tuple[float, float, float, float, float]:
+        r"""The tyre with the learned calibration, for this sample:
+        :math:`(c C_{xf}, c C_{xr}, u, s_{e,f}, s_{e,r})`, the axles' stiffnesses,
+        the curve's bend :math:`u = 1/\mu^2` and the effective slips, the slips
+        of the linear tyre that give the curved tyre's forces
+        (:func:`~.tyre.effective_slip`; u = 0: the slips themselves)."""
+        c, u = self.stiffness.used, self.friction.used
+        C_f, C_r = c * self.cfg.slip_stiffness_front, c * self.cfg.slip_stiffness_rear
+        if not u:
+            return C_f, C_r, u, s.slip_f, s.slip_r
+        return C_f, C_r, u, effective_slip(s.slip_f, C_f, u), effective_slip(s.slip_r, C_r, u)
+
+    # -------------------------------------------------------- diagnostics
+    def warnings(self) -> list[str]:
+        """Learned tyre values outside their plausible band (then not used)."""
+        out = []
+        for name, r in zip(('front', 'rear'), self.radius):
+            if not r.in_band:
+                out.append(f'learned {name} rolling radius {r.value:.4f} m is outside '
+                           f'+-{100 * r.band:g} % of wheel_radius; wheel_radius used')
+        st = self.stiffness
+        if not st.in_band:
+            out.append(f'learned slip-stiffness scale {st.value:.3f} is outside '
+                       f'[1/{st.band:g}, {st.band:g}]; configured stiffnesses used')
+        fr = self.friction
+        if not fr.in_band:
+            out.append(f'learned tyre friction {fr.friction:.3f} is outside '
+                       f'[1/{fr.band:g}, {fr.band:g}] x tyre_friction; tyre_friction used')
+        return out
+
+    def diagnostic_values(self) -> dict:
+        """The calibration's key/values for /diagnostics."""
+        values = {}
+        for name, r in zip(('front', 'rear'), self.radius):
+            values[f'rolling_radius_{name}'] = f'{r.value:.6g}'
+            values[f'rolling_radius_{name}_stddev'] = f'{r.stddev:.3g}'
+            values[f'rolling_radius_{name}_updates'] = str(r.updates)
+        values['stiffness_scale'] = f'{self.stiffness.value:.6g}'
+        values['stiffness_scale_stddev'] = f'{self.stiffness.stddev:.3g}'
+        values['stiffness_scale_updates'] = str(self.stiffness.updates)
+        values['tyre_friction'] = f'{self.friction.friction:.6g}'
+        values['tyre_friction_stddev'] = f'{self.friction.friction_stddev:.3g}'
+        values['tyre_friction_updates'] = str(self.friction.updates)
+        values['calibration_rejections'] = str(sum(c.rejections for c in self.calibrators))
+        return values
