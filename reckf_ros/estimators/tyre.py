@@ -317,8 +317,18 @@ class TyreFriction(_ScalarRandomWalk):
         return self._correct(weight - h, H, R)
 
 
+#: :func:`solve_scale`'s numerics, not tunings (the root is found far more precisely
+#: than the data know c): at most this many Newton steps, stopped at a relative step
+#: below NEWTON_RTOL; the root is accepted when the loads add up to the weight within
+#: ROOT_RTOL; a step beyond SCALE_MAX (stiffnesses 1000x the configured) has no root
+NEWTON_STEPS = 30
+NEWTON_RTOL = 1e-9
+ROOT_RTOL = 1e-6
+SCALE_MAX = 1e3
+
+
 def solve_scale(weight: float, forces, slips, stiffnesses, rolling_resistance: float,
-                iterations: int = 30):
+                iterations: int = NEWTON_STEPS):
     r"""(c, dh/dc) with :math:`\sum_i F_i / (c C_i s_i + f) = W`, or (None, None).
 
     Each term falls monotonically, and is convex, in c where its denominator has
@@ -347,15 +357,15 @@ def solve_scale(weight: float, forces, slips, stiffnesses, rolling_resistance: f
     for _ in range(iterations):
         h, H = h_and_slope(c)
         c_new = c - (h - weight) / H
-        if c_new > 1e3:
+        if c_new > SCALE_MAX:
             return None, None
         if c_new <= c_min:
             c_new = 0.5 * (c + c_min)
-        if abs(c_new - c) < 1e-9 * c:
+        if abs(c_new - c) < NEWTON_RTOL * c:
             c = c_new
             break
         c = c_new
     h, H = h_and_slope(c)
-    if not abs(h - weight) <= 1e-6 * abs(weight) or not H < 0.0:
+    if not abs(h - weight) <= ROOT_RTOL * abs(weight) or not H < 0.0:
         return None, None
     return c, H
