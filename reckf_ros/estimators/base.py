@@ -93,6 +93,7 @@ class _Estimator:
         self._spikes = {'imu': self._imu_spike_filter()}
         self._refusals = 0                   # innovation-gate refusals in a row
         self.gate_reopened = 0               # updates applied past the gate after refusals
+        self.constrained = 0                 # updates projected back into the physical range
         self._nis_median = CHI2_1_MEDIAN     # running median of the NIS
         self._init_filter(*self._initial_state())
 
@@ -398,18 +399,24 @@ class _Estimator:
         """
         self._raise_variance()
 
-    def _raise_variance(self) -> None:
-        """P <- P + diag(max(0, target - P_ii)) for the released states."""
-        target = self._released_variances()
+    def _raise_variance(self, target=None) -> None:
+        """P <- P + diag(max(0, target - P_ii)) for the released states
+        (``target``: the released variances by default)."""
+        if target is None:
+            target = self._released_variances()
         P = self.filter.P.copy()
         idx = range(len(P)) if self._released_states is None else self._released_states
         for i in idx:
             P[i, i] += max(0.0, target[i] - P[i, i])
         self.filter.P = P
 
-    def _released_variances(self) -> np.ndarray:
-        """The variances a release raises to (default: the initial ones)."""
+    def _prior_variances(self) -> Sequence[float]:
+        """The priors' variances of the filter's states (default: the initial ones)."""
         return np.diagonal(self._initial_state()[1])
+
+    def _released_variances(self) -> Sequence[float]:
+        """The variances a release raises to (default: the priors')."""
+        return self._prior_variances()
 
     # -------------------------------------------------------------- time
     def _check_time(self, t: float) -> Optional[float]:
@@ -466,8 +473,28 @@ class _Estimator:
         except (ValueError, np.linalg.LinAlgError, OverflowError):
             self._hard_reset('filter_failure')
             return False
+        self._keep_physical()
         self.updates += 1
         return True
+
+    def _physical_range(self) -> Sequence[tuple[float, float]]:
+        """(low, high) of each state the update may not leave (none by default)."""
+        return ()
+
+    def _keep_physical(self) -> None:
+        r"""An updated state outside its physical range is projected back onto it,
+        :math:`x_i \leftarrow \min(\max(x_i, l_i), u_i)` (estimate projection,
+        Simon 2010, IET Control Theory Appl. 4(8)), and counted (``constrained``):
+        an estimate that no vehicle can have is never published, whatever noise
+        the update saw. An update that left the range was not to be trusted, nor
+        the variance it shrank: it is raised as after a standstill, so the next
+        data pull the estimate back."""
+        x = self.filter.x_floats
+        clipped = [min(max(v, low), high) for v, (low, high) in zip(x, self._physical_range())]
+        if any(v != w for v, w in zip(clipped, x)):
+            self.filter.x = np.array(clipped + list(x[len(clipped):]))
+            self._raise_variance(self._prior_variances())
+            self.constrained += 1
 
     def _gated_update(self, z, u) -> Optional[str]:
         r"""One measurement update behind the filter's innovation gate.
@@ -506,6 +533,7 @@ class _Estimator:
         if open_ and math.isfinite(gate):
             self.gate_reopened += 1
         self._refusals = 0
+        self._keep_physical()
         self.updates += 1
         return None
 
@@ -529,6 +557,7 @@ class _Estimator:
             'standstill': str(self.standstill.standing),
             'standstill_releases': str(self.standstill_releases),
             'gate_reopened': str(self.gate_reopened),
+            'constrained': str(self.constrained),
         }
         for reason, count in sorted(rejected.items()):
             values[f'rejected.{reason}'] = str(count)

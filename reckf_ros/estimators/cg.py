@@ -13,6 +13,12 @@ from .cg_speed import GradeSpeedObserver
 from .tyre import effective_slip_derivative
 from .tyre_calibration import TyreCalibration
 
+#: a's physical range: no road vehicle carries its CG within 5 % of the
+#: wheelbase from an axle (a bound, not a tunable: it only stops a wild update)
+AXLE_MARGIN = 0.05
+#: h's lower bound, m: below a wheel hub no vehicle's CG lies
+HEIGHT_MIN = 0.1
+
 
 class AxleSample(NamedTuple):
     """What one IMU sample gives per axle (f, r): wheel speed, force, slip."""
@@ -119,6 +125,11 @@ class CGEstimator(_Estimator):
     def _robust_bound(self) -> float:
         return self.cfg.cg_robust_bound
 
+    def _physical_range(self):
+        # a inside the wheelbase by AXLE_MARGIN of it; h above HEIGHT_MIN, below L
+        L = self.cfg.wheelbase
+        return ((AXLE_MARGIN * L, (1.0 - AXLE_MARGIN) * L), (HEIGHT_MIN, L))
+
     def _converged_stddev(self) -> float:
         return self.cfg.converged_cg_stddev
 
@@ -139,20 +150,15 @@ class CGEstimator(_Estimator):
         P = np.diag([float(self.filter.P[0, 0]), c.cg_height_stddev ** 2])
         self._init_filter(x, P)
 
-    def _release_after_standstill(self) -> None:
-        """Driving off after a stop: the variances of a (and h) back to their priors'.
-
-        A load change at a stop moves the CG (cargo, passengers); the estimates
-        themselves are kept. The tyre calibration is not released.
-        """
+    def _prior_variances(self):
+        """a's (and h's) prior variance: what a release after a standstill raises
+        them to (a load change at a stop moves the CG; the estimates themselves
+        are kept, the tyre calibration is not released)."""
         c = self.cfg
         floor = [c.initial_front_axle_distance_stddev ** 2]
         if self.filter.n == 2:
             floor.append(c.cg_height_stddev ** 2)
-        P = self.filter.P.copy()
-        for i, v in enumerate(floor):
-            P[i, i] += max(0.0, v - P[i, i])
-        self.filter.P = P
+        return floor
 
     def _count_transfer(self, a_x: float) -> None:
         lim = self.cfg.height_min_accel

@@ -175,6 +175,10 @@ class MassEstimator(_Estimator):
         # the late window must not overlap the reference second
         return self._attitude.get('t_ref_end', -math.inf)
 
+    def _physical_range(self):
+        # mu = m_ref / m: the mass range [mass_min, mass_max] reversed
+        return ((self._m_ref / self.cfg.mass_max, self._m_ref / self.cfg.mass_min),)
+
     def _robust_bound(self) -> float:
         # r of Eq. (27) is given in kg; in mu units at the start value
         return self.cfg.robust_bound / self._m_ref
