@@ -46,6 +46,11 @@ class Phase:
     #: m/s: a throttle phase ends when v reaches it, a brake/regen/coast phase
     #: when v falls to it (``duration`` is then the longest it may last)
     until: float | None = None
+    #: m/s^2, target lateral acceleration (positive left) of a turning drive
+    #: (:mod:`reckf_ros.sim.steering`); 0 in every straight phase
+    lateral: float = 0.0
+    #: s, raised-cosine transition of ``lateral`` (None: ``ramp``)
+    steer_ramp: float | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
