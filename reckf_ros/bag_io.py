@@ -135,10 +135,12 @@ class _Builder:
                         linear_acceleration=self.Vec3(x=float(ax), y=float(ay), z=float(az)),
                         linear_acceleration_covariance=unknown)   # all zero: unknown
 
-    def joint_state(self, t_ns, velocity=None, effort=None):
+    def joint_state(self, t_ns, velocity=None, effort=None, position=None, extra=None):
+        """``extra``: joint names after the wheels (a steered vehicle's steering joints)."""
         arr = lambda a: self.empty if a is None else np.asarray(a, dtype=np.float64)
-        return self.JointState(header=self.header(t_ns, ''), name=list(self.joints),
-                               position=self.empty, velocity=arr(velocity),
+        names = list(self.joints) if extra is None else list(self.joints) + list(extra)
+        return self.JointState(header=self.header(t_ns, ''), name=names,
+                               position=arr(position), velocity=arr(velocity),
                                effort=arr(effort))
 
     def twist(self, t_ns, vx):
@@ -168,8 +170,14 @@ def build_messages(samples: dict, joints=DEFAULT_WHEEL_JOINTS) -> list[tuple[str
     for i, t in enumerate(s['t_ns']):
         add('/wheel_torque', t, b.joint_state(t, effort=s['effort'][i]))
     s = samples['wheel_speed']
-    for i, t in enumerate(s['t_ns']):
-        add('/wheel_speed', t, b.joint_state(t, velocity=s['velocity'][i]))
+    if 'position' in s:       # steering joints after the wheels, with positions
+        for i, t in enumerate(s['t_ns']):
+            add('/wheel_speed', t, b.joint_state(t, velocity=s['velocity'][i],
+                                                 position=s['position'][i],
+                                                 extra=s['extra_joints']))
+    else:
+        for i, t in enumerate(s['t_ns']):
+            add('/wheel_speed', t, b.joint_state(t, velocity=s['velocity'][i]))
     s = samples['velocity']
     for i, t in enumerate(s['t_ns']):
         add('/velocity', t, b.twist(t, s['vx'][i]))

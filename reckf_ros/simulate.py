@@ -41,6 +41,13 @@ def params_values(scenario: Scenario) -> dict:
     """``{'mass_node': {...}, 'cg_node': {...}}`` describing the scenario's vehicle."""
     vehicle = scenario.vehicle.estimator_params()
     vehicle['accel_noise_stddev'] = 0.10      # what the filter is told (truth differs)
+    if scenario.chassis is not None:
+        # only where parameters.py declares them (else truth.yaml alone has them)
+        ch = scenario.chassis
+        vehicle['track_width_front'] = ch.track_width_front
+        vehicle['track_width_rear'] = ch.track_width_rear
+        if ch.publish_steering:
+            vehicle['steering_joints'] = list(ch.steering_joints)
     out = {}
     for node in parameters.BOTH:
         vals = parameters.defaults(node)
@@ -138,6 +145,8 @@ def truth_values(scenario: Scenario, truth, samples, seed: int) -> dict:
                effects=sorted(scenario.effects),
                effect_descriptions={k: fx.EFFECTS[k] for k in sorted(scenario.effects)},
                duration_s=float(truth.t[-1]), vehicle=vehicle, sensors=sensors)
+    if 'yaw_rate' in truth.data:
+        out['lateral'] = lateral_values(scenario, truth, samples)
     events = getattr(truth, 'events', None)
     if 'theta' in truth.data:
         grade = np.tan(truth.theta)
@@ -168,6 +177,35 @@ def truth_values(scenario: Scenario, truth, samples, seed: int) -> dict:
                             cg_height=tv.cg_height),
                 after=dict(mass=m1, front_axle_distance=a1, cg_height=h1))
     return _plain(out)
+
+
+def lateral_values(scenario: Scenario, truth, samples) -> dict:
+    """truth.yaml's ``lateral``: the chassis, the gyro bias and the turn's peaks.
+
+    ``steering_joints`` and the track widths go here (and into params.yaml
+    only where parameters.py declares them, see :func:`params_values`)."""
+    import dataclasses
+    import numpy as np
+    ch = scenario.chassis_params
+    tv = scenario.true_vehicle
+    L, a, h, m, g = tv.wheelbase, tv.front_axle_distance, tv.cg_height, tv.mass, tv.gravity
+    vals = dataclasses.asdict(ch)
+    vals['steering_joints'] = list(ch.steering_joints)
+    vals['roll_gradient_deg_per_g'] = math.degrees(ch.roll_gradient) * g
+    vals['roll_stiffness_n_m_per_rad'] = ch.roll_stiffness(m, a, h, L, g)
+    vals['understeer_gradient_deg_per_g'] = math.degrees(ch.understeer_gradient(g)) * g
+    imu = samples['imu']
+    if 'gyro_bias' in imu:
+        vals['gyro_bias_rad_s'] = [float(b) for b in imu['gyro_bias']]
+    V = truth.wheel_ground_speed
+    peaks = dict(lateral_acceleration_mps2=float(np.abs(truth.ay).max()),
+                 yaw_rate_rad_s=float(np.abs(truth.yaw_rate).max()),
+                 roll_deg=float(np.degrees(np.abs(truth.roll).max())),
+                 steer_deg=float(np.degrees(np.abs(truth.steer).max())),
+                 slip_angle_deg=float(np.degrees(np.abs(truth.slip_angle).max())),
+                 wheel_ground_speed_spread_mps=float((V.max(axis=1) - V.min(axis=1)).max()))
+    vals['peaks'] = peaks
+    return vals
 
 
 def generate(scenario: Scenario | str, out, seed: int = DEFAULT_SEED,

@@ -4,13 +4,19 @@ No ROS imports. ``vehicle`` (dynamics, integrator), ``tyre`` (slip, Pacejka),
 ``sensors`` (noisy sampling onto the bag topics), ``scenarios`` (the named
 runs); for the mixed drive ``drive`` (7-state model, load change),
 ``driver`` (phases), ``road`` (grade by distance), ``body`` (suspension
-pitch, IMU kinematics) and ``effects`` (the switchable real-sensor effects). :func:`run` simulates a scenario and samples its sensors.
+pitch, IMU kinematics) and ``effects`` (the switchable real-sensor effects).
+A plan that steers (``turns``) runs the two-track model instead:
+``chassis``, ``combined`` (combined-slip tyres), ``steering``, ``turning``,
+``turn_drive``, ``imu3d``, ``sensors_turns``. :func:`run` simulates a scenario and samples its sensors.
 """
 from __future__ import annotations
 
 from reckf_ros.sim.drive import LoadChange, simulate_drive
 from reckf_ros.sim.scenarios import DEFAULT_SEED, SCENARIOS, Scenario, get
 from reckf_ros.sim.sensors import SensorConfig, sample
+from reckf_ros.sim.sensors_turns import sample_turns
+from reckf_ros.sim.steering import has_steering
+from reckf_ros.sim.turn_drive import simulate_turns
 from reckf_ros.sim.vehicle import (Manoeuvre, Powertrain, Truth, VehicleParams,
                                    simulate)
 
@@ -25,6 +31,11 @@ def run(scenario: Scenario | str, seed: int = DEFAULT_SEED, duration: float | No
     if isinstance(scenario, str):
         scenario = get(scenario)
     limit = scenario.duration if duration is None else duration
+    if scenario.plan is not None and has_steering(scenario.plan):
+        chassis = scenario.chassis_params
+        truth = simulate_turns(scenario.true_vehicle, scenario.powertrain, scenario.plan,
+                               chassis, v0=scenario.v0, duration=limit, substeps=substeps)
+        return truth, sample_turns(truth, scenario.sensor_config, seed, chassis)
     if scenario.plan is not None:
         truth = simulate_drive(scenario.true_vehicle, scenario.powertrain, scenario.plan,
                                scenario.road_profile, v0=scenario.v0, duration=limit,

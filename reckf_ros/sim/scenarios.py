@@ -32,6 +32,13 @@ then driving on; the grade follows the distance between -6 % and +6 % (level
 where it stops). ``deceleration_pitch`` and ``deceleration_bias``: the
 deceleration test with the ``pitch`` or the ``bias`` effect alone.
 
+``turns`` (:data:`TURNS_PLAN`): ~110 s on a level road with the two-track
+model of :mod:`reckf_ros.sim.turning` (a plan that steers selects it): two
+lane changes, a long curve at 3.5 m/s^2 while coasting, braking in it,
+S-bends under throttle, accelerating out of a right-hand curve, straights;
+every effect but ``grade``; a gyro with a per-run bias; the steering joints
+in the wheel_speed JointState.
+
 Any scenario takes other effects (``Scenario.with_effects``; ``simulate
 --with / --without / --effects``); ``grade`` needs the drive's road.
 
@@ -45,6 +52,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 from reckf_ros.sim import effects as fx
+from reckf_ros.sim.chassis import Chassis
 from reckf_ros.sim.drive import LoadChange
 from reckf_ros.sim.driver import DrivePlan, Phase
 from reckf_ros.sim.road import GradeProfile
@@ -71,6 +79,8 @@ class Scenario:
     plan: DrivePlan | None = None              # a phased drive (then manoeuvre unused)
     road: GradeProfile | None = None           # grade along the distance (drive)
     load: LoadChange | None = None             # cargo put in at the stop (drive)
+    #: track widths, yaw/roll, cornering tyres: used when the plan steers (turns)
+    chassis: Chassis | None = None
 
     def __post_init__(self):
         unknown = set(self.effects) - fx.ALL
@@ -95,6 +105,10 @@ class Scenario:
     @property
     def sensor_config(self) -> SensorConfig:
         return fx.sensors(self.sensors, self.effects, self.gyro)
+
+    @property
+    def chassis_params(self) -> Chassis:
+        return Chassis() if self.chassis is None else self.chassis
 
     @property
     def road_profile(self) -> GradeProfile:
@@ -217,6 +231,45 @@ register(Scenario(
     "a 12 s stop with 250 kg loaded over the rear axle, grade -6 .. +6 %",
     v0=12.0, duration=400.0, manoeuvre=Manoeuvre(), plan=DRIVE_PLAN, road=DRIVE_ROAD,
     load=LoadChange(), effects=fx.ALL, gyro=True))
+
+# The drive with turns (two-track model, level road). ``lateral``: the
+# driver's target lateral acceleration, m/s^2, positive to the left.
+TURNS_PLAN = DrivePlan(phases=(
+    Phase('cruise', 6.0),                                            # 54 km/h, straight
+    Phase('throttle', 10.0, 0.30, until=80 * KMH),
+    Phase('cruise', 4.0),
+    Phase('cruise', 1.2, lateral=2.5, steer_ramp=0.6),               # lane change
+    Phase('cruise', 1.6, lateral=-2.5, steer_ramp=1.2),
+    Phase('cruise', 1.2, lateral=0.0, steer_ramp=0.6),
+    Phase('cruise', 5.0),
+    Phase('coast', 12.0, lateral=3.5, steer_ramp=2.0),               # long curve, coasting
+    Phase('brake', 5.0, 1000.0, until=40 * KMH, lateral=3.0, steer_ramp=1.0),  # braking in it
+    Phase('cruise', 3.0, lateral=0.0, steer_ramp=1.5),
+    Phase('cruise', 4.0),
+    Phase('throttle', 3.0, 0.25, lateral=3.0, steer_ramp=1.0),      # S-bends under throttle
+    Phase('throttle', 3.0, 0.25, lateral=-3.0, steer_ramp=1.5),
+    Phase('throttle', 3.0, 0.25, lateral=3.0, steer_ramp=1.5),
+    Phase('throttle', 2.0, 0.25, lateral=0.0, steer_ramp=1.0),
+    Phase('cruise', 4.0),
+    Phase('brake', 4.0, 800.0, until=45 * KMH),
+    Phase('cruise', 5.0, lateral=-3.5, steer_ramp=1.5),             # right-hand curve
+    Phase('throttle', 3.0, 0.50, lateral=-2.5, steer_ramp=0.5),     # accelerating out
+    Phase('throttle', 6.0, 0.50, until=80 * KMH, lateral=0.0, steer_ramp=3.0),
+    Phase('cruise', 6.0),
+    Phase('cruise', 1.0, lateral=-3.0, steer_ramp=0.5),             # fast lane change
+    Phase('cruise', 1.4, lateral=3.0, steer_ramp=1.0),
+    Phase('cruise', 1.0, lateral=0.0, steer_ramp=0.5),
+    Phase('brake', 5.0, 1200.0, until=40 * KMH),                    # straight braking
+    Phase('cruise', 8.0),
+))
+
+register(Scenario(
+    'turns',
+    "drive with curves on the two-track model: lane changes, a long 3.5 m/s^2 curve "
+    "coasting, braking in it, S-bends under throttle, accelerating out of a curve; "
+    "body IMU with roll and pitch, gyro with a bias, steering joints",
+    v0=15.0, duration=400.0, manoeuvre=Manoeuvre(), plan=TURNS_PLAN,
+    effects=fx.ALL - {'grade'}, gyro=True, chassis=Chassis()))
 
 #: scenarios committed as fixture bags under bags/<name>
 FIXTURES = ('acceleration', 'deceleration')
