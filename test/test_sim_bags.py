@@ -47,11 +47,14 @@ def _check_layout(bag: Path, truth_mass: float, truth_a: float, imu_hz=100.0,
         if s is not None:
             assert s == t_ns, topic                         # header.stamp = log time
         if msgtype == 'sensor_msgs/msg/JointState':
-            assert list(msg.name) == parameters.DEFAULT_WHEEL_JOINTS
-            assert len(msg.position) == 0
+            # a steered vehicle (turns) adds its steering joints to wheel_speed
+            names = list(msg.name)
+            assert names[:4] == parameters.DEFAULT_WHEEL_JOINTS
+            assert len(names) == 4 or (topic == '/wheel_speed' and len(names) == 6)
+            assert len(msg.position) == (0 if len(names) == 4 else 6)
             used, unused = ((msg.effort, msg.velocity) if topic == '/wheel_torque'
                             else (msg.velocity, msg.effort))
-            assert len(used) == 4 and len(unused) == 0
+            assert len(used) == len(names) and len(unused) == 0
             assert np.all(np.isfinite(used))
         elif topic == '/imu':
             assert msg.orientation_covariance[0] == -1.0
