@@ -260,7 +260,7 @@ TURNS_PLAN = DrivePlan(phases=(
     Phase('cruise', 1.4, lateral=3.0, steer_ramp=1.0),
     Phase('cruise', 1.0, lateral=0.0, steer_ramp=0.5),
     Phase('brake', 5.0, 1200.0, until=40 * KMH),                    # straight braking
-    Phase('cruise', 8.0),
+    Phase('cruise', 12.0),
 ))
 
 register(Scenario(
