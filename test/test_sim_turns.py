@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from reckf_ros import parameters
-from reckf_ros.bag_io import read_messages
+from reckf_ros.offline.bag_io import read_messages
 from reckf_ros.sim import run, scenarios
 from reckf_ros.sim.chassis import Chassis
 from reckf_ros.sim.combined import CombinedTyre
