@@ -26,6 +26,10 @@ BOTH = (MASS, CG)
 
 ALGORITHMS = ('reckf', 'ckf')
 PITCH_SOURCES = ('auto', 'gyro', 'velocity', 'none')
+EXECUTORS = ('events', 'single_threaded')
+
+#: read by the node itself, never by the estimator
+NODE_ONLY = ('reorder_window', 'reorder_max_messages', 'executor')
 
 DEFAULT_WHEEL_JOINTS = ['front_left_wheel_joint', 'front_right_wheel_joint',
                         'rear_left_wheel_joint', 'rear_right_wheel_joint']
@@ -223,6 +227,18 @@ _TABLE = [
        'spike check: never flag a wheel-speed step smaller than this', 0.0, 1.0e4),
     _p('imu_spike_floor', 0.3, 'm/s^2',
        'spike check: never flag an accelerometer step smaller than this', 0.0, 1.0e4),
+    # --- nodes engineer: live input order, executor ---------------------
+    _p('reorder_window', 0.05, 's',
+       'nodes: inputs applied in header.stamp order, each held until every input has '
+       'caught up with it, at most until the stamps run this far past it; one stamped '
+       'further back than this after a later one was applied is refused (late); '
+       '0: applied as they arrive', 0.0, 10.0),
+    _p('reorder_max_messages', 500, 'messages',
+       'nodes: at most this many inputs held for reordering (the oldest goes on first)',
+       1, 100000),
+    _p('executor', 'events', '',
+       "nodes: 'events' (rclpy's EventsExecutor, where available) or 'single_threaded'; "
+       'read at start only'),
     # --- cg engineer: CG height, tyre calibration learned online ----------
     _p('cg_height_stddev', 0.1, 'm',
        'sqrt(P0) of the CG height state (cg_height is its prior); 0 keeps h fixed',
@@ -346,6 +362,8 @@ def validate(name: str, value: Any) -> str | None:
             return f"algorithm must be one of {ALGORITHMS}, got {value!r}"
         if name == 'pitch_source' and value not in PITCH_SOURCES:
             return f"pitch_source must be one of {PITCH_SOURCES}, got {value!r}"
+        if name == 'executor' and value not in EXECUTORS:
+            return f"executor must be one of {EXECUTORS}, got {value!r}"
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return f'{name} must be a number, got {value!r}'

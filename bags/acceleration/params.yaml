@@ -117,6 +117,12 @@ mass_node:
     wheel_speed_spike_floor: 0.02
     # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
     imu_spike_floor: 0.3
+    # nodes: inputs applied in header.stamp order, each held until every input has caught up with it, at most until the stamps run this far past it; one stamped further back than this after a later one was applied is refused (late); 0: applied as they arrive [s]; default 0.05
+    reorder_window: 0.05
+    # nodes: at most this many inputs held for reordering (the oldest goes on first) [messages]; default 500
+    reorder_max_messages: 500
+    # nodes: 'events' (rclpy's EventsExecutor, where available) or 'single_threaded'; read at start only; default 'events'
+    executor: 'events'
 cg_node:
   ros__parameters:
     # joint names of the four wheels, order front-left, front-right, rear-left, rear-right; default ['front_left_wheel_joint', 'front_right_wheel_joint', 'rear_left_wheel_joint', 'rear_right_wheel_joint']
@@ -207,6 +213,12 @@ cg_node:
     wheel_speed_spike_floor: 0.02
     # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
     imu_spike_floor: 0.3
+    # nodes: inputs applied in header.stamp order, each held until every input has caught up with it, at most until the stamps run this far past it; one stamped further back than this after a later one was applied is refused (late); 0: applied as they arrive [s]; default 0.05
+    reorder_window: 0.05
+    # nodes: at most this many inputs held for reordering (the oldest goes on first) [messages]; default 500
+    reorder_max_messages: 500
+    # nodes: 'events' (rclpy's EventsExecutor, where available) or 'single_threaded'; read at start only; default 'events'
+    executor: 'events'
     # sqrt(P0) of the CG height state (cg_height is its prior); 0 keeps h fixed [m]; default 0.1
     cg_height_stddev: 0.1
     # CG height estimated once the accepted CG updates include height_min_updates with the ground force per unit mass above this and as many below minus this (load transfer both ways) [m/s^2]; default 0.5

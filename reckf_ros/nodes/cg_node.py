@@ -18,6 +18,7 @@ been seen both ways); ``/diagnostics`` at 1 Hz, with the learned tyre values
 Thin shell around :class:`~reckf_ros.estimators.CGEstimator` and
 :class:`~reckf_ros.nodes.conversions.MessageFeeder`; see :mod:`reckf_ros.nodes.node_common`.
 """
+import math
 import sys
 
 from geometry_msgs.msg import TwistStamped
@@ -36,6 +37,7 @@ class CGNode(EstimatorNode):
         self.front_pub = self.create_publisher(Float64, 'cg/front_axle_distance', OUTPUT_QOS)
         self.rear_pub = self.create_publisher(Float64, 'cg/rear_axle_distance', OUTPUT_QOS)
         self.height_pub = self.create_publisher(Float64, 'cg/height', OUTPUT_QOS)
+        self._out = Float64()
         self.subscribe(Float64, 'mass', self.mass_callback)
         self.subscribe(TwistStamped, 'velocity', self.velocity_callback)
         self.subscribe(JointState, 'wheel_torque', self.wheel_torque_callback)
@@ -45,27 +47,38 @@ class CGNode(EstimatorNode):
             f'estimating the CG with {self.estimator.algorithm}, starting from a = '
             f'{self.estimator.estimate:.3f} m; joints {self.estimator.params["wheel_joints"]}')
 
-    def mass_callback(self, msg):
+    def mass_callback(self, msg, t=math.nan):
         self.feeder.mass(msg)
 
-    def velocity_callback(self, msg):
-        self.feeder.velocity(msg)
+    def velocity_callback(self, msg, t=None):
+        self.feeder.velocity(msg, t)
 
-    def wheel_torque_callback(self, msg):
-        self.feeder.wheel_torque(msg)
+    def wheel_torque_callback(self, msg, t=None):
+        self.feeder.wheel_torque(msg, t)
 
-    def wheel_speed_callback(self, msg):
-        self.feeder.wheel_speed(msg)
+    def wheel_speed_callback(self, msg, t=None):
+        self.feeder.wheel_speed(msg, t)
 
-    def imu_callback(self, msg):
-        estimate = self.feeder.imu(msg)
+    def imu_callback(self, msg, t=None):
+        estimate = self.feeder.imu(msg, t)
         if estimate is None:          # no mass yet
             self.warn_throttled('no_mass', "waiting for the first 'mass' message")
             return
-        self.front_pub.publish(Float64(data=estimate.value))
-        self.rear_pub.publish(Float64(data=self.estimator.rear_axle_distance))
-        self.height_pub.publish(Float64(data=self.estimator.height))
+        self._publish(estimate.value)
         self.note_estimate(estimate)
+
+    def publish_current(self):
+        if self.estimator.mass is not None:
+            self._publish(self.estimator.estimate)
+
+    def _publish(self, a: float) -> None:
+        out = self._out                      # one message, refilled (no allocation)
+        out.data = a
+        self.front_pub.publish(out)
+        out.data = self.estimator.rear_axle_distance
+        self.rear_pub.publish(out)
+        out.data = self.estimator.height
+        self.height_pub.publish(out)
 
 
 def main(args=None):

@@ -34,7 +34,20 @@ _JOINT_INDEX: dict = {}       # (names, joints) -> positions of the joints in na
 _JOINT_INDEX_MAX = 256        # distinct name lists remembered (a bag has one or two)
 
 
+_LAST_INDEX: list = [None, None, None]   # names, joints, positions of the last lookup
+
+
 def _joint_index(names, joints) -> tuple:
+    last_names, last_joints, idx = _LAST_INDEX
+    # the same names as last time (a stream repeats them): no key built per message
+    if idx is not None and names == last_names and joints == last_joints:
+        return idx
+    idx = _joint_index_of(names, joints)
+    _LAST_INDEX[:] = list(names), list(joints), idx
+    return idx
+
+
+def _joint_index_of(names, joints) -> tuple:
     key = (tuple(names), tuple(joints))
     idx = _JOINT_INDEX.get(key)
     if idx is None:
@@ -73,7 +86,8 @@ def joint_values(msg, joints: Sequence[str], field: str) -> list[float]:
 class MessageFeeder:
     """Feeds one estimator from messages; the nodes and ``evaluate`` both use it.
 
-    Each method returns what the estimator returned (``add_imu``: the
+    ``t`` (s), when given, is the message's stamp already read (the nodes read
+    it once, for the order of the inputs). Each method returns what the estimator returned (``add_imu``: the
     ``Estimate``, or ``None`` for the CG before its first mass), or raises
     :class:`InputError` after counting the refusal in the estimator.
     """
@@ -94,7 +108,7 @@ class MessageFeeder:
         self.estimator.reject_wheels(err.reason)
         raise err
 
-    def wheel_torque(self, msg) -> bool:
+    def wheel_torque(self, msg, t: Optional[float] = None) -> bool:
         # len(), not truth: rosbags gives numpy arrays, whose truth is ambiguous
         if len(msg.effort) == 0:
             return False     # a joint_states message without efforts: not for us
@@ -102,27 +116,33 @@ class MessageFeeder:
             values = joint_values(msg, self.joints, 'effort')
         except InputError as err:
             self._refuse_wheels(err)
-        return self.estimator.add_wheel_torque(stamp_seconds(msg.header.stamp), values)
+        if t is None:
+            t = stamp_seconds(msg.header.stamp)
+        return self.estimator.add_wheel_torque(t, values)
 
-    def wheel_speed(self, msg) -> bool:
+    def wheel_speed(self, msg, t: Optional[float] = None) -> bool:
         if len(msg.velocity) == 0:
             return False
         try:
             values = joint_values(msg, self.joints, 'velocity')
         except InputError as err:
             self._refuse_wheels(err)
-        return self.estimator.add_wheel_speed(stamp_seconds(msg.header.stamp), values)
+        if t is None:
+            t = stamp_seconds(msg.header.stamp)
+        return self.estimator.add_wheel_speed(t, values)
 
-    def imu(self, msg) -> Optional[Estimate]:
-        t = stamp_seconds(msg.header.stamp)
+    def imu(self, msg, t: Optional[float] = None) -> Optional[Estimate]:
+        if t is None:
+            t = stamp_seconds(msg.header.stamp)
         cov = getattr(msg, 'angular_velocity_covariance', None)
         if cov is not None and len(cov) and cov[0] != -1.0:   # -1: no gyro (sensor_msgs)
             self.estimator.add_pitch_rate(t, float(msg.angular_velocity.y))
         return self.estimator.add_imu(t, float(msg.linear_acceleration.x))
 
-    def velocity(self, msg) -> bool:
-        ok = self.estimator.add_velocity(stamp_seconds(msg.header.stamp),
-                                         float(msg.twist.linear.x))
+    def velocity(self, msg, t: Optional[float] = None) -> bool:
+        if t is None:
+            t = stamp_seconds(msg.header.stamp)
+        ok = self.estimator.add_velocity(t, float(msg.twist.linear.x))
         if not ok:
             raise InputError('velocity_non_finite', 'velocity is not finite')
         return ok

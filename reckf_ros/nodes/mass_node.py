@@ -31,6 +31,7 @@ class MassNode(EstimatorNode):
     def __init__(self, **kwargs):
         super().__init__('mass_node', MassEstimator, **kwargs)
         self.mass_pub = self.create_publisher(Float64, 'mass', OUTPUT_QOS)
+        self._mass_msg = Float64()
         self.subscribe(JointState, 'wheel_torque', self.wheel_torque_callback)
         self.subscribe(JointState, 'wheel_speed', self.wheel_speed_callback)
         self.subscribe(TwistStamped, 'velocity', self.velocity_callback)
@@ -39,19 +40,27 @@ class MassNode(EstimatorNode):
             f'estimating mass with {self.estimator.algorithm}, starting from '
             f'{self.estimator.estimate:.1f} kg; joints {self.estimator.params["wheel_joints"]}')
 
-    def wheel_torque_callback(self, msg):
-        self.feeder.wheel_torque(msg)
+    def wheel_torque_callback(self, msg, t=None):
+        self.feeder.wheel_torque(msg, t)
 
-    def wheel_speed_callback(self, msg):
-        self.feeder.wheel_speed(msg)
+    def wheel_speed_callback(self, msg, t=None):
+        self.feeder.wheel_speed(msg, t)
 
-    def velocity_callback(self, msg):
-        self.feeder.velocity(msg)
+    def velocity_callback(self, msg, t=None):
+        self.feeder.velocity(msg, t)
 
-    def imu_callback(self, msg):
-        estimate = self.feeder.imu(msg)
-        self.mass_pub.publish(Float64(data=estimate.value))
+    def imu_callback(self, msg, t=None):
+        estimate = self.feeder.imu(msg, t)
+        self._publish(estimate.value)
         self.note_estimate(estimate)
+
+    def publish_current(self):
+        self._publish(self.estimator.estimate)
+
+    def _publish(self, value: float) -> None:
+        out = self._mass_msg                 # one message, refilled (no allocation)
+        out.data = value
+        self.mass_pub.publish(out)
 
 
 def main(args=None):

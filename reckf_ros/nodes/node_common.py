@@ -40,18 +40,21 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from std_srvs.srv import Trigger
 
 from .. import parameters
-from .conversions import InputError, MessageFeeder, stamp_seconds
+from . import reorder
+from .conversions import InputError, MessageFeeder
 
 #: inputs: best effort matches reliable and best-effort publishers alike
-INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+#: (depth: 1 s of a 1 kHz input, so a pause of the node - a reset, a GC - loses nothing)
+INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)
 #: outputs: reliable, so reliable and best-effort subscribers both receive them
@@ -61,6 +64,7 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 
 DIAGNOSTICS_PERIOD = 1.0          # s (node clock)
 WARN_THROTTLE = 5.0               # s (wall) between two warnings of one kind
+REORDER_FLUSH_PERIOD = 0.02       # s (wall): how often held inputs are checked for a quiet input
 
 _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
            'ERROR': DiagnosticStatus.ERROR, 'STALE': DiagnosticStatus.STALE}
@@ -136,6 +140,10 @@ class EstimatorNode(Node):
         self._last_arrival = 0.0                     # its wall arrival (monotonic)
         self._last_warned: dict[str, float] = {}
         self._refused: set[str] = set()
+        self._input_index: dict[str, int] = {n: i for i, n in enumerate(reorder.TIE_ORDER)}
+        self._handlers: dict[int, tuple] = {}
+        self._reorder: Optional[reorder.ReorderBuffer] = None
+        self._reorder_timer = None
 
         try:
             values = self._declare_parameters()
@@ -147,6 +155,8 @@ class EstimatorNode(Node):
             self.destroy_node()           # nothing half-built stays in the graph
             raise
         self.feeder = MessageFeeder(self.estimator)
+        self.executor_name = values['executor']
+        self._configure_reorder(values['reorder_window'], values['reorder_max_messages'])
 
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', OUTPUT_QOS)
         self.diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD,
@@ -191,6 +201,10 @@ class EstimatorNode(Node):
                 candidate[p.name] = parameters.coerce(p.name, p.value)
             except (KeyError, ValueError) as err:
                 return SetParametersResult(successful=False, reason=str(err))
+            if (p.name == 'executor' and self.estimator is not None
+                    and candidate[p.name] != self.executor_name):
+                return SetParametersResult(successful=False, reason=(
+                    'executor is read at start only; restart the node with -p executor:=...'))
         reason = parameters.validate_together(candidate)
         if reason:
             return SetParametersResult(successful=False, reason=reason)
@@ -203,46 +217,122 @@ class EstimatorNode(Node):
         changes = {p.name: p.value for p in params if p.name in self.param_names}
         if not changes:
             return
+        ours = {k: changes[k] for k in parameters.NODE_ONLY if k in changes}
+        theirs = {k: v for k, v in changes.items() if k not in ours}
         try:
-            self.estimator.set_params(changes)
+            if theirs:
+                self.estimator.set_params(theirs)
         except (KeyError, ValueError) as err:     # validated before; should not happen
             self.get_logger().error(f'estimator refused accepted parameters {changes}: {err}')
             return
+        if 'reorder_window' in ours or 'reorder_max_messages' in ours or 'max_time_jump' in theirs:
+            values = self.parameter_values()
+            values.update(ours)
+            self._configure_reorder(values['reorder_window'], values['reorder_max_messages'])
         self.get_logger().info(f'parameters changed: {changes}')
 
     # ----------------------------------------------------------------- inputs
     def subscribe(self, msg_type, topic: str, callback: Callable) -> Any:
-        """A best-effort subscription whose callback is guarded (see class doc)."""
-        return self.create_subscription(msg_type, topic, self._guarded(topic, callback),
+        """A best-effort subscription; its messages go through the reorder window
+        (stamped inputs) to ``callback(msg, t)``, guarded (see class doc)."""
+        stamped = topic in reorder.TIE_ORDER
+        index = self._input_index.setdefault(topic, len(self._input_index))
+        self._handlers[index] = (topic, callback)
+        return self.create_subscription(msg_type, topic, self._arrival(topic, index, stamped),
                                         INPUT_QOS)
 
-    def _guarded(self, name: str, callback: Callable) -> Callable:
-        def guarded_callback(msg):
-            self.received[name] += 1
-            header = getattr(msg, 'header', None)
-            if header is not None:
-                self._last_stamp = stamp_seconds(header.stamp)
-                self._last_arrival = time.monotonic()
+    def _arrival(self, name: str, index: int, stamped: bool) -> Callable:
+        received = self.received
+        monotonic = time.monotonic
+
+        def arrival_callback(msg):
+            received[name] += 1
+            if not stamped:                     # 'mass': no header, applied at once
+                self._apply(index, msg, math.nan)
+                return
+            stamp = msg.header.stamp
+            sec, nsec = stamp.sec, stamp.nanosec
+            t = sec + nsec * 1e-9                # as conversions.stamp_seconds
+            self._last_stamp = t
+            self._last_arrival = monotonic()
+            buffer = self._reorder
+            if buffer is None:
+                self._apply(index, msg, t)
+            elif not buffer.push(index, sec * 1_000_000_000 + nsec, (msg, t)):
+                self._late(name)
+        arrival_callback.__name__ = f'{name}_arrival_callback'
+        return arrival_callback
+
+    def _apply_held(self, index: int, item) -> None:
+        self._apply(index, item[0], item[1])
+
+    def _apply(self, index: int, msg, t: float) -> None:
+        """One input to its callback, in order; a refused input is counted and
+        warned about (throttled), any other exception logged and counted."""
+        name, callback = self._handlers[index]
+        try:
+            callback(msg, t)
+        except InputError as err:
+            self._refused.add(name)
+            self.warn_throttled(f'{name}.{err.reason}',
+                                f"'{name}' input refused ({err.reason}): {err}")
+            return
+        except Exception:   # noqa: BLE001 - never take the node down; log and count
+            self.callback_errors += 1
+            if self.estimator is not None:
+                self.estimator.reject(f'{name}_exception')
+            self.warn_throttled(f'{name}.exception',
+                                f"unexpected error handling '{name}':\n"
+                                + traceback.format_exc(), error=True)
+            return
+        if self._refused and name in self._refused:
+            self._refused.discard(name)
+            self.get_logger().info(f"'{name}' input accepted again")
+
+    def _late(self, name: str) -> None:
+        """An input stamped before one already applied: refused and counted; a
+        late IMU message still gets its answer (the current estimate)."""
+        self.estimator.reject(f'{name}_late')
+        self.warn_throttled(f'{name}.late', f"'{name}' input refused: stamped before an "
+                            f'input already applied, more than reorder_window before the '
+                            f'newest')
+        if name == 'imu':
             try:
-                callback(msg)
-            except InputError as err:
-                self._refused.add(name)
-                self.warn_throttled(f'{name}.{err.reason}',
-                                    f"'{name}' input refused ({err.reason}): {err}")
-                return
-            except Exception:   # noqa: BLE001 - never take the node down; log and count
+                self.publish_current()
+            except Exception:   # noqa: BLE001 - as _apply
                 self.callback_errors += 1
-                if self.estimator is not None:
-                    self.estimator.reject(f'{name}_exception')
-                self.warn_throttled(f'{name}.exception',
-                                    f"unexpected error handling '{name}':\n"
+                self.warn_throttled('imu.exception', 'publishing failed:\n'
                                     + traceback.format_exc(), error=True)
-                return
-            if name in self._refused:
-                self._refused.discard(name)
-                self.get_logger().info(f"'{name}' input accepted again")
-        guarded_callback.__name__ = f'{name}_guarded_callback'
-        return guarded_callback
+
+    def publish_current(self) -> None:
+        """Publish the current estimate without an update (a late IMU message)."""
+        raise NotImplementedError
+
+    def _configure_reorder(self, window: float, max_messages: int) -> None:
+        """Reorder window on (window > 0) or off; what is held goes on first."""
+        if window <= 0.0:
+            if self._reorder is not None:
+                self._reorder.flush()
+            self._reorder = None
+            return
+        restart = float(self.estimator.params['max_time_jump'])
+        if self._reorder is None:
+            self._reorder = reorder.ReorderBuffer(
+                reorder.TIE_ORDER, window, max_messages, self._apply_held, restart)
+        else:
+            self._reorder.configure(window, max_messages, restart)
+        if self._reorder_timer is None:
+            # wall time (steady): with use_sim_time the node clock may stand still
+            self._reorder_timer = self.create_timer(
+                REORDER_FLUSH_PERIOD, self.reorder_flush_callback,
+                clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def reorder_flush_callback(self) -> None:
+        """Nothing arrived for a window of wall time: what is held goes on."""
+        buffer = self._reorder
+        if buffer is not None and len(buffer) and (
+                time.monotonic() - self._last_arrival > buffer.window_ns * 1e-9):
+            buffer.flush()
 
     def warn_throttled(self, key: str, message: str, error: bool = False) -> None:
         """Log at most once per ``WARN_THROTTLE`` seconds for each ``key``."""
@@ -277,6 +367,11 @@ class EstimatorNode(Node):
         values['callback_errors'] = str(self.callback_errors)
         for name, count in sorted(self.received.items()):
             values[f'received.{name}'] = str(count)
+        buffer = self._reorder
+        values['reorder_held'] = str(len(buffer) if buffer is not None else 0)
+        values['late_inputs'] = str(sum(buffer.late) if buffer is not None else 0)
+        values['out_of_order_inputs'] = str(sum(buffer.out_of_order) if buffer is not None
+                                            else 0)
         status = DiagnosticStatus()
         status.level = _LEVELS.get(level, DiagnosticStatus.ERROR)
         status.name = f'{self.get_name()}: {self.estimator.state_name} estimator'
@@ -380,7 +475,8 @@ def run(node_class, name: str, args=None) -> int:
     ``--help``/``-h`` (before ``--ros-args``) prints :func:`help_text` and
     returns 0. Malformed ROS arguments (``-p name=value`` without ``:=``, a
     params file that is missing or not YAML) print one line and return 2; a
-    refused start parameter is logged and returns 1.
+    refused start parameter is logged and returns 1. The executor is the one
+    the ``executor`` parameter names (read here, once).
     """
     if any(a in ('-h', '--help') for a in _user_args(args)):
         sys.stdout.write(help_text(node_class, name))
@@ -400,12 +496,29 @@ def run(node_class, name: str, args=None) -> int:
         rclpy.logging.get_logger(name).fatal(str(err))
         rclpy.try_shutdown()
         return 1
+    executor = make_executor(node.executor_name, node.context)
     try:
-        spin(node)
+        spin(node, executor)
     finally:
+        # the executor lets go of the node's entities before they are destroyed
+        # (rclpy #1644: destroying entities an EventsExecutor still holds crashes)
+        executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def make_executor(kind: str, context=None):
+    """``'events'``: rclpy's EventsExecutor (rclpy >= 7.1.4), else (or when it is
+    missing) the SingleThreadedExecutor."""
+    if kind == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
 
 def spin(node, executor=None) -> None:
