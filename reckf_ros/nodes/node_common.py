@@ -42,6 +42,7 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
+import rclpy.executors
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -64,6 +65,7 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 
 DIAGNOSTICS_PERIOD = 1.0          # s (node clock)
 WARN_THROTTLE = 5.0               # s (wall) between two warnings of one kind
+EVENTS_SPIN_TIMEOUT = 0.1         # s: one EventsExecutor.spin_once (see spin)
 REORDER_FLUSH_PERIOD = 0.02       # s (wall): how often held inputs are checked for a quiet input
 
 _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
@@ -532,7 +534,18 @@ def spin(node, executor=None) -> None:
     while the context is still valid.
     """
     try:
-        rclpy.spin(node, executor)
+        if executor is None or isinstance(executor, rclpy.executors.Executor):
+            rclpy.spin(node, executor)
+        else:
+            # the EventsExecutor (a C++ class): its spin() and its spin_once()
+            # without a timeout run no callback at all (rclpy 7.1.6, seen here);
+            # with a timeout it does, and the loop sees the shutdown
+            executor.add_node(node)
+            try:
+                while node.context.ok():
+                    executor.spin_once(timeout_sec=EVENTS_SPIN_TIMEOUT)
+            finally:
+                executor.remove_node(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
