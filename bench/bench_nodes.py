@@ -165,7 +165,7 @@ def stop_nodes(procs: dict) -> dict:
             proc.wait()
         err = proc.stderr.read().decode(errors='replace')
         out[name] = {'exit_code': proc.returncode, 'traceback': 'Traceback' in err,
-                     'stderr_tail': err[-600:]}
+                     'stderr_tail': err[-3000:]}
     return out
 
 

@@ -20,6 +20,7 @@ Thin shell around :class:`~reckf_ros.estimators.CGEstimator` and
 """
 import math
 import sys
+import time
 
 from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Imu, JointState
@@ -27,6 +28,8 @@ from std_msgs.msg import Float64
 
 from ..estimators import CGEstimator
 from .node_common import OUTPUT_QOS, EstimatorNode, run
+
+NO_MASS_WARN_AFTER = 2.0      # s (wall) of IMU input without a mass before the one warning
 
 
 class CGNode(EstimatorNode):
@@ -38,6 +41,8 @@ class CGNode(EstimatorNode):
         self.rear_pub = self.create_publisher(Float64, 'cg/rear_axle_distance', OUTPUT_QOS)
         self.height_pub = self.create_publisher(Float64, 'cg/height', OUTPUT_QOS)
         self._out = Float64()
+        self._no_mass_since = None
+        self._no_mass_warned = False
         self.subscribe(Float64, 'mass', self.mass_callback)
         self.subscribe(TwistStamped, 'velocity', self.velocity_callback)
         self.subscribe(JointState, 'wheel_torque', self.wheel_torque_callback)
@@ -62,10 +67,23 @@ class CGNode(EstimatorNode):
     def imu_callback(self, msg, t=None):
         estimate = self.feeder.imu(msg, t)
         if estimate is None:          # no mass yet
-            self.warn_throttled('no_mass', "waiting for the first 'mass' message")
+            self._wait_for_mass()
             return
         self._publish(estimate.value)
         self.note_estimate(estimate)
+
+    def _wait_for_mass(self) -> None:
+        """Warn once, and only when IMU messages have come for ``NO_MASS_WARN_AFTER``
+        seconds without a mass (at the start of a replay mass_node's first answer is
+        a few ms behind: no warning)."""
+        now = time.monotonic()
+        if self._no_mass_since is None:
+            self._no_mass_since = now
+        elif not self._no_mass_warned and now - self._no_mass_since > NO_MASS_WARN_AFTER:
+            self._no_mass_warned = True
+            self.get_logger().warning(
+                f"no 'mass' message for {now - self._no_mass_since:.0f} s of IMU input: "
+                'no CG estimate until mass_node publishes one')
 
     def publish_current(self):
         if self.estimator.mass is not None:

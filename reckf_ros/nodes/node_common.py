@@ -343,8 +343,11 @@ class EstimatorNode(Node):
         if last is not None and now - last < WARN_THROTTLE:
             return
         self._last_warned[key] = now
-        log = self.get_logger()
-        (log.error if error else log.warning)(message)
+        # two call sites: rclpy refuses one site logging at two severities
+        if error:
+            self.get_logger().error(message)
+        else:
+            self.get_logger().warning(message)
 
     def note_estimate(self, est) -> None:
         """Warn (throttled) about IMU samples that could not be used for a reason
