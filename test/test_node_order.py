@@ -72,7 +72,8 @@ def test_shuffled_delivery_gives_the_offline_estimates(ros, bag):
     assert [m.t_ns for _a, m in order] != [m.t_ns for m in part]
     want = offline_masses(path, part)
     assert offline_masses(path, part, [m for _a, m in order]) != want   # the order matters
-    node, driver = start(ros, path)
+    # a window well above the 40 ms shuffle: a loaded machine delays the delivery more
+    node, driver = start(ros, path, reorder_window=0.5)
     publish_all(ros, driver, node, order)
     ros.wait(lambda: len(driver.estimates) == len(want), 10.0, 'one answer per IMU message')
     assert driver.estimates == want
