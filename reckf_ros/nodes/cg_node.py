@@ -18,7 +18,9 @@ been seen both ways); ``/diagnostics`` at 1 Hz, with the learned tyre values
 Thin shell around :class:`~reckf_ros.estimators.CGEstimator` and
 :class:`~reckf_ros.nodes.conversions.MessageFeeder`; see :mod:`reckf_ros.nodes.node_common`.
 """
+import math
 import sys
+import time
 
 from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Imu, JointState
@@ -26,6 +28,8 @@ from std_msgs.msg import Float64
 
 from ..estimators import CGEstimator
 from .node_common import OUTPUT_QOS, EstimatorNode, run
+
+NO_MASS_WARN_AFTER = 2.0      # s (wall) of IMU input without a mass before the one warning
 
 
 class CGNode(EstimatorNode):
@@ -36,6 +40,9 @@ class CGNode(EstimatorNode):
         self.front_pub = self.create_publisher(Float64, 'cg/front_axle_distance', OUTPUT_QOS)
         self.rear_pub = self.create_publisher(Float64, 'cg/rear_axle_distance', OUTPUT_QOS)
         self.height_pub = self.create_publisher(Float64, 'cg/height', OUTPUT_QOS)
+        self._out = Float64()
+        self._no_mass_since = None
+        self._no_mass_warned = False
         self.subscribe(Float64, 'mass', self.mass_callback)
         self.subscribe(TwistStamped, 'velocity', self.velocity_callback)
         self.subscribe(JointState, 'wheel_torque', self.wheel_torque_callback)
@@ -45,27 +52,51 @@ class CGNode(EstimatorNode):
             f'estimating the CG with {self.estimator.algorithm}, starting from a = '
             f'{self.estimator.estimate:.3f} m; joints {self.estimator.params["wheel_joints"]}')
 
-    def mass_callback(self, msg):
+    def mass_callback(self, msg, t=math.nan):
         self.feeder.mass(msg)
 
-    def velocity_callback(self, msg):
-        self.feeder.velocity(msg)
+    def velocity_callback(self, msg, t=None):
+        self.feeder.velocity(msg, t)
 
-    def wheel_torque_callback(self, msg):
-        self.feeder.wheel_torque(msg)
+    def wheel_torque_callback(self, msg, t=None):
+        self.feeder.wheel_torque(msg, t)
 
-    def wheel_speed_callback(self, msg):
-        self.feeder.wheel_speed(msg)
+    def wheel_speed_callback(self, msg, t=None):
+        self.feeder.wheel_speed(msg, t)
 
-    def imu_callback(self, msg):
-        estimate = self.feeder.imu(msg)
+    def imu_callback(self, msg, t=None):
+        estimate = self.feeder.imu(msg, t)
         if estimate is None:          # no mass yet
-            self.warn_throttled('no_mass', "waiting for the first 'mass' message")
+            self._wait_for_mass()
             return
-        self.front_pub.publish(Float64(data=estimate.value))
-        self.rear_pub.publish(Float64(data=self.estimator.rear_axle_distance))
-        self.height_pub.publish(Float64(data=self.estimator.height))
+        self._publish(estimate.value)
         self.note_estimate(estimate)
+
+    def _wait_for_mass(self) -> None:
+        """Warn once, and only when IMU messages have come for ``NO_MASS_WARN_AFTER``
+        seconds without a mass (at the start of a replay mass_node's first answer is
+        a few ms behind: no warning)."""
+        now = time.monotonic()
+        if self._no_mass_since is None:
+            self._no_mass_since = now
+        elif not self._no_mass_warned and now - self._no_mass_since > NO_MASS_WARN_AFTER:
+            self._no_mass_warned = True
+            self.get_logger().warning(
+                f"no 'mass' message for {now - self._no_mass_since:.0f} s of IMU input: "
+                'no CG estimate until mass_node publishes one')
+
+    def publish_current(self):
+        if self.estimator.mass is not None:
+            self._publish(self.estimator.estimate)
+
+    def _publish(self, a: float) -> None:
+        out = self._out                      # one message, refilled (no allocation)
+        out.data = a
+        self.front_pub.publish(out)
+        out.data = self.estimator.rear_axle_distance
+        self.rear_pub.publish(out)
+        out.data = self.estimator.height
+        self.height_pub.publish(out)
 
 
 def main(args=None):
