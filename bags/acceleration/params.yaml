@@ -101,8 +101,10 @@ mass_node:
     gate_scale_rate: 0.01
     # mass: the accelerometer offset at a stop is averaged from this long after stopping (body settled) [s]; default 1.0
     standstill_settle_time: 1.0
-    # mass: ... over this long, and compared with the same length ending 0.5 s before driving off; the difference moves the offset d (a load that tilts the body) [s]; default 3.0
+    # mass: ... over this long, and compared with the same length ending standstill_offset_gap before driving off; the difference moves the offset d (a load that tilts the body) [s]; default 3.0
     standstill_offset_window: 3.0
+    # mass: the late standstill window ends this long before driving off (the pedal's ramp-in is not a change of attitude) [s]; default 0.5
+    standstill_offset_gap: 0.5
     # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
     spike_threshold: 8.0
     # weight of the newest sample in the spike check's running slope and scale; default 0.2
@@ -235,6 +237,8 @@ cg_node:
     radius_min_speed: 3.0
     # rolling radius learned only while |slip force / axle load| of the axle is below this (free rolling: coasting, cruising); default 0.03
     radius_max_force_ratio: 0.03
+    # rolling radius learning: relative uncertainty of the free-rolling slip predicted from the slip force (stiffness, rolling resistance); in speed: v x this x the slip; default 0.5
+    free_slip_uncertainty: 0.5
     # plausible band of the learned radius, relative to wheel_radius; outside: WARN and wheel_radius is used; default 0.05
     radius_band: 0.05
     # sqrt(P0) of the common slip-stiffness scale (slip_stiffness_front/rear are its prior); 0 disables the learning; default 0.3
