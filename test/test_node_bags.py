@@ -45,7 +45,9 @@ def run_bag(ros, path, messages):
     types = {'wheel_torque': JointState, 'wheel_speed': JointState,
              'velocity': TwistStamped, 'imu': Imu, 'imu_cg': Imu}
     pubs = {name: driver.create_publisher(t, name, qos) for name, t in types.items()}
-    out = {'mass': [], 'cg/front_axle_distance': [], 'cg/rear_axle_distance': []}
+    out = {'mass': [], 'mass/stddev': [], 'cg/front_axle_distance': [],
+           'cg/front_axle_distance/stddev': [], 'cg/rear_axle_distance': [],
+           'cg/height': [], 'cg/height/stddev': []}
     for topic, values in out.items():
         driver.create_subscription(Float64, topic, lambda m, v=values: v.append(m.data),
                                    QoSProfile(depth=1000))
@@ -77,10 +79,11 @@ def run_bag(ros, path, messages):
         elif topic == 'imu':
             n_mass, n_cg_mass = len(out['mass']), cg_node.received['mass']
             pubs['imu'].publish(raw)
-            ros.wait(lambda: len(out['mass']) == n_mass + 1
+            ros.wait(lambda: len(out['mass']) == len(out['mass/stddev']) == n_mass + 1
                      and cg_node.received['mass'] == n_cg_mass + 1, what='mass output')
             est = feeders[0].imu(msg)
             expected['mass'].append(est.value)
+            expected['mass/stddev'].append(est.stddev)
             feeders[1].mass(SimpleNamespace(data=est.value))
             n_imu, n_a = cg_node.received['imu_cg'], len(out['cg/front_axle_distance'])
             pubs['imu_cg'].publish(raw)
@@ -89,9 +92,12 @@ def run_bag(ros, path, messages):
                 ros.wait(lambda: cg_node.received['imu_cg'] == n_imu + 1, what='imu at cg_node')
             else:
                 expected['cg/front_axle_distance'].append(cg_est.value)
+                expected['cg/front_axle_distance/stddev'].append(cg_est.stddev)
                 expected['cg/rear_axle_distance'].append(cg_ref.rear_axle_distance)
-                ros.wait(lambda: len(out['cg/front_axle_distance']) == n_a + 1
-                         and len(out['cg/rear_axle_distance']) == n_a + 1, what='cg output')
+                expected['cg/height'].append(cg_ref.height)
+                expected['cg/height/stddev'].append(cg_ref.height_stddev)
+                ros.wait(lambda: all(len(out[k]) == n_a + 1 for k in out if k.startswith('cg/')),
+                         what='cg output')
     return SimpleNamespace(messages=messages, mass_params=mass_params, cg_params=cg_params,
                            out=out, expected=expected, truth=truth, mass_node=mass_node,
                            cg_node=cg_node, mass_ref=mass_ref, cg_ref=cg_ref,

@@ -40,6 +40,9 @@ class CGNode(EstimatorNode):
         self.front_pub = self.create_publisher(Float64, 'cg/front_axle_distance', OUTPUT_QOS)
         self.rear_pub = self.create_publisher(Float64, 'cg/rear_axle_distance', OUTPUT_QOS)
         self.height_pub = self.create_publisher(Float64, 'cg/height', OUTPUT_QOS)
+        self.front_stddev_pub = self.create_publisher(Float64, 'cg/front_axle_distance/stddev',
+                                                      OUTPUT_QOS)
+        self.height_stddev_pub = self.create_publisher(Float64, 'cg/height/stddev', OUTPUT_QOS)
         self._out = Float64()
         self._no_mass_since = None
         self._no_mass_warned = False
@@ -69,7 +72,7 @@ class CGNode(EstimatorNode):
         if estimate is None:          # no mass yet
             self._wait_for_mass()
             return
-        self._publish(estimate.value)
+        self._publish(estimate.value, estimate.stddev)
         self.note_estimate(estimate)
 
     def _wait_for_mass(self) -> None:
@@ -87,16 +90,16 @@ class CGNode(EstimatorNode):
 
     def publish_current(self):
         if self.estimator.mass is not None:
-            self._publish(self.estimator.estimate)
+            self._publish(self.estimator.estimate, self.estimator.stddev)
 
-    def _publish(self, a: float) -> None:
-        out = self._out                      # one message, refilled (no allocation)
-        out.data = a
-        self.front_pub.publish(out)
-        out.data = self.estimator.rear_axle_distance
-        self.rear_pub.publish(out)
-        out.data = self.estimator.height
-        self.height_pub.publish(out)
+    def _publish(self, a: float, a_stddev: float) -> None:
+        est, out = self.estimator, self._out  # one message, refilled (no allocation)
+        for pub, value in ((self.front_pub, a), (self.front_stddev_pub, a_stddev),
+                           (self.rear_pub, est.rear_axle_distance),
+                           (self.height_pub, est.height),
+                           (self.height_stddev_pub, est.height_stddev)):
+            out.data = value
+            pub.publish(out)
 
 
 def main(args=None):

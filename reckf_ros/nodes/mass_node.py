@@ -31,6 +31,7 @@ class MassNode(EstimatorNode):
     def __init__(self, **kwargs):
         super().__init__('mass_node', MassEstimator, **kwargs)
         self.mass_pub = self.create_publisher(Float64, 'mass', OUTPUT_QOS)
+        self.stddev_pub = self.create_publisher(Float64, 'mass/stddev', OUTPUT_QOS)
         self._mass_msg = Float64()
         self.subscribe(JointState, 'wheel_torque', self.wheel_torque_callback)
         self.subscribe(JointState, 'wheel_speed', self.wheel_speed_callback)
@@ -51,16 +52,18 @@ class MassNode(EstimatorNode):
 
     def imu_callback(self, msg, t=None):
         estimate = self.feeder.imu(msg, t)
-        self._publish(estimate.value)
+        self._publish(estimate.value, estimate.stddev)
         self.note_estimate(estimate)
 
     def publish_current(self):
-        self._publish(self.estimator.estimate)
+        self._publish(self.estimator.estimate, self.estimator.stddev)
 
-    def _publish(self, value: float) -> None:
+    def _publish(self, value: float, stddev: float) -> None:
         out = self._mass_msg                 # one message, refilled (no allocation)
         out.data = value
         self.mass_pub.publish(out)
+        out.data = stddev
+        self.stddev_pub.publish(out)
 
 
 def main(args=None):
