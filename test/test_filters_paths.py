@@ -193,9 +193,9 @@ def test_identity_f_predict_keeps_x_exactly_and_P_symmetric(cls, n, vectorized):
 @pytest.mark.parametrize('cls', CLASSES)
 @pytest.mark.parametrize('n,m', [(1, 2), (2, 1), (3, 2), (5, 1)])
 def test_lapack_kernels_equal_numpy_linalg(cls, n, m, monkeypatch):
-    """The filters call numpy's LAPACK gufuncs directly (filters._lapack_kernels);
+    """The filters call numpy's LAPACK gufuncs directly (filters._linalg._lapack_kernels);
     with the public np.linalg functions in their place the runs are the same."""
-    import reckf_ros.filters as F
+    import reckf_ros.filters._linalg as F
     mod = model(n, m, seed=90 + n + m)
     kw = {'r': 30.0} if cls == 'reckf' else {}
     fast = run(build(cls, mod, True, **kw), mod)
@@ -232,9 +232,9 @@ def test_identity_closed_form_equals_the_cubature_time_update(cls, n, vectorized
 
 
 def test_2x2_closed_forms_equal_lapack():
-    """n = 2 square roots and inverse on Python floats (filters._svd_sqrt, _cholesky,
+    """n = 2 square roots and inverse on Python floats (filters._linalg._svd_sqrt, _cholesky,
     _inv) against numpy.linalg over scales and condition numbers."""
-    import reckf_ros.filters as F
+    import reckf_ros.filters._linalg as F
     rng = np.random.default_rng(11)
     for k in range(300):
         C = rng.standard_normal((2, 2))

@@ -180,7 +180,7 @@ def test_identity_predict_on_the_tuples_is_P_plus_Q(n):
 def test_2x2_row_helpers():
     """The fused 2x2 helpers: the symmetric inverse is ``_symmetric_rows(_inv2_rows)``
     bit for bit (None where that is), A^T B numpy's product to round-off."""
-    import reckf_ros.filters as F
+    import reckf_ros.filters._linalg as F
     rng = np.random.default_rng(21)
     for k in range(200):
         A = rng.standard_normal((2, 2))

@@ -1,0 +1,313 @@
+"""The filters' small linear algebra and input validation (numpy and the standard library).
+
+numpy's LAPACK kernels without the ``np.linalg`` wrappers (:func:`_lapack_kernels`),
+the closed forms of the 1x1 and 2x2 cases, and the checks that turn a bad ``z``,
+``u``, ``x0``, ``P0``, ``Q`` or ``R`` into a ``ValueError``.
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+
+
+# ------------------------------------------------------- LAPACK kernels
+
+def _lapack_kernels():
+    """numpy's own LAPACK gufuncs (``numpy.linalg._umath_linalg``), if usable.
+
+    ``np.linalg.eigh``/``eigvalsh``/``inv``/``solve``/``cholesky`` are thin
+    Python wrappers around these; on the 1x1 to 5x5 matrices of this package
+    the wrapper costs about three times the LAPACK call (3-4 us against ~1 us).
+    The kernels report a failure as NaN (with a RuntimeWarning) instead of
+    raising; the filters check their results for that. If the private module
+    is missing or does not reproduce the public functions on a test matrix,
+    the public functions are used.
+    """
+    public = (np.linalg.eigh, np.linalg.eigvalsh, np.linalg.inv, np.linalg.solve,
+              np.linalg.cholesky)
+    try:
+        from numpy.linalg import _umath_linalg as k
+        kernels = (k.eigh_lo, k.eigvalsh_lo, k.inv, k.solve, k.cholesky_lo)
+        A = np.array([[4.0, 2.0], [2.0, 3.0]])
+        B = np.array([[1.0], [2.0]])
+        for mine, ref in zip(kernels, public):
+            args = (A, B) if ref is np.linalg.solve else (A,)
+            got, exp = mine(*args), ref(*args)
+            got = got if isinstance(got, tuple) else (got,)
+            exp = tuple(exp) if isinstance(exp, tuple) else (exp,)
+            if len(got) != len(exp) or not all(
+                    np.allclose(np.abs(g), np.abs(e), rtol=1e-12, atol=1e-14)
+                    for g, e in zip(got, exp)):
+                return public
+        return kernels
+    except (ImportError, AttributeError, TypeError, ValueError):
+        return public
+
+
+_EIGH, _EIGVALSH, _INV, _SOLVE, _CHOLESKY = _lapack_kernels()
+
+
+# ---------------------------------------------------------------- validation
+
+def _vector(name: str, v, n: int) -> np.ndarray:
+    if v.__class__ is list and len(v) == n:      # the estimators' lists of floats
+        try:
+            if math.isfinite(sum(v)):
+                return np.array(v, dtype=float)
+        except TypeError:
+            pass
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be numeric, got {v!r}') from None
+    if a.ndim == 0:
+        a = a.reshape(1)
+    if a.shape != (n,):
+        raise ValueError(f'{name} must have shape ({n},), got {a.shape}')
+    if not _finite(a):
+        raise ValueError(f'{name} must be finite, got {a}')
+    return a
+
+
+def _matrix(name: str, M, n: int, definite: bool) -> np.ndarray:
+    try:
+        a = np.asarray(M, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be numeric') from None
+    if a.ndim == 0 and n == 1:
+        a = a.reshape(1, 1)
+    if a.shape != (n, n):
+        raise ValueError(f'{name} must have shape ({n}, {n}), got {a.shape}')
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f'{name} must be finite')
+    scale = max(np.max(np.abs(a)), 1e-300)
+    if np.max(np.abs(a - a.T)) > 1e-9 * scale:
+        raise ValueError(f'{name} must be symmetric')
+    a = 0.5 * (a + a.T)
+    eig_min = _smallest_eigenvalue(a)
+    if definite and not eig_min > 0.0:
+        raise ValueError(f'{name} must be positive definite (smallest eigenvalue {eig_min:g})')
+    if not definite and eig_min < -1e-12 * scale:
+        raise ValueError(f'{name} must be positive semi-definite (smallest eigenvalue {eig_min:g})')
+    return a
+
+
+def _vector_floats(name: str, v, n: int) -> list:
+    """:func:`_vector` as a list of Python floats, for the float branches (a list of
+    n numbers converted directly, without the array)."""
+    if v.__class__ is list and len(v) == n:     # the estimators' lists of floats
+        try:
+            out = list(map(float, v))
+        except (TypeError, ValueError, OverflowError):
+            pass
+        else:
+            if math.isfinite(sum(out)):
+                return out
+    return _vector(name, v, n).tolist()
+
+
+def _smallest_eigenvalue(a: np.ndarray) -> float:
+    """Of a symmetric matrix; closed form for 1x1 and 2x2 (the hot path)."""
+    if a.shape[0] == 1:
+        return float(a[0, 0])
+    if a.shape[0] == 2:
+        half_trace = 0.5 * float(a[0, 0] + a[1, 1])
+        det = float(a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0])
+        return half_trace - math.sqrt(max(half_trace * half_trace - det, 0.0))
+    return float(_EIGVALSH(a)[0])
+
+
+def _finite(a: np.ndarray) -> bool:
+    """Every entry finite (as np.isfinite(a).all(), 5x faster on the few entries here)."""
+    return all(map(math.isfinite, a.ravel().tolist()))
+
+
+def _inputs(u):
+    """``u`` as the user gave it after checking it is finite (or None)."""
+    if u is None:
+        return None
+    if u.__class__ is list:                     # the estimators' lists of floats
+        try:
+            if math.isfinite(sum(u)):
+                return np.array(u, dtype=float)
+        except TypeError:
+            pass
+    try:
+        a = np.asarray(u, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f'u must be numeric, got {u!r}') from None
+    if not _finite(a):
+        raise ValueError(f'u must be finite, got {a}')
+    return a
+
+
+# ------------------------------------------------------------------ helpers
+
+def _rows(a):
+    """An array as (nested) lists of floats; anything else (the float branches' own
+    tuples) as it is."""
+    return a.tolist() if a.__class__ is np.ndarray else a
+
+
+def _tuples(A: np.ndarray) -> tuple:
+    """A 2-d array as a tuple of row tuples of floats (the float branches' form)."""
+    return tuple(map(tuple, A.tolist()))
+
+
+def _add_rows(A, B) -> tuple:
+    """A + B of two 1x1 or 2x2 matrices given as rows of floats (numpy's sums)."""
+    if len(A) == 1:
+        return ((A[0][0] + B[0][0],),)
+    (a, b), (c, d) = A
+    (e, f), (g, h) = B
+    return (a + e, b + f), (c + g, d + h)
+
+
+def _inv(A: np.ndarray) -> np.ndarray:
+    """Inverse of a symmetric positive definite matrix (1x1: the reciprocal, the same
+    number; 2x2: the adjugate over the determinant on Python floats, LAPACK's to
+    round-off without its call overhead)."""
+    n = A.shape[0]
+    if n == 1:
+        return 1.0 / A
+    if n == 2:
+        inv = _inv2_floats(A)
+        if inv is not None:
+            return np.array(inv)
+    return _INV(A)
+
+
+def _inv2_floats(A: np.ndarray) -> Optional[tuple]:
+    """Inverse of a 2x2 positive definite matrix as rows of floats (the adjugate over
+    the determinant), or None when it is not positive definite or not finite."""
+    return _inv2_rows(A.tolist())
+
+
+def _inv2_rows(A) -> Optional[tuple]:
+    """:func:`_inv2_floats` of a 2x2 matrix given as rows of floats."""
+    (a, b), (c, d) = A
+    det = a * d - b * c
+    if det > 0.0 and a > 0.0 and math.isfinite(det):
+        return (d / det, -b / det), (-c / det, a / det)
+    return None
+
+
+def _mul22(A, B) -> tuple:
+    """A B of two 2x2 matrices given as rows of floats (numpy's products, term for term)."""
+    (a, b), (c, d) = A
+    (e, f), (g, h) = B
+    return (a * e + b * g, a * f + b * h), (c * e + d * g, c * f + d * h)
+
+
+def _mul22_t(A, B) -> tuple:
+    """A B^T of two 2x2 matrices given as rows of floats."""
+    (a, b), (c, d) = A
+    (e, f), (g, h) = B
+    return (a * e + b * f, a * g + b * h), (c * e + d * f, c * g + d * h)
+
+
+def _mul22_tn(A, B) -> tuple:
+    """A^T B of two 2x2 matrices given as rows of floats."""
+    (a, b), (c, d) = A
+    (e, f), (g, h) = B
+    return (a * e + c * g, a * f + c * h), (b * e + d * g, b * f + d * h)
+
+
+def _smallest_eigenvalue_rows(A) -> float:
+    """:func:`_smallest_eigenvalue` of a symmetric 2x2 matrix given as rows of floats."""
+    (a, b), (c, d) = A
+    half_trace = 0.5 * (a + d)
+    det = a * d - b * c
+    return half_trace - math.sqrt(max(half_trace * half_trace - det, 0.0))
+
+
+def _inv2_symmetric_rows(A) -> Optional[tuple]:
+    """``_symmetric_rows(_inv2_rows(A))`` in one step (the same numbers)."""
+    (a, b), (c, d) = A
+    det = a * d - b * c
+    if det > 0.0 and a > 0.0 and math.isfinite(det):
+        off = 0.5 * (-b / det + -c / det)
+        return (d / det, off), (off, a / det)
+    return None
+
+
+def _symmetric_rows(A) -> Optional[tuple]:
+    """:func:`_symmetric` of a 2x2 matrix given as rows of floats (None stays None)."""
+    if A is None:
+        return None
+    (a, b), (c, d) = A
+    off = 0.5 * (b + c)
+    return (a, off), (off, d)
+
+
+def _bracket_rows(info, theta: float) -> tuple:
+    """Eq. (27)'s bracket for n = 2 as rows of floats: (info - theta I, False) when it
+    is positive definite, else (info, True) (the r = inf posterior); theta <= 0:
+    (info, False)."""
+    if theta > 0.0:
+        (a, b), (c, d) = info
+        bracket = (a - theta, b), (c, d - theta)
+        if _smallest_eigenvalue_rows(bracket) > 0.0:
+            return bracket, False
+        return info, True
+    return info, False
+
+
+def _cholesky(A: np.ndarray) -> Optional[np.ndarray]:
+    """Lower Cholesky factor of A, or None when A is not positive definite."""
+    if A.shape[0] == 2:                 # closed form on floats (the same formula)
+        (a, _), (b, d) = A.tolist()
+        if a > 0.0:
+            l00 = math.sqrt(a)
+            l10 = b / l00
+            e = d - l10 * l10
+            if e > 0.0 and math.isfinite(e):
+                return np.array([[l00, 0.0], [l10, math.sqrt(e)]])
+        return None
+    try:
+        with np.errstate(invalid='ignore'):
+            L = _CHOLESKY(A)
+    except np.linalg.LinAlgError:
+        return None
+    return None if np.isnan(L[-1, -1]) else L      # the kernel fills a failed factor with NaN
+
+
+def _symmetric(A: np.ndarray) -> np.ndarray:
+    """(A + A^T) / 2, which for 1x1 is A itself (2x2: the one off-diagonal pair, the
+    same numbers)."""
+    n = A.shape[0]
+    if n == 1:
+        return A
+    if n == 2:
+        A = A.copy()
+        A[0, 1] = A[1, 0] = 0.5 * (A[0, 1] + A[1, 0])
+        return A
+    return 0.5 * (A + A.T)
+
+
+def _svd_sqrt(P: np.ndarray) -> np.ndarray:
+    r"""The SVD square root :math:`U\sqrt{S}` of :math:`P = U S V^T` (Eq. 13-14, 19).
+
+    For a symmetric positive semi-definite ``P`` the SVD is its eigendecomposition
+    (:math:`U = V`, ``S`` the eigenvalues), so ``U sqrt(S)`` is computed with
+    ``eigh`` (cheaper than ``svd`` for small matrices); the two differ only in the
+    order and sign of the columns, under which the embedded point set is invariant
+    (its vertices are all sign combinations). 1x1: :math:`\sqrt{P}`.
+    """
+    if P.shape[0] == 1:
+        return np.sqrt(P)
+    if P.shape[0] == 2:
+        # closed form: the Jacobi rotation U = [[c, -s], [s, c]], tan 2phi =
+        # 2 p01 / (p00 - p11), its eigenvalues on the diagonal of U^T P U
+        (a, b), (_, d) = P.tolist()
+        phi = 0.5 * math.atan2(2.0 * b, a - d)
+        c, s = math.cos(phi), math.sin(phi)
+        cs2 = 2.0 * b * c * s
+        r0 = math.sqrt(max(a * c * c + cs2 + d * s * s, 0.0))
+        r1 = math.sqrt(max(a * s * s - cs2 + d * c * c, 0.0))
+        if math.isfinite(r0 + r1):
+            return np.array([[c * r0, -s * r1], [s * r0, c * r1]])
+    lam, U = _EIGH(P)
+    return U * np.sqrt(np.maximum(lam, 0.0))
