@@ -110,10 +110,10 @@ def test_algorithm_switch_reseeds_from_current_estimate():
     feed(mass_est=est, seconds=2.0)
     x, sd = est.estimate, est.stddev
     est.set_params({'algorithm': 'ckf'})
-    assert type(est.filter).__name__ == 'CKF'
+    assert est.filter.r is None          # the CKF's posterior (h linear: LinearKF)
     assert est.estimate == x and est.stddev == pytest.approx(sd)
     est.set_params({'algorithm': 'reckf', 'robust_bound': math.inf})
-    assert type(est.filter).__name__ == 'RECKF' and est.estimate == x
+    assert est.filter.r == math.inf and est.estimate == x    # the RECKF's Eq. (27)
 
 
 def test_tuning_change_reaches_the_filter():

@@ -5,18 +5,17 @@
   filter equals the per-point run (same model) to round-off, for n = 1..5;
 * a vectorized function returning a wrong shape or a non-finite value raises
   ValueError and leaves the state as it was;
-* n = 1 runs on Python floats: with the float branch switched off
-  (``_floats = False``, the array code every other n runs) the results are
-  the same to round-off, gate and counters included;
-* ``hx_linear`` (a measurement linear in the state): the closed-form moments
-  equal the point evaluation to round-off, gate and counters included.
+* a linear model: :class:`~reckf_ros.filters.LinearKF` (the closed-form
+  moments on floats, written once for every n and m) equals the cubature
+  filters' point evaluation to round-off, gate and counters included (CKF:
+  ``r=None``; RECKF: its r and inflation cap), and the textbook Kalman filter.
 """
 import math
 
 import numpy as np
 import pytest
 
-from reckf_ros.filters import CKF, RECKF
+from reckf_ros.filters import CKF, RECKF, LinearKF
 
 CLASSES = {'ckf': CKF, 'reckf': RECKF}
 
@@ -41,7 +40,7 @@ def model(n, m, seed):
 
     C = rng.standard_normal((n, n))
     D = rng.standard_normal((m, m))
-    return dict(fx=fx, hx=hx, fx_v=fx_v, hx_v=hx_v, x0=rng.uniform(-1, 1, n),
+    return dict(fx=fx, hx=hx, fx_v=fx_v, hx_v=hx_v, A=A, x0=rng.uniform(-1, 1, n),
                 P0=C @ C.T / n + 0.3 * np.eye(n), Q=0.01 * np.eye(n),
                 R=D @ D.T / m + 0.2 * np.eye(m),
                 zs=[rng.uniform(-2, 2, m) for _ in range(40)],
@@ -57,7 +56,7 @@ def build(cls, mod, vectorized, **kw):
 def run(f, mod):
     out = []
     for z, u in zip(mod['zs'], mod['us']):
-        f.predict(u)
+        f.predict() if isinstance(f, LinearKF) else f.predict(u)
         applied = f.update(z, u)
         out.append((f.x.copy(), f.P.copy(), f.y.copy(), f.S.copy(), f.nis, applied))
     return out
@@ -149,29 +148,6 @@ FLOAT_CASES = [('ckf', {}), ('ckf', {'gate': 1.0}), ('reckf', {}), ('reckf', {'r
                ('reckf', {'r': 5.0, 'gate': 1.0})]
 
 
-@pytest.mark.parametrize('vectorized', [False, True])
-@pytest.mark.parametrize('cls,kw', FLOAT_CASES,
-                         ids=[f'{c}-' + '-'.join(f'{k}{v:g}' for k, v in kw.items())
-                              for c, kw in FLOAT_CASES])
-@pytest.mark.parametrize('m', [1, 2])
-def test_n1_float_branch_equals_array_code(cls, m, kw, vectorized):
-    mod = model(1, m, seed=50 + m)
-    fast = build(cls, mod, vectorized, **kw)
-    slow = build(cls, mod, vectorized, **kw)
-    assert fast._floats
-    slow._floats = False
-    a, b = run(fast, mod), run(slow, mod)
-    assert_same_runs(a, b, rtol=1e-10)     # CKF's P - K S K^T cancels a few digits
-    counters = [(f.innovation_rejections, f.robust_capped, f.robust_not_pd) for f in (fast, slow)]
-    assert counters[0] == counters[1]
-    if 'gate' in kw:
-        assert 0 < counters[0][0] < len(mod['zs'])       # the gate acted, and not always
-    if kw.get('r') == 1e-3:
-        assert counters[0][2] == len(mod['zs'])
-    if 'inflation_cap' in kw and m == 1:
-        assert counters[0][1] > 0
-
-
 @pytest.mark.parametrize('cls', CLASSES)
 @pytest.mark.parametrize('n', [1, 2, 3, 5])
 @pytest.mark.parametrize('vectorized', [False, True])
@@ -206,35 +182,11 @@ def test_lapack_kernels_equal_numpy_linalg(cls, n, m, monkeypatch):
     assert_same_runs(fast, run(build(cls, mod, True, **kw), mod), rtol=1e-10)
 
 
-@pytest.mark.parametrize('cls', CLASSES)
-@pytest.mark.parametrize('n', [1, 2, 3, 5])
-@pytest.mark.parametrize('vectorized', [False, True])
-def test_identity_closed_form_equals_the_cubature_time_update(cls, n, vectorized):
-    """fx = filters.identity: predict takes P- = P + Q (bit for bit); with the closed
-    form switched off (the points spread and evaluated) the runs agree to round-off."""
-    import reckf_ros.filters as F
-    mod = model(n, 2, seed=110 + n)
-    h = mod['hx_v'] if vectorized else mod['hx']
-
-    def make():
-        return CLASSES[cls](F.identity, h, mod['x0'], mod['P0'], mod['Q'], mod['R'],
-                            vectorized=vectorized)
-    fast, slow = make(), make()
-    slow._closed_form_identity = False
-    P = fast.P.copy()
-    fast.predict()
-    assert np.array_equal(fast.P, P + mod['Q']) and np.array_equal(fast.x, mod['x0'])
-    slow.predict()
-    assert not np.array_equal(slow.P, fast.P) or n == 1   # the points' round-off
-    fast, slow = make(), make()
-    slow._closed_form_identity = False
-    assert_same_runs(run(fast, mod), run(slow, mod), rtol=1e-10)
-
-
 def test_2x2_closed_forms_equal_lapack():
-    """n = 2 square roots and inverse on Python floats (filters._linalg._svd_sqrt, _cholesky,
-    _inv) against numpy.linalg over scales and condition numbers."""
+    """n = 2 square roots on Python floats (filters._linalg._svd_sqrt, _cholesky) and the
+    linear filter's inverse against numpy.linalg over scales and condition numbers."""
     import reckf_ros.filters._linalg as F
+    from reckf_ros.filters.linear import _inv
     rng = np.random.default_rng(11)
     for k in range(300):
         C = rng.standard_normal((2, 2))
@@ -249,7 +201,8 @@ def test_2x2_closed_forms_equal_lapack():
         np.testing.assert_allclose(F._cholesky(P), np.linalg.cholesky(P), rtol=1e-12,
                                    atol=1e-13 * np.sqrt(scale))
         inv = np.linalg.inv(P)
-        np.testing.assert_allclose(F._inv(P), inv, rtol=1e-8, atol=1e-12 * np.abs(inv).max())
+        np.testing.assert_allclose(_inv(P.tolist()), inv, rtol=1e-8,
+                                   atol=1e-12 * np.abs(inv).max())
         sym = P + np.array([[0.0, 1e-3], [-1e-3, 0.0]]) * scale
         np.testing.assert_array_equal(F._symmetric(sym), 0.5 * (sym + sym.T))
     assert F._cholesky(np.array([[1.0, 2.0], [2.0, 1.0]])) is None
@@ -286,9 +239,18 @@ def linear_model(n, m, seed):
         return c0 * (1.0 if u is None else 1.0 + u[1])
 
     mod = model(n, m, seed)
+    A = mod['A']
+    mod['fx_v'] = lambda X, u: X @ A.T                    # linear f too: x- = A x
     mod['hx_v'] = lambda X, u: X @ H(u).T + c(u)
     mod['hx_linear'] = lambda u: (H(u), c(u))
     return mod
+
+
+def linear_filter(cls, mod, kw):
+    """The linear filter that computes what ``cls`` does on the linear model."""
+    r = None if cls == 'ckf' else kw.get('r', math.inf)
+    return LinearKF(mod['x0'], mod['P0'], mod['Q'], mod['R'], F=mod['A'], h=mod['hx_linear'],
+                    r=r, gate=kw.get('gate'), inflation_cap=kw.get('inflation_cap'))
 
 
 LINEAR_CASES = [('ckf', {}), ('ckf', {'gate': 1.0}), ('reckf', {}), ('reckf', {'r': 5.0}),
@@ -302,23 +264,15 @@ LINEAR_CASES = [('ckf', {}), ('ckf', {'gate': 1.0}), ('reckf', {}), ('reckf', {'
 @pytest.mark.parametrize('n', [1, 2, 3, 4, 5])
 @pytest.mark.parametrize('m', [1, 2])
 def test_linear_measurement_closed_form_equals_the_points(cls, kw, n, m):
-    """``hx_linear``: zhat, P_zz, P_xz in closed form equal the cubature sums for a
-    linear h (the rules are exact to degree 3: round-off only), so x, P, y, S, NIS,
-    gate decisions and RECKF's Eq. (27) counters equal the point evaluation's,
+    """LinearKF: zhat, P_zz, P_xz in closed form equal the cubature sums for a
+    linear f and h (the rules are exact to degree 3: round-off only), so x, P, y, S,
+    NIS, gate decisions and RECKF's Eq. (27) counters equal the point evaluation's,
     n = 1..5, m = 1..2, 40 steps with inputs that change H and c."""
     mod = linear_model(n, m, seed=70 + 10 * n + m)
-    calls = []
-
-    def hx_counted(X, u):
-        calls.append(1)
-        return mod['hx_v'](X, u)
-
     points = CLASSES[cls](mod['fx_v'], mod['hx_v'], mod['x0'], mod['P0'], mod['Q'], mod['R'],
                           vectorized=True, **kw)
-    closed = CLASSES[cls](mod['fx_v'], hx_counted, mod['x0'], mod['P0'], mod['Q'], mod['R'],
-                          vectorized=True, hx_linear=mod['hx_linear'], **kw)
+    closed = linear_filter(cls, mod, kw)
     a, b = run(closed, mod), run(points, mod)
-    assert not calls                      # the closed form spreads no points through h
     # 1e-12 of the largest entry; with r = 5 (no cap) Eq. (27)'s bracket nears
     # singular and P grows ~100x over the 40 steps, amplifying either path's
     # round-off to ~6e-11 (the r = 5 rows only)
@@ -337,37 +291,54 @@ def test_linear_measurement_bad_H_raises_and_leaves_state(bad):
     mod = linear_model(2, 1, seed=5)
     H = {'shape': np.ones((2, 2)), 'nan': np.array([[np.nan, 1.0]]),
          'inf': np.array([[np.inf, 1.0]])}[bad]
-    f = RECKF(mod['fx_v'], mod['hx_v'], mod['x0'], mod['P0'], mod['Q'], mod['R'], r=5.0,
-              vectorized=True, hx_linear=lambda u: (H, 0.0))
+    f = LinearKF(mod['x0'], mod['P0'], mod['Q'], mod['R'], h=lambda u: (H, 0.0), r=5.0)
     snap = (f.x.copy(), f.P.copy())
     with pytest.raises(ValueError):
         f.update(np.zeros(1))
     assert np.array_equal(f.x, snap[0]) and np.array_equal(f.P, snap[1])
 
 
-@pytest.mark.parametrize('cls,kw', LINEAR_CASES,
-                         ids=[f'{c}-' + '-'.join(f'{k}{v:g}' for k, v in kw.items())
-                              for c, kw in LINEAR_CASES])
+def textbook_kf(mod, steps, r=None):
+    """The Kalman filter as printed (x- = A x, P- = A P A^T + Q; K = P H^T S^-1,
+    P = P - K S K^T), or with r the information form (P^-1 + H^T R^-1 H)^-1."""
+    x, P, out = mod['x0'].copy(), mod['P0'].copy(), []
+    for z, u in zip(mod['zs'][:steps], mod['us'][:steps]):
+        x, P = mod['A'] @ x, mod['A'] @ P @ mod['A'].T + mod['Q']
+        H, c = mod['hx_linear'](u)
+        S = H @ P @ H.T + mod['R']
+        K = P @ H.T @ np.linalg.inv(S)
+        y = z - (H @ x + c)
+        x = x + K @ y
+        if r is None:
+            P = P - K @ S @ K.T
+        else:
+            P = np.linalg.inv(np.linalg.inv(P) + H.T @ np.linalg.inv(mod['R']) @ H)
+        out.append((x.copy(), P.copy(), y, S, float(y @ np.linalg.solve(S, y)), True))
+    return out
+
+
+@pytest.mark.parametrize('r', [None, math.inf])
+@pytest.mark.parametrize('n,m', [(1, 1), (2, 1), (1, 2), (2, 2), (3, 2), (4, 1)])
+def test_linear_filter_equals_the_textbook_kalman_filter(r, n, m):
+    """LinearKF (one update for every n and m; 1x1 and 2x2 written out on floats)
+    equals the printed Kalman filter, in covariance form (r None, the CKF's
+    posterior) and in information form (r = inf, the RECKF's without its term)."""
+    mod = linear_model(n, m, seed=300 + 10 * n + m)
+    f = LinearKF(mod['x0'], mod['P0'], mod['Q'], mod['R'], F=mod['A'], h=mod['hx_linear'], r=r)
+    assert_same_runs(run(f, mod), textbook_kf(mod, 40, r), rtol=1e-9)
+    assert (f.innovation_rejections, f.robust_capped, f.robust_not_pd) == (0, 0, 0)
+
+
 @pytest.mark.parametrize('n,m', [(2, 1), (1, 2), (2, 2)])
-def test_linear_float_branches_equal_array_code(cls, kw, n, m):
-    """``hx_linear`` runs on Python floats for n = 2, m = 1 (the mass filter),
-    n = 1, m = 2 and n = m = 2 (the CG filter without / with its height): with
-    those branches off (``_floats_linear_<n><m> = False``) the array code gives
-    the same run to round-off, gate and counters included."""
-    mod = linear_model(n, m, seed=91 + 10 * n + m)
-    fast, slow = (CLASSES[cls](mod['fx_v'], mod['hx_v'], mod['x0'], mod['P0'], mod['Q'],
-                               mod['R'], vectorized=True, hx_linear=mod['hx_linear'], **kw)
-                  for _ in range(2))
-    flag = f'_floats_linear_{n}{m}'
-    assert getattr(fast, flag)
-    setattr(slow, flag, False)
-    a, b = run(fast, mod), run(slow, mod)
-    assert_same_runs(a, b, rtol=1e-12)
-    counters = [(f.innovation_rejections, f.robust_capped, f.robust_not_pd) for f in (fast, slow)]
-    assert counters[0] == counters[1]
-    if 'gate' in kw:
-        assert 0 < counters[0][0] < len(mod['zs'])       # the gate acted, and not always
-    if kw.get('r') == 1e-3:
-        assert counters[0][2] == len(mod['zs'])
-    if 'inflation_cap' in kw:
-        assert counters[0][1] > 0
+def test_linear_filter_robust_term_and_cap_as_reckf(n, m):
+    """The robust term and its inflation cap: LinearKF's counters and numbers as
+    RECKF's on the same linear model (the cap acts at every step for m < n)."""
+    mod = linear_model(n, m, seed=400 + 10 * n + m)
+    kw = {'r': 0.5, 'inflation_cap': 0.5}
+    f = linear_filter('reckf', mod, kw)
+    g = CLASSES['reckf'](mod['fx_v'], mod['hx_v'], mod['x0'], mod['P0'], mod['Q'], mod['R'],
+                         vectorized=True, **kw)
+    assert_same_runs(run(f, mod), run(g, mod), rtol=1e-10)
+    assert f.robust_capped == g.robust_capped > 0
+    if m < n:
+        assert f.robust_capped == len(mod['zs'])

@@ -38,12 +38,12 @@ def test_axle_loads_linear_is_eq4_5(fixed_h):
 
 def _check(est, u, n):
     f = est.filter
-    assert f.hx_linear is not None and f.n == n
+    assert f.h is not None and f.n == n
     rng = np.random.default_rng(3)
     X = f.x + rng.standard_normal((7, n)) * np.sqrt(np.diag(f.P)) * 3
-    H, c = f.hx_linear(np.array(u))
-    np.testing.assert_allclose(X @ np.array(H).T + c, f.hx(X, np.array(u)), rtol=1e-12,
-                               atol=1e-9)
+    H, c = f.h(np.array(u))
+    hx = est._models()[1]                # the model's h, as the cubature filters get it
+    np.testing.assert_allclose(X @ np.array(H).T + c, hx(X, np.array(u)), rtol=1e-12, atol=1e-9)
 
 
 @pytest.mark.parametrize('algorithm', ['reckf', 'ckf'])

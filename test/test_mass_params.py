@@ -43,10 +43,10 @@ def test_mass_filter_h_is_the_model_function(monkeypatch):
         expected = models.longitudinal_acceleration(
             m, 2000.0, 12.0, p['drag_coefficient'], p['frontal_area'], p['air_density'],
             p['rolling_resistance'], p['gravity']) + d
-        assert est.filter.hx(row[None, :], [2000.0, 12.0])[0, 0] == pytest.approx(expected)
+        assert est._models()[1](row[None, :], [2000.0, 12.0])[0, 0] == pytest.approx(expected)
     monkeypatch.setattr(models, 'longitudinal_acceleration_inverse_mass',
                         lambda *a, **k: np.full(2, 42.0))
-    assert est.filter.hx(X, [2000.0, 12.0])[:, 0].tolist() == [42.0, 42.0 + 0.05]
+    assert est._models()[1](X, [2000.0, 12.0])[:, 0].tolist() == [42.0, 42.0 + 0.05]
 
 
 def test_speed_observer_tunables_come_from_the_table():

@@ -108,7 +108,8 @@ def test_algorithm_switch_keeps_estimate(ros, mass_setup):
         [result] = set_params(ros, driver.client, 'mass_node', algorithm=algorithm)
         assert result.successful, result.reason
         assert node.estimator.algorithm == algorithm
-        assert type(node.estimator.filter).__name__ == filter_name
+        # h is linear: LinearKF with the CKF's posterior (r None) or the RECKF's
+        assert (node.estimator.filter.r is None) == (filter_name == 'CKF')
         assert node.estimator.estimate == estimate
         assert node.estimator.stddev == pytest.approx(stddev, rel=1e-12)
         updates = node.estimator.updates

@@ -38,7 +38,7 @@ from typing import Any, Mapping, Optional, Sequence
 import numpy as np
 
 from .. import models, parameters
-from ..filters import CKF, RECKF
+from ..filters import CKF, RECKF, LinearKF
 from ..signals import SpikeFilter, StandstillDetector
 from . import wheels as wheels_mod
 from .wheels import WheelInputs
@@ -102,26 +102,32 @@ class _Estimator:
         raise NotImplementedError
 
     def _linear_model(self):
-        """``hx_linear(u) -> (H, c)`` when h is linear in the state (the core's
-        closed-form moments, :meth:`~reckf_ros.filters._CubatureFilter._linear_moments`),
-        else None (the cubature points)."""
+        """``h(u) -> (H, c)`` when h is linear in the state, :math:`h(x, u) = H x + c`
+        (the filter is then :class:`~reckf_ros.filters.LinearKF`, the cubature
+        filters' numbers in closed form), else None (CKF or RECKF on ``_models``)."""
         return None
 
     #: fx(X, u) / hx(X, u) take all cubature points at once (core's vectorized=)
     _vectorized = False
 
     def _init_filter(self, x0, P0) -> None:
-        fx, hx = self._models()
+        """``algorithm`` ckf: the CKF, or on a linear h the covariance-form posterior;
+        reckf: the RECKF, or on a linear h its information-form posterior Eq. (27)
+        with bound r and the inflation cap."""
         Q = np.zeros((len(x0), len(x0)))
         linear = self._linear_model()
-        if self.params['algorithm'] == 'ckf':
-            self.filter = CKF(fx, hx, x0, P0, Q, self._R(), vectorized=self._vectorized,
-                              hx_linear=linear)
+        robust = self.params['algorithm'] != 'ckf'
+        cap = self.params['robust_inflation_cap']
+        if linear is not None:
+            self.filter = LinearKF(x0, P0, Q, self._R(), h=linear,
+                                   r=self._robust_bound() if robust else None,
+                                   inflation_cap=cap if robust else None)
+        elif not robust:
+            self.filter = CKF(*self._models(), x0, P0, Q, self._R(), vectorized=self._vectorized)
         else:
-            self.filter = RECKF(fx, hx, x0, P0, Q, self._R(), rho=self.params['cubature_rho'],
-                                r=self._robust_bound(),
-                                inflation_cap=self.params['robust_inflation_cap'],
-                                vectorized=self._vectorized, hx_linear=linear)
+            self.filter = RECKF(*self._models(), x0, P0, Q, self._R(),
+                                rho=self.params['cubature_rho'], r=self._robust_bound(),
+                                inflation_cap=cap, vectorized=self._vectorized)
         self._q_dt = 0.0
         self._q_set = None
 
@@ -202,7 +208,7 @@ class _Estimator:
             self._init_filter(x, P)
         else:
             self.filter.R = self._R()
-            if isinstance(self.filter, RECKF):
+            if getattr(self.filter, 'r', None) is not None:     # RECKF, robust LinearKF
                 self.filter.r = self._robust_bound()
                 self.filter.inflation_cap = new['robust_inflation_cap']
             self._q_dt = 0.0

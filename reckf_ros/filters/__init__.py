@@ -7,6 +7,7 @@ rules, :mod:`.cubature` the two cubature filters, :mod:`._linalg` the small line
 algebra and validation they share.
 """
 from .cubature import CKF, RECKF, identity
+from .linear import LinearKF
 from .rules import EmbeddedRule, PointRule, SphericalRadialRule
 
-__all__ = ['PointRule', 'SphericalRadialRule', 'EmbeddedRule', 'CKF', 'RECKF', 'identity']
+__all__ = ['PointRule', 'SphericalRadialRule', 'EmbeddedRule', 'CKF', 'RECKF', 'LinearKF', 'identity']

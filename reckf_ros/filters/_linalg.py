@@ -143,117 +143,47 @@ def _inputs(u):
     return a
 
 
+def _check_gate(value) -> Optional[float]:
+    """A chi-square threshold on the NIS (> 0), or None."""
+    if value is not None:
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f'gate must be None or a number, got {value!r}') from None
+        if math.isnan(value) or not value > 0.0:
+            raise ValueError(f'gate must be None or a chi-square threshold > 0, got {value}')
+    return value
+
+
+def _refused(gate: Optional[float], nis: float) -> bool:
+    """The innovation gate: NIS above the threshold (or NaN) refuses the update."""
+    return gate is not None and not nis <= gate
+
+
+def _check_r(value) -> tuple[float, float]:
+    """The robust bound r of Eq. (27) (> 0, math.inf: no robust term) and r^-2."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'r must be a number, got {value!r}') from None
+    if math.isnan(value) or not value > 0.0:
+        raise ValueError(f'r must be > 0 (math.inf disables the robust term), got {value}')
+    return value, (0.0 if math.isinf(value) else value ** -2)
+
+
+def _check_cap(value) -> Optional[float]:
+    """RECKF's inflation cap, in (0, 1], or None."""
+    if value is not None:
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f'inflation_cap must be a number or None, got {value!r}') from None
+        if not 0.0 < value <= 1.0:
+            raise ValueError(f'inflation_cap must lie in (0, 1], got {value}')
+    return value
+
+
 # ------------------------------------------------------------------ helpers
-
-def _rows(a):
-    """An array as (nested) lists of floats; anything else (the float branches' own
-    tuples) as it is."""
-    return a.tolist() if a.__class__ is np.ndarray else a
-
-
-def _tuples(A: np.ndarray) -> tuple:
-    """A 2-d array as a tuple of row tuples of floats (the float branches' form)."""
-    return tuple(map(tuple, A.tolist()))
-
-
-def _add_rows(A, B) -> tuple:
-    """A + B of two 1x1 or 2x2 matrices given as rows of floats (numpy's sums)."""
-    if len(A) == 1:
-        return ((A[0][0] + B[0][0],),)
-    (a, b), (c, d) = A
-    (e, f), (g, h) = B
-    return (a + e, b + f), (c + g, d + h)
-
-
-def _inv(A: np.ndarray) -> np.ndarray:
-    """Inverse of a symmetric positive definite matrix (1x1: the reciprocal, the same
-    number; 2x2: the adjugate over the determinant on Python floats, LAPACK's to
-    round-off without its call overhead)."""
-    n = A.shape[0]
-    if n == 1:
-        return 1.0 / A
-    if n == 2:
-        inv = _inv2_floats(A)
-        if inv is not None:
-            return np.array(inv)
-    return _INV(A)
-
-
-def _inv2_floats(A: np.ndarray) -> Optional[tuple]:
-    """Inverse of a 2x2 positive definite matrix as rows of floats (the adjugate over
-    the determinant), or None when it is not positive definite or not finite."""
-    return _inv2_rows(A.tolist())
-
-
-def _inv2_rows(A) -> Optional[tuple]:
-    """:func:`_inv2_floats` of a 2x2 matrix given as rows of floats."""
-    (a, b), (c, d) = A
-    det = a * d - b * c
-    if det > 0.0 and a > 0.0 and math.isfinite(det):
-        return (d / det, -b / det), (-c / det, a / det)
-    return None
-
-
-def _mul22(A, B) -> tuple:
-    """A B of two 2x2 matrices given as rows of floats (numpy's products, term for term)."""
-    (a, b), (c, d) = A
-    (e, f), (g, h) = B
-    return (a * e + b * g, a * f + b * h), (c * e + d * g, c * f + d * h)
-
-
-def _mul22_t(A, B) -> tuple:
-    """A B^T of two 2x2 matrices given as rows of floats."""
-    (a, b), (c, d) = A
-    (e, f), (g, h) = B
-    return (a * e + b * f, a * g + b * h), (c * e + d * f, c * g + d * h)
-
-
-def _mul22_tn(A, B) -> tuple:
-    """A^T B of two 2x2 matrices given as rows of floats."""
-    (a, b), (c, d) = A
-    (e, f), (g, h) = B
-    return (a * e + c * g, a * f + c * h), (b * e + d * g, b * f + d * h)
-
-
-def _smallest_eigenvalue_rows(A) -> float:
-    """:func:`_smallest_eigenvalue` of a symmetric 2x2 matrix given as rows of floats."""
-    (a, b), (c, d) = A
-    half_trace = 0.5 * (a + d)
-    det = a * d - b * c
-    return half_trace - math.sqrt(max(half_trace * half_trace - det, 0.0))
-
-
-def _inv2_symmetric_rows(A) -> Optional[tuple]:
-    """``_symmetric_rows(_inv2_rows(A))`` in one step (the same numbers)."""
-    (a, b), (c, d) = A
-    det = a * d - b * c
-    if det > 0.0 and a > 0.0 and math.isfinite(det):
-        off = 0.5 * (-b / det + -c / det)
-        return (d / det, off), (off, a / det)
-    return None
-
-
-def _symmetric_rows(A) -> Optional[tuple]:
-    """:func:`_symmetric` of a 2x2 matrix given as rows of floats (None stays None)."""
-    if A is None:
-        return None
-    (a, b), (c, d) = A
-    off = 0.5 * (b + c)
-    return (a, off), (off, d)
-
-
-def _bracket_rows(info, theta: float) -> tuple:
-    """Eq. (27)'s bracket for n = 2 as rows of floats: (info - theta I, False) when it
-    is positive definite, else (info, True) (the r = inf posterior); theta <= 0:
-    (info, False)."""
-    if theta > 0.0:
-        (a, b), (c, d) = info
-        bracket = (a - theta, b), (c, d - theta)
-        if _smallest_eigenvalue_rows(bracket) > 0.0:
-            return bracket, False
-        return info, True
-    return info, False
-
 
 def _cholesky(A: np.ndarray) -> Optional[np.ndarray]:
     """Lower Cholesky factor of A, or None when A is not positive definite."""
