@@ -119,6 +119,8 @@ mass_node:
     wheel_speed_spike_floor: 0.02
     # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
     imu_spike_floor: 0.3
+    # updates per second: the inputs (IMU, gyro, wheel torques and speeds) are averaged over each period and the estimators update, and publish, once per period; at an input rate of filter_rate or below nothing changes; 0: one update per IMU message [Hz]; default 100.0
+    filter_rate: 100.0
     # nodes: inputs applied in header.stamp order, each held until every input has caught up with it, at most until the stamps run this far past it; one stamped further back than this after a later one was applied is refused (late); 0: applied as they arrive [s]; default 0.05
     reorder_window: 0.05
     # nodes: at most this many inputs held for reordering (the oldest goes on first) [messages]; default 500

@@ -259,7 +259,12 @@ _TABLE = [
        'spike check: never flag a wheel-speed step smaller than this', 0.0, 1.0e4, rebuild=WHEELS),
     _p('imu_spike_floor', 0.3, 'm/s^2',
        'spike check: never flag an accelerometer step smaller than this', 0.0, 1.0e4),
-    # --- nodes engineer: live input order, executor ---------------------
+    # --- live inputs: rate, order, executor ------------------------------
+    _p('filter_rate', 100.0, 'Hz',
+       'updates per second: the inputs (IMU, gyro, wheel torques and speeds) are '
+       'averaged over each period and the estimators update, and publish, once per '
+       'period; at an input rate of filter_rate or below nothing changes; 0: one '
+       'update per IMU message', 0.0, 1.0e4),
     _p('reorder_window', 0.05, 's',
        'nodes: inputs applied in header.stamp order, each held until every input has '
        'caught up with it, at most until the stamps run this far past it; one stamped '

@@ -69,8 +69,9 @@ class CGNode(EstimatorNode):
 
     def imu_callback(self, msg, t=None):
         estimate = self.feeder.imu(msg, t)
-        if estimate is None:          # no mass yet
-            self._wait_for_mass()
+        if estimate is None:          # no mass yet, or inside a filter_rate period
+            if self.estimator.mass is None:
+                self._wait_for_mass()
             return
         self._publish(estimate.value, estimate.stddev)
         self.note_estimate(estimate)

@@ -15,6 +15,7 @@ import math
 from typing import Optional, Sequence
 
 from ..estimators import Estimate
+from .averaging import PeriodAverager
 
 
 class InputError(ValueError):
@@ -94,6 +95,16 @@ class MessageFeeder:
 
     def __init__(self, estimator):
         self.estimator = estimator
+        self._averager: Optional[PeriodAverager] = None
+
+    def _averaging(self) -> Optional[PeriodAverager]:
+        """The period averager of ``filter_rate`` (None: every IMU message updates);
+        made anew when the rate changes."""
+        rate = self.estimator.cfg.filter_rate
+        avg = self._averager
+        if avg is None or avg.rate != rate:
+            avg = self._averager = PeriodAverager(rate) if rate > 0.0 else None
+        return avg
 
     @property
     def joints(self) -> Sequence[str]:
@@ -118,6 +129,10 @@ class MessageFeeder:
             self._refuse_wheels(err)
         if t is None:
             t = stamp_seconds(msg.header.stamp)
+        avg = self._averaging()
+        if avg is not None:
+            avg.add('wheel_torque', t, values)
+            return True
         return self.estimator.add_wheel_torque(t, values)
 
     def wheel_speed(self, msg, t: Optional[float] = None) -> bool:
@@ -129,15 +144,40 @@ class MessageFeeder:
             self._refuse_wheels(err)
         if t is None:
             t = stamp_seconds(msg.header.stamp)
+        avg = self._averaging()
+        if avg is not None:
+            avg.add('wheel_speed', t, values)
+            return True
         return self.estimator.add_wheel_speed(t, values)
 
     def imu(self, msg, t: Optional[float] = None) -> Optional[Estimate]:
+        """The estimate after this IMU message; with ``filter_rate`` set, only for
+        the message that closes a period (None for the others)."""
         if t is None:
             t = stamp_seconds(msg.header.stamp)
         cov = getattr(msg, 'angular_velocity_covariance', None)
-        if cov is not None and len(cov) and cov[0] != -1.0:   # -1: no gyro (sensor_msgs)
-            self.estimator.add_pitch_rate(t, float(msg.angular_velocity.y))
-        return self.estimator.add_imu(t, float(msg.linear_acceleration.x))
+        gyro = cov is not None and len(cov) and cov[0] != -1.0   # -1: no gyro (sensor_msgs)
+        a_x = float(msg.linear_acceleration.x)
+        avg = self._averaging()
+        est = self.estimator
+        if avg is None:
+            if gyro:
+                est.add_pitch_rate(t, float(msg.angular_velocity.y))
+            return est.add_imu(t, a_x)
+        if gyro:
+            avg.add('pitch_rate', t, (float(msg.angular_velocity.y),))
+        if not avg.add_imu(t, (a_x,)):
+            return None
+        for name, add in (('wheel_torque', est.add_wheel_torque),
+                          ('wheel_speed', est.add_wheel_speed)):
+            mean = avg.take(name)
+            if mean is not None:
+                add(*mean)
+        mean = avg.take('pitch_rate')
+        if mean is not None:
+            est.add_pitch_rate(mean[0], mean[1][0])
+        t_imu, (a_mean,) = avg.take('imu')
+        return est.add_imu(t_imu, a_mean)
 
     def velocity(self, msg, t: Optional[float] = None) -> bool:
         if t is None:

@@ -52,6 +52,8 @@ class MassNode(EstimatorNode):
 
     def imu_callback(self, msg, t=None):
         estimate = self.feeder.imu(msg, t)
+        if estimate is None:          # inside a filter_rate period
+            return
         self._publish(estimate.value, estimate.stddev)
         self.note_estimate(estimate)
 

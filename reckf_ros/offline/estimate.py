@@ -250,6 +250,8 @@ class Recorder:
         self.samples = 0
 
     def on_imu(self, msg, mass_est, cg_est, height) -> None:
+        if mass_est is None and cg_est is None:      # inside a filter_rate period
+            return
         stamp = msg.header.stamp
         t_ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
         t = stamp.sec + stamp.nanosec * 1e-9          # as the estimators' est.t
