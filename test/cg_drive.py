@@ -7,7 +7,8 @@ torque is that plus the rolling resistance f_roll F_z,i (a moment on the wheel,
 as in the simulator), the loads move by h times the ground force over L
 (moments about the contact patches, drag at CG height; Eq. 4-5 with it), the
 wheel speeds follow Eq. (7) with the effective radius ``radius_scale`` x 0.31 m
-(the torque lever stays 0.31 m), the wheel messages are stamped ``wheel_lag``
+(a number, or a pair (front, rear): tyres of two sizes; the torque lever stays
+0.31 m), the wheel messages are stamped ``wheel_lag``
 s before the IMU sample they precede. ``force(t)`` is the total ground force
 (N); ``front_share(t)`` its front share (default: by load, same mu both axles).
 ``friction`` (default inf: linear) bends the tyre curve as the estimator's
@@ -41,7 +42,9 @@ def drive(force, seconds, v0=15.0, dt=0.01, seed=5, a=V['a'], h=V['h'], mass=V['
     rng = np.random.default_rng(seed)
     fn = (lambda x: x if callable(x) else (lambda t: x))
     a_of, h_of, m_of = fn(a), fn(h), fn(mass)
-    R_eff = p['R'] * radius_scale
+    pair = radius_scale if isinstance(radius_scale, tuple) else (radius_scale, radius_scale)
+    R_f, R_r = (p['R'] * scale for scale in pair)
+    R_wheels = np.array([R_f, R_f, R_r, R_r])
     C = p['C'] * stiffness_scale
     v, x, phi_prev = v0, 0.0, None
     theta_of = (lambda x: 0.0) if grade is None else (lambda x: math.atan(grade(x)))
@@ -63,7 +66,7 @@ def drive(force, seconds, v0=15.0, dt=0.01, seed=5, a=V['a'], h=V['h'], mass=V['
         f_xf, f_xr = F * share, F * (1.0 - share)
         moving = v > 0.05
         omegas, torques = [], []
-        for f_x, f_z in ((f_xf, f_zf), (f_xr, f_zr)):
+        for f_x, f_z, R_eff in ((f_xf, f_zf, R_f), (f_xr, f_zr, R_r)):
             s = slip_of(f_x / f_z, C, friction)
             w = (v / (1.0 - s) if s >= 0 else v * (1.0 + s)) / R_eff
             roll = froll * f_z if moving else 0.0
@@ -71,7 +74,7 @@ def drive(force, seconds, v0=15.0, dt=0.01, seed=5, a=V['a'], h=V['h'], mass=V['
             omegas += [w, w]
             torques += [tq, tq]
         # the wheel sample is taken wheel_lag before t (so it lags the IMU)
-        w_lag = np.array(omegas) - wheel_lag * acc / R_eff
+        w_lag = np.array(omegas) - wheel_lag * acc / R_wheels
         omegas = w_lag + rng.normal(size=4) * wheel_noise
         torques = np.array(torques) + rng.normal(size=4) * 0.5
         vm = v + rng.normal() * speed_noise if k % speed_rate == 0 else None

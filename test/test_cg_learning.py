@@ -1,4 +1,4 @@
-"""The learned quantities of the CG estimator: rolling radius, stiffness scale, height.
+"""The learned quantities of the CG estimator: rolling radius (per axle), stiffness scale, height.
 
 Synthetic drives with the estimators' physics (test/cg_drive.py): each learned
 value is checked against the truth, and each test fails when its learning is
@@ -29,6 +29,17 @@ def test_rolling_radius_learned_per_axle_from_free_rolling():
     assert abs(est.estimate - truths[-1]['a']) < 0.02
     off, _, _ = final({'radius_prior_stddev': 0.0}, radius_scale=1.015)
     assert abs(off.estimate - truths[-1]['a']) > 0.1      # what it costs unlearned
+
+
+def test_each_axle_slip_uses_its_own_radius():
+    """Rear tyres 1.5 % larger than the front ones (front as configured): each
+    axle learns its own radius, and each slip of Eq. (7) is taken with it. With
+    the rear slip on the front radius every rear slip is off by 0.015 (a hard
+    braking's slip is 0.02), and a ends 0.35 m off."""
+    est, _, truths = final(radius_scale=(1.0, 1.015))
+    for r, scale in zip(est.rolling_radius, (1.0, 1.015)):
+        assert r / (scale * V['R']) - 1.0 == pytest.approx(0.0, abs=3e-4)
+    assert abs(est.estimate - truths[-1]['a']) < 0.02
 
 
 def test_free_rolling_slip_is_not_taken_as_zero():
