@@ -39,7 +39,8 @@ setup(
         # what ROS users get from their distribution, from PyPI instead
         'ros': CORE + ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
         'core': CORE,
-        'test': ['pytest>=7', 'hypothesis>=6', 'filterpy>=1.4', 'scipy>=1.10',
+        'test': ['pytest>=7', 'pytest-xdist>=3',      # scripts/test runs on every core
+                 'hypothesis>=6', 'filterpy>=1.4', 'scipy>=1.10',
                  'colcon-core', 'colcon-ros', 'colcon-python-setup-py', 'wheel',
                  'distributed>=2024.1'],       # the fleet test starts a local cluster
         # estimate --scheduler ADDRESS: bags on a running Dask distributed cluster

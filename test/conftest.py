@@ -3,7 +3,9 @@
 At import time (before any ``rclpy.init``) every test run gets its own random
 ``ROS_DOMAIN_ID`` (0-232) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, set
 in ``os.environ`` so that node processes started by a test inherit them and
-runs on one machine do not hear each other.
+runs on one machine do not hear each other. Under pytest-xdist every worker
+has its own (:func:`_domain_id`): the tests use global topic names (``imu``,
+``/clock``, ``/diagnostics``), which two workers in one domain would share.
 
 ``ros``: a private :class:`rclpy.context.Context` with one
 ``SingleThreadedExecutor``; nodes made through it are destroyed and the
@@ -12,13 +14,25 @@ until a condition holds or a deadline passes, never for a fixed time.
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import random
 import time
 from pathlib import Path
 from typing import NamedTuple
 
-os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(0, 232))
+
+def _domain_id() -> int:
+    """A random domain; under pytest-xdist worker gw<k> of a run takes the k-th
+    after one drawn from the run's id, so no two workers of a run share one."""
+    worker = os.environ.get('PYTEST_XDIST_WORKER', '')
+    run = os.environ.get('PYTEST_XDIST_TESTRUNUID')
+    if worker.startswith('gw') and run:
+        return (int(hashlib.sha256(run.encode()).hexdigest(), 16) + int(worker[2:])) % 233
+    return random.SystemRandom().randint(0, 232)
+
+
+os.environ['ROS_DOMAIN_ID'] = str(_domain_id())
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
 
@@ -256,64 +270,24 @@ def segment(messages: list, start: float, end: float) -> list:
 
 
 # ------------------------------------------------------------------ simulated bags
-#: what a cached simulated bag depends on: the simulator, the writer, the table
-_SIM_SOURCES = ('reckf_ros/sim/*.py', 'reckf_ros/simulate.py', 'reckf_ros/bag_io.py',
-                'reckf_ros/parameters.py')
-
-
-def _sim_key() -> str:
-    """Hash of the simulator's sources."""
-    import hashlib
-    h = hashlib.sha256()
-    for pattern in _SIM_SOURCES:
-        for f in sorted(REPO.glob(pattern)):
-            h.update(f.name.encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:16]
-
-
-def _args_key(args) -> str:
-    import hashlib
-    return hashlib.sha256(repr(tuple(args)).encode()).hexdigest()[:8]
-
-
 @pytest.fixture(scope='session')
-def sim_bag(request, tmp_path_factory):
+def sim_bag():
     """``sim_bag('drive')`` / ``sim_bag('drive', '--without', 'pitch')`` -> the
     bag directory ``simulate --scenario NAME --out DIR [ARGS]`` writes.
 
-    The drive (15 MB, ~40 s to simulate) is not committed: it is made once
-    and kept in pytest's cache (``.pytest_cache/d/reckf_sim_bags``) under a
-    key of the arguments and the simulator's sources, so a second session
-    reuses it and any change of the simulator makes it anew.
+    The drive (15 MB, about a minute to simulate) is not committed: it is made
+    once, under a file lock, and kept in ``.cache/sim-bags`` under a key of the
+    arguments and the simulator's sources (``sim_cache``), so the other
+    pytest-xdist workers and the next session reuse it and any change of the
+    simulator makes it anew.
     """
-    from reckf_ros.simulate import main
-    try:
-        root = Path(request.config.cache.mkdir('reckf_sim_bags'))
-    except (AttributeError, ValueError):          # -p no:cacheprovider
-        root = tmp_path_factory.mktemp('reckf_sim_bags')
+    import sim_cache
     made = {}
-    source = _sim_key()
 
     def make(name: str, *args: str) -> Path:
-        key = (name,) + tuple(args)
-        if key not in made:
-            stem = f'{name}-{_args_key(args)}-'
-            path = root / (stem + source) / name
-            if not (path / 'truth.yaml').exists():
-                import shutil
-                import tempfile
-                tmp = Path(tempfile.mkdtemp(dir=root, prefix='.making-'))
-                assert main(['--scenario', name, '--out', str(tmp / name), *args]) == 0
-                try:
-                    tmp.rename(path.parent)           # atomic: a parallel maker may win
-                except OSError:
-                    shutil.rmtree(tmp, ignore_errors=True)
-                for old in root.glob(stem + '*'):     # the same bag by an older simulator
-                    if old != path.parent:
-                        shutil.rmtree(old, ignore_errors=True)
-            made[key] = path
-        return made[key]
+        if (name, *args) not in made:
+            made[(name, *args)] = sim_cache.sim_bag(name, *args)
+        return made[(name, *args)]
     return make
 
 

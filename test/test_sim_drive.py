@@ -1,7 +1,8 @@
 """The ``drive`` scenario's bag (every effect on), measured in its recorded data.
 
-The bag comes from conftest's cached ``drive_bag`` (simulated once, ~40 s,
-then reused while the simulator's sources are unchanged). Each check reads
+The bag comes from conftest's cached ``drive_bag`` (simulated once, about a
+minute, then reused from ``.cache/sim-bags`` while the simulator's sources are
+unchanged; test/sim_cache.py). Each check reads
 what a user's vehicle would send, against the simulator's ``truth.yaml``.
 No ROS needed.
 """
