@@ -42,6 +42,24 @@ REPO = Path(__file__).resolve().parents[1]
 BAGS = REPO / 'bags'
 
 
+@pytest.hookimpl(tryfirst=True)           # before -m selects and xdist groups
+def pytest_collection_modifyitems(items):
+    """The tiers: a test on a simulated bag is ``sim``; ``ros`` and ``sim``
+    tests are ``slow`` (``scripts/test --fast`` is ``-m 'not slow'``).
+
+    The groups of ``--dist loadgroup`` (scripts/test): a module's tests run on
+    one worker (its module fixtures made once), and the users of the drive bag
+    together (it is made once, and no worker sits waiting on another's lock).
+    """
+    for item in items:
+        if 'sim_bag' in item.fixturenames:
+            item.add_marker(pytest.mark.sim)
+        if item.get_closest_marker('ros') or item.get_closest_marker('sim'):
+            item.add_marker(pytest.mark.slow)
+        group = 'drive_bag' if 'drive_bag' in item.fixturenames else item.nodeid.split('::')[0]
+        item.add_marker(pytest.mark.xdist_group(group))
+
+
 def sigint_as_from_a_terminal() -> None:
     """``preexec_fn`` of a child process a test stops with SIGINT: the signal's
     default action back. A test session run as a background job of a script

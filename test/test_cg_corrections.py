@@ -4,6 +4,8 @@ Every test here fails when its correction is deleted (checked by deleting it:
 docs/estimators.md, 'CG').
 """
 
+import pytest
+
 from cg_drive import MIXED, PROTOCOL, drive, run
 from synthetic import segments
 from reckf_ros.estimators import CGEstimator
@@ -51,6 +53,7 @@ def test_slip_force_sign_gate():
     assert est._gate(_sample(est, -800.0, -800.0, -0.004, 0.004)) == 'slip_force_sign_mismatch'
 
 
+@pytest.mark.slow
 def test_sign_gate_keeps_a_when_wheel_speeds_read_low_on_light_driving():
     """After a converged drive the wheel speeds read 0.5 % low (a tyre change, the
     radius learning off) on light driving (slip ~0.0035): the measured slips

@@ -10,6 +10,8 @@ import pytest
 
 from reckf_ros.offline import evaluate, metrics
 
+pytestmark = pytest.mark.slow        # the fixture bags through the CG estimator
+
 BAGS = Path(__file__).resolve().parents[1] / 'bags'
 MIS_SET = {
     'exact': {},

@@ -31,6 +31,7 @@ def final(params=None, pieces=MIXED, **kw):
     return est, outs, truths
 
 
+@pytest.mark.slow
 def test_load_transfer_follows_the_ground_force_not_the_body_accelerometer():
     """A body-mounted IMU (1.5 deg/g: it reads a_x (1 + 0.026)). With the
     accelerometer as the transfer's driver h came out 3.2 cm short here; with
@@ -40,6 +41,7 @@ def test_load_transfer_follows_the_ground_force_not_the_body_accelerometer():
     assert abs(est.estimate - truths[-1]['a']) < 0.01
 
 
+@pytest.mark.slow
 def test_tyre_curve_bend_learned_from_the_sum_of_the_loads():
     """The true tyre bends (peak friction 0.8, slopes 20 % below the configured);
     the estimator starts from a friction of 1.3. Learned: mu 0.807, h within
@@ -58,12 +60,14 @@ def test_tyre_curve_bend_learned_from_the_sum_of_the_loads():
     assert int(values['tyre_friction_updates']) == est.friction.updates
 
 
+@pytest.mark.slow
 def test_tyre_friction_not_learned_in_the_linear_window():
     """MIXED's slips stay below stiffness_max_slip: the bend keeps its prior."""
     est, _, _ = final({'tyre_friction': 1.0})
     assert est.friction.updates == 0 and est.tyre_friction == 1.0
 
 
+@pytest.mark.slow
 def test_learned_friction_outside_its_band_warns_and_is_not_used():
     est, _, _ = final({'tyre_friction': 1.0, 'tyre_friction_band': 1.1}, pieces=HARD,
                       friction=0.6, stiffness_scale=0.8)
@@ -76,6 +80,7 @@ def _grade(x):
     return 0.06 * math.sin(2.0 * math.pi * x / 400.0)
 
 
+@pytest.mark.slow
 def test_gyro_angle_takes_grade_and_pitch_off_the_speed_observer():
     """A road of +-6 % every 400 m, body IMU. The gyro's angle leaves the
     observer's offset nothing to follow: speed error 7.6 against 16.4 mm/s,

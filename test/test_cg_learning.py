@@ -19,6 +19,7 @@ def final(params=None, pieces=MIXED, **kw):
     return est, outs, truths
 
 
+@pytest.mark.slow
 def test_rolling_radius_learned_per_axle_from_free_rolling():
     """Tyres 1.5 % larger than wheel_radius: learned from the coasting and
     cruising phases, and then the slips and a are right."""
@@ -53,6 +54,7 @@ def test_free_rolling_slip_is_not_taken_as_zero():
         assert r / V['R'] - 1.0 == pytest.approx(0.0, abs=2e-4)
 
 
+@pytest.mark.slow
 def test_slip_stiffness_scale_learned_from_the_weight():
     """Tyres 25 % stiffer than configured: the two loads must add up to m g."""
     est, _, truths = final(stiffness_scale=1.25)

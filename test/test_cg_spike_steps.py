@@ -13,6 +13,7 @@ keep this from reaching the CG (each test fails without its one):
   withheld (3 samples of a 3 m/s^2 step: 0.09 m/s, a slip error of 0.006).
 """
 import numpy as np
+import pytest
 
 from cg_drive import MIXED, PROTOCOL, drive, run
 from synthetic import segments
@@ -32,6 +33,7 @@ def test_a_step_on_a_ramp_is_followed_as_a_trend():
     assert flags.sum() <= 3                  # the step's run only, never the ramp after it
 
 
+@pytest.mark.slow
 def test_speed_withheld_by_an_imu_run_is_restored():
     """Once a run ends as a step, the observer's speed is what it would be had
     the accelerometer not been checked for spikes at all (spike_threshold

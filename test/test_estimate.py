@@ -15,6 +15,8 @@ from reckf_ros.offline import estimate, evaluate, protocol
 from reckf_ros.offline.bag_io import read_decoded, read_messages, read_raw, topic_types, typestore
 from reckf_ros.offline.replay import TOPICS, replay
 
+pytestmark = pytest.mark.slow        # the offline tools end to end
+
 TOP = pathlib.Path(__file__).resolve().parents[1]
 FIXTURES = sorted(p.parent for p in (TOP / 'bags').glob('*/metadata.yaml'))
 

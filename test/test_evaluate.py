@@ -17,6 +17,8 @@ from reckf_ros.estimators import CGEstimator, MassEstimator
 from reckf_ros.offline.replay import TRUTH_A, TRUTH_MASS, replay
 from synthetic import TRUTH, drive
 
+pytestmark = pytest.mark.slow        # the fixture bags through evaluate
+
 TOP = pathlib.Path(__file__).resolve().parents[1]
 BAGS = {name: TOP / 'bags' / name for name in ('acceleration', 'deceleration')}
 JOINTS = parameters.DEFAULT_WHEEL_JOINTS

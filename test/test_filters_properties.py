@@ -213,6 +213,7 @@ def _run_bad_calls(pb, calls):
         assert_same(f, snapshot(twin), label + ' (after continuing)')
 
 
+@pytest.mark.slow
 @SETTINGS_BAD
 @given(pb=problems_with_history())
 def test_bad_z_and_u_raise_and_leave_state(pb):

@@ -297,6 +297,7 @@ R_VALUES = {name: reckf_r_values(sc) for name, sc in SCENARIOS.items()}
 SCEN_IDS = list(SCENARIOS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('rho', [0.5, 1.0, 1.5, 3.0])
 @pytest.mark.parametrize('scen', SCEN_IDS)
 def test_reckf_matches_literal_reference(scen, rho):
@@ -330,6 +331,7 @@ def test_ckf_matches_literal_reference(scen):
     assert min(devs.values()) <= RTOL, f'{scen}: CKF matches no square-root choice: {devs}'
 
 
+@pytest.mark.slow
 def test_ckf_mass_model_matches_filterpy():
     """Second, third-party reference for the CKF: filterpy's CubatureKalmanFilter.
 
@@ -355,6 +357,7 @@ def test_ckf_mass_model_matches_filterpy():
         assert abs(f.P[0, 0] - fp.P[0, 0]) <= RTOL * fp.P[0, 0]
 
 
+@pytest.mark.slow
 def test_reference_is_self_consistent():
     """Guard on the reference and the tolerance: an equivalent reference with other
     numerics (eigh square root, permuted points) stays far

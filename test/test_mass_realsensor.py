@@ -27,6 +27,7 @@ def _final_error(params, gyro=False, **effects):
     return (m[-1] - truth[-1]) / truth[-1], est
 
 
+@pytest.mark.slow
 def test_accelerometer_bias_is_taken_by_the_offset():
     """The mass the bias costs (against the same drive without it): ~0 with the
     offset state, 2 % with d pinned at 0."""
@@ -90,6 +91,7 @@ LOAD_FORCE, LOAD_SECONDS = segments(*LOAD_PRE, (6, -2500), (10, -300), (12, 3000
 T_LOAD, T_OFF = 92.0, 97.0
 
 
+@pytest.mark.slow
 def test_pitch_gain_kept_through_a_load_change():
     """Cargo does not soften the springs: after the stop the pitch regressor,
     ground force / m_ref, still carries the gain learned before. With the

@@ -10,6 +10,8 @@ from reckf_ros.offline import evaluate
 from reckf_ros.offline.plots import COLORS, DPI, FIGURES, make_figures, write_figures
 from reckf_ros.offline.replay import TRUTH_A, TRUTH_MASS
 
+pytestmark = pytest.mark.slow        # matplotlib figures
+
 TOP = pathlib.Path(__file__).resolve().parents[1]
 
 

@@ -15,6 +15,8 @@ from reckf_ros.offline.bag_io import BAG_TOPICS, read_messages, read_raw, stamp_
 from reckf_ros.sim import scenarios
 from reckf_ros.simulate import generate, main
 
+pytestmark = pytest.mark.sim
+
 BAGS = Path(__file__).resolve().parent.parent / 'bags'
 FIXTURES = scenarios.FIXTURES
 

@@ -21,6 +21,8 @@ from reckf_ros.sim.scenarios import DRIVE_ROAD
 from reckf_ros.sim.vehicle import VehicleParams
 from reckf_ros.simulate import main
 
+pytestmark = pytest.mark.sim
+
 NOMINAL = VehicleParams()
 
 

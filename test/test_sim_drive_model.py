@@ -9,6 +9,8 @@ from reckf_ros.sim.drive import DriveModel, LoadChange, simulate_drive
 from reckf_ros.sim.driver import DrivePlan, Driver, Phase
 from reckf_ros.sim.vehicle import Powertrain, VehicleParams
 
+pytestmark = pytest.mark.sim
+
 DRIVE = scenarios.get('drive')
 PT = Powertrain()
 

@@ -21,6 +21,8 @@ from reckf_ros.sim.sensors import sample
 from reckf_ros.sim.vehicle import VehicleParams
 from reckf_ros.simulate import main
 
+pytestmark = pytest.mark.sim
+
 DRIVE = scenarios.get('drive')
 NOMINAL = VehicleParams()
 G = 9.81
@@ -320,15 +322,14 @@ def test_grade_profile_is_smooth_and_kappa_its_derivative():
 
 # ------------------------------------------------------------------ deceleration variants
 @pytest.fixture(scope='module')
-def decel_bags(tmp_path_factory):
-    root = tmp_path_factory.mktemp('decel')
+def decel_bags(sim_bag):
+    """The deceleration scenario and its variants, from the simulated-bag cache."""
     out = {}
     for name, args in (('deceleration', []), ('deceleration_bias', []),
                        ('deceleration_pitch', []), ('with_pitch', ['--with', 'pitch'])):
         scen = 'deceleration' if name == 'with_pitch' else name
-        assert main(['--scenario', scen, '--out', str(root / name), *args]) == 0
         out[name] = {}
-        for topic, _, t, raw in read_raw(root / name):
+        for topic, _, t, raw in read_raw(sim_bag(scen, *args)):
             out[name].setdefault(topic, []).append((t, raw))
     return out
 

@@ -12,6 +12,8 @@ from reckf_ros.sim.tyre import Pacejka, slip, slip_partials
 from reckf_ros.sim.vehicle import (Manoeuvre, Model, Powertrain, VehicleParams,
                                    simulate)
 
+pytestmark = pytest.mark.sim
+
 VEH = VehicleParams()
 PT = Powertrain()
 

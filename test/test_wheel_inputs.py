@@ -47,6 +47,7 @@ def _same(a, b):
         assert ea.diagnostics() == eb.diagnostics()
 
 
+@pytest.mark.slow
 def test_a_replay_shares_the_wheel_inputs_and_gets_the_numbers_of_two(messages):
     r_shared, shared = _run(messages, shared=True)
     assert r_shared.mass_estimator.wheels.users == 2
