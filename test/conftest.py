@@ -49,8 +49,10 @@ def pytest_collection_modifyitems(items):
 
     The groups of ``--dist loadgroup`` (scripts/test): a module's tests run on
     one worker (its module fixtures made once), and the users of the drive bag
-    together (it is made once, and no worker sits waiting on another's lock).
+    together (it is made once, and no worker sits waiting on another's lock),
+    and first: making it and the tests on it are the longest chain of the run.
     """
+    items.sort(key=lambda item: 'drive_bag' not in item.fixturenames)     # stable
     for item in items:
         if 'sim_bag' in item.fixturenames:
             item.add_marker(pytest.mark.sim)
