@@ -101,8 +101,10 @@ mass_node:
     gate_scale_rate: 0.01
     # mass: the accelerometer offset at a stop is averaged from this long after stopping (body settled) [s]; default 1.0
     standstill_settle_time: 1.0
-    # mass: ... over this long, and compared with the same length ending 0.5 s before driving off; the difference moves the offset d (a load that tilts the body) [s]; default 3.0
+    # mass: ... over this long, and compared with the same length ending standstill_offset_gap before driving off; the difference moves the offset d (a load that tilts the body) [s]; default 3.0
     standstill_offset_window: 3.0
+    # mass: the late standstill window ends this long before driving off (the pedal's ramp-in is not a change of attitude) [s]; default 0.5
+    standstill_offset_gap: 0.5
     # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
     spike_threshold: 8.0
     # weight of the newest sample in the spike check's running slope and scale; default 0.2
@@ -117,6 +119,14 @@ mass_node:
     wheel_speed_spike_floor: 0.02
     # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
     imu_spike_floor: 0.3
+    # updates per second: the inputs (IMU, gyro, wheel torques and speeds) are averaged over each period and the estimators update, and publish, once per period; at an input rate of filter_rate or below nothing changes; 0: one update per IMU message [Hz]; default 100.0
+    filter_rate: 100.0
+    # nodes: inputs applied in header.stamp order, each held until every input has caught up with it, at most until the stamps run this far past it; one stamped further back than this after a later one was applied is refused (late); 0: applied as they arrive [s]; default 0.05
+    reorder_window: 0.05
+    # nodes: at most this many inputs held for reordering (the oldest goes on first) [messages]; default 500
+    reorder_max_messages: 500
+    # nodes: 'events' (rclpy's EventsExecutor, where available) or 'single_threaded'; read at start only; default 'events'
+    executor: 'events'
 cg_node:
   ros__parameters:
     # joint names of the four wheels, order front-left, front-right, rear-left, rear-right; default ['front_left_wheel_joint', 'front_right_wheel_joint', 'rear_left_wheel_joint', 'rear_right_wheel_joint']
@@ -207,6 +217,14 @@ cg_node:
     wheel_speed_spike_floor: 0.02
     # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
     imu_spike_floor: 0.3
+    # updates per second: the inputs (IMU, gyro, wheel torques and speeds) are averaged over each period and the estimators update, and publish, once per period; at an input rate of filter_rate or below nothing changes; 0: one update per IMU message [Hz]; default 100.0
+    filter_rate: 100.0
+    # nodes: inputs applied in header.stamp order, each held until every input has caught up with it, at most until the stamps run this far past it; one stamped further back than this after a later one was applied is refused (late); 0: applied as they arrive [s]; default 0.05
+    reorder_window: 0.05
+    # nodes: at most this many inputs held for reordering (the oldest goes on first) [messages]; default 500
+    reorder_max_messages: 500
+    # nodes: 'events' (rclpy's EventsExecutor, where available) or 'single_threaded'; read at start only; default 'events'
+    executor: 'events'
     # sqrt(P0) of the CG height state (cg_height is its prior); 0 keeps h fixed [m]; default 0.1
     cg_height_stddev: 0.1
     # CG height estimated once the accepted CG updates include height_min_updates with the ground force per unit mass above this and as many below minus this (load transfer both ways) [m/s^2]; default 0.5
@@ -223,6 +241,8 @@ cg_node:
     radius_min_speed: 3.0
     # rolling radius learned only while |slip force / axle load| of the axle is below this (free rolling: coasting, cruising); default 0.03
     radius_max_force_ratio: 0.03
+    # rolling radius learning: relative uncertainty of the free-rolling slip predicted from the slip force (stiffness, rolling resistance); in speed: v x this x the slip; default 0.5
+    free_slip_uncertainty: 0.5
     # plausible band of the learned radius, relative to wheel_radius; outside: WARN and wheel_radius is used; default 0.05
     radius_band: 0.05
     # sqrt(P0) of the common slip-stiffness scale (slip_stiffness_front/rear are its prior); 0 disables the learning; default 0.3

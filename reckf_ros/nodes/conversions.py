@@ -15,6 +15,7 @@ import math
 from typing import Optional, Sequence
 
 from ..estimators import Estimate
+from .averaging import PeriodAverager
 
 
 class InputError(ValueError):
@@ -34,7 +35,20 @@ _JOINT_INDEX: dict = {}       # (names, joints) -> positions of the joints in na
 _JOINT_INDEX_MAX = 256        # distinct name lists remembered (a bag has one or two)
 
 
+_LAST_INDEX: list = [None, None, None]   # names, joints, positions of the last lookup
+
+
 def _joint_index(names, joints) -> tuple:
+    last_names, last_joints, idx = _LAST_INDEX
+    # the same names as last time (a stream repeats them): no key built per message
+    if idx is not None and names == last_names and joints == last_joints:
+        return idx
+    idx = _joint_index_of(names, joints)
+    _LAST_INDEX[:] = list(names), list(joints), idx
+    return idx
+
+
+def _joint_index_of(names, joints) -> tuple:
     key = (tuple(names), tuple(joints))
     idx = _JOINT_INDEX.get(key)
     if idx is None:
@@ -73,13 +87,24 @@ def joint_values(msg, joints: Sequence[str], field: str) -> list[float]:
 class MessageFeeder:
     """Feeds one estimator from messages; the nodes and ``evaluate`` both use it.
 
-    Each method returns what the estimator returned (``add_imu``: the
+    ``t`` (s), when given, is the message's stamp already read (the nodes read
+    it once, for the order of the inputs). Each method returns what the estimator returned (``add_imu``: the
     ``Estimate``, or ``None`` for the CG before its first mass), or raises
     :class:`InputError` after counting the refusal in the estimator.
     """
 
     def __init__(self, estimator):
         self.estimator = estimator
+        self._averager: Optional[PeriodAverager] = None
+
+    def _averaging(self) -> Optional[PeriodAverager]:
+        """The period averager of ``filter_rate`` (None: every IMU message updates);
+        made anew when the rate changes."""
+        rate = self.estimator.cfg.filter_rate
+        avg = self._averager
+        if avg is None or avg.rate != rate:
+            avg = self._averager = PeriodAverager(rate) if rate > 0.0 else None
+        return avg
 
     @property
     def joints(self) -> Sequence[str]:
@@ -94,7 +119,7 @@ class MessageFeeder:
         self.estimator.reject_wheels(err.reason)
         raise err
 
-    def wheel_torque(self, msg) -> bool:
+    def wheel_torque(self, msg, t: Optional[float] = None) -> bool:
         # len(), not truth: rosbags gives numpy arrays, whose truth is ambiguous
         if len(msg.effort) == 0:
             return False     # a joint_states message without efforts: not for us
@@ -102,27 +127,62 @@ class MessageFeeder:
             values = joint_values(msg, self.joints, 'effort')
         except InputError as err:
             self._refuse_wheels(err)
-        return self.estimator.add_wheel_torque(stamp_seconds(msg.header.stamp), values)
+        if t is None:
+            t = stamp_seconds(msg.header.stamp)
+        avg = self._averaging()
+        if avg is not None:
+            avg.add('wheel_torque', t, values)
+            return True
+        return self.estimator.add_wheel_torque(t, values)
 
-    def wheel_speed(self, msg) -> bool:
+    def wheel_speed(self, msg, t: Optional[float] = None) -> bool:
         if len(msg.velocity) == 0:
             return False
         try:
             values = joint_values(msg, self.joints, 'velocity')
         except InputError as err:
             self._refuse_wheels(err)
-        return self.estimator.add_wheel_speed(stamp_seconds(msg.header.stamp), values)
+        if t is None:
+            t = stamp_seconds(msg.header.stamp)
+        avg = self._averaging()
+        if avg is not None:
+            avg.add('wheel_speed', t, values)
+            return True
+        return self.estimator.add_wheel_speed(t, values)
 
-    def imu(self, msg) -> Optional[Estimate]:
-        t = stamp_seconds(msg.header.stamp)
+    def imu(self, msg, t: Optional[float] = None) -> Optional[Estimate]:
+        """The estimate after this IMU message; with ``filter_rate`` set, only for
+        the message that closes a period (None for the others)."""
+        if t is None:
+            t = stamp_seconds(msg.header.stamp)
         cov = getattr(msg, 'angular_velocity_covariance', None)
-        if cov is not None and len(cov) and cov[0] != -1.0:   # -1: no gyro (sensor_msgs)
-            self.estimator.add_pitch_rate(t, float(msg.angular_velocity.y))
-        return self.estimator.add_imu(t, float(msg.linear_acceleration.x))
+        gyro = cov is not None and len(cov) and cov[0] != -1.0   # -1: no gyro (sensor_msgs)
+        a_x = float(msg.linear_acceleration.x)
+        avg = self._averaging()
+        est = self.estimator
+        if avg is None:
+            if gyro:
+                est.add_pitch_rate(t, float(msg.angular_velocity.y))
+            return est.add_imu(t, a_x)
+        if gyro:
+            avg.add('pitch_rate', t, (float(msg.angular_velocity.y),))
+        if not avg.add_imu(t, (a_x,)):
+            return None
+        for name, add in (('wheel_torque', est.add_wheel_torque),
+                          ('wheel_speed', est.add_wheel_speed)):
+            mean = avg.take(name)
+            if mean is not None:
+                add(*mean)
+        mean = avg.take('pitch_rate')
+        if mean is not None:
+            est.add_pitch_rate(mean[0], mean[1][0])
+        t_imu, (a_mean,) = avg.take('imu')
+        return est.add_imu(t_imu, a_mean)
 
-    def velocity(self, msg) -> bool:
-        ok = self.estimator.add_velocity(stamp_seconds(msg.header.stamp),
-                                         float(msg.twist.linear.x))
+    def velocity(self, msg, t: Optional[float] = None) -> bool:
+        if t is None:
+            t = stamp_seconds(msg.header.stamp)
+        ok = self.estimator.add_velocity(t, float(msg.twist.linear.x))
         if not ok:
             raise InputError('velocity_non_finite', 'velocity is not finite')
         return ok
