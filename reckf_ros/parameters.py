@@ -128,6 +128,10 @@ _TABLE = [
        'RECKF: the robust term removes at most this fraction of the information '
        'an update brings (so weak excitation cannot inflate P); 1 allows all',
        0.0, 1.0, low_open=True),
+    _p('robust_huber_k', 2.0, '',
+       "RECKF, mass: an innovation beyond this many sigma of the noise seen (the NIS "
+       "median's scale) is weighed down by Huber's weight k/|e| (its R raised by |e|/k); "
+       ".inf: none", 0.0, math.inf, nodes=(MASS,), low_open=True),
     _p('initial_mass_stddev', 250.0, 'kg', 'sqrt(P0) of the mass filter',
        0.0, 1.0e5, nodes=(MASS,), low_open=True),
     _p('mass_process_noise', 0.5, 'kg/sqrt(s)',

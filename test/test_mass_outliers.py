@@ -66,9 +66,13 @@ def test_without_the_gate_the_spikes_move_the_mass():
     name = 'acceleration'
     clean = _messages(name)
     spiked = _spiked(clean, sign=1.0)
-    m0 = _run(name, clean, innovation_gate=float('inf')).mass.value[-1]
-    m1 = _run(name, spiked, innovation_gate=float('inf')).mass.value[-1]
+    unprotected = dict(innovation_gate=float('inf'), robust_huber_k=float('inf'))
+    m0 = _run(name, clean, **unprotected).mass.value[-1]
+    m1 = _run(name, spiked, **unprotected).mass.value[-1]
     assert abs(m1 - m0) > 0.05 * m0
+    # RECKF's Huber weight alone (no gate) holds them off
+    m2 = _run(name, spiked, innovation_gate=float('inf')).mass.value[-1]
+    assert abs(m2 - m0) < 0.5 * abs(m1 - m0)
 
 
 def test_gate_does_not_lock_out_a_genuine_change():

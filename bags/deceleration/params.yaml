@@ -39,12 +39,18 @@ mass_node:
     algorithm: 'reckf'
     # mass the estimate starts from [kg]; default 1270.0
     initial_mass: 1270.0
+    # smallest mass the estimate may take (its physical range) [kg]; default 200.0
+    mass_min: 200.0
+    # largest mass the estimate may take (its physical range) [kg]; default 10000.0
+    mass_max: 10000.0
     # embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian fourth moment); default 1.5
     cubature_rho: 1.5
     # r of Eq. (27); .inf disables the robust term [state unit]; default 150.0
     robust_bound: 150.0
     # RECKF: the robust term removes at most this fraction of the information an update brings (so weak excitation cannot inflate P); 1 allows all; default 0.5
     robust_inflation_cap: 0.5
+    # RECKF, mass: an innovation beyond this many sigma of the noise seen (the NIS median's scale) is weighed down by Huber's weight k/|e| (its R raised by |e|/k); .inf: none; default 2.0
+    robust_huber_k: 2.0
     # sqrt(P0) of the mass filter [kg]; default 250.0
     initial_mass_stddev: 250.0
     # random-walk intensity of the mass (Q = q^2 dt) [kg/sqrt(s)]; default 0.5

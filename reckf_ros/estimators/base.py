@@ -523,6 +523,9 @@ class _Estimator:
         if open_ and math.isfinite(gate):
             self._raise_variance()           # a genuine change: let the estimate move
         self.filter.gate = None if open_ else gate * self._nis_median / CHI2_1_MEDIAN
+        if self.filter.__class__ is LinearKF:
+            self.filter.huber_k = c.robust_huber_k
+            self.filter.noise_scale = self._nis_median / CHI2_1_MEDIAN
         try:
             applied = self.filter.update(z, u)
         except (ValueError, np.linalg.LinAlgError, OverflowError):

@@ -209,6 +209,9 @@ class LinearKF:
         self.innovation_rejections = 0   # update calls the gate refused
         self.robust_capped = 0           # updates where the inflation cap clamped r^-2
         self.robust_not_pd = 0           # updates whose Eq. (27) bracket was not PD
+        self.huber_k = math.inf          # robust (r given): Huber's threshold on the innovation
+        self.noise_scale = 1.0           # the NIS scale seen (>= 1 counts), for that threshold
+        self.downweighted = 0            # updates Huber's weight took R up for
 
     # -- state and noises (validated: a bad value changes nothing)
     @property
@@ -357,11 +360,24 @@ class LinearKF:
         if _refused(self._gate, nis):
             self.innovation_rejections += 1
             return False
+        R = self._R
+        if self._r is not None and self.huber_k < math.inf:
+            # Huber's weight on the innovation, normalised by the noise seen
+            e = math.sqrt(nis / (m * max(self.noise_scale, 1.0)))
+            if e > self.huber_k:
+                w = self.huber_k / e
+                R = [[v / w for v in row] for row in R]
+                S = _add(_symmetric(_mul(H, Pxz)), R)
+                Si = _inv(S)
+                if Si is None:
+                    raise ValueError('P_zz is not positive definite; state kept')
+                K = _mul(Pxz, Si)
+                self.downweighted += 1
         x_new = tuple([xi + Ky[0] for xi, Ky in zip(x, _mul_nt(K, (y,)))])
         if self._r is None:
             P_new, capped, not_pd = _symmetric(_sub(P, _mul_nt(K, Pxz))), False, False
         else:
-            P_new, capped, not_pd = information_posterior(P, Pxz, self._R, self._theta,
+            P_new, capped, not_pd = information_posterior(P, Pxz, R, self._theta,
                                                           self._cap)
         bad = not math.isfinite(sum(x_new) + sum(map(sum, P_new)))
         for i in range(n):
@@ -390,12 +406,45 @@ class LinearKF:
         return f'{type(self).__name__}(x={list(self._x)}, P={[list(r) for r in self._P]})'
 
 
+def _measured_directions(Hs, measured) -> tuple:
+    r"""(projector, smallest): ``projector`` None when the rows of :math:`H_s` span
+    the whole state space (then ``smallest`` is :math:`\lambda_{min}` of the
+    measurement's information :math:`M = H_s^T R^{-1} H_s`), else the orthogonal
+    projector :math:`\Pi = V_k V_k^T` onto their row space (:math:`H_s = U S V^T`,
+    k the rank) and the smallest eigenvalue of M on it, :math:`\lambda_{min}(V_k^T M V_k)`."""
+    n = len(measured)
+    _, sv, Vt = np.linalg.svd(np.array(Hs, dtype=float))
+    k = int(np.sum(sv > sv[0] * 1e-9)) if sv.size and sv[0] > 0.0 else 0
+    if k >= n:
+        return None, max(_smallest_eigenvalue(measured), 0.0)
+    if k == 0:
+        return [[0.0] * n for _ in range(n)], 0.0
+    V = Vt[:k].T                                                 # (n, k)
+    restricted = V.T @ np.array(measured) @ V
+    smallest = float(np.linalg.eigvalsh(restricted)[0])
+    return (V @ V.T).tolist(), max(smallest, 0.0)
+
+
 def information_posterior(P, Pxz, R, theta: float, cap: Optional[float]) -> tuple:
-    r"""Eq. (27) on rows of floats: :math:`(P^{-1} + H_s^T R^{-1} H_s - \theta I)^{-1}`
-    with :math:`H_s = P_{xz}^T P^{-1}` and :math:`\theta = r^{-2}` (0: none), clamped by
-    the inflation cap ``cap``; the bracket not positive definite: :math:`\theta = 0`.
-    Returns (P, capped, not_pd). Both RECKF (on its cubature moments) and the robust
-    :class:`LinearKF` use it; see :class:`~reckf_ros.filters.cubature.RECKF`."""
+    r"""Eq. (27) on rows of floats, in the directions the measurement informs:
+
+    .. math::
+        P = \left(P^{-1} + H_s^T R^{-1} H_s - \theta\,\Pi\right)^{-1}, \qquad
+        \theta = \min\left(r^{-2},\; c\,\lambda_{min}^{+}(H_s^T R^{-1} H_s)\right)
+
+    with :math:`H_s = P_{xz}^T P^{-1}`, :math:`\Pi` the orthogonal projector onto
+    the row space of :math:`H_s` (the identity when the rows span the state: the
+    paper's :math:`r^{-2} I`), :math:`\lambda_{min}^{+}` the smallest eigenvalue of
+    the measured information on that space and c the inflation cap ``cap``.
+    Without a cap (``cap`` None) it is Eq. (27) as printed, :math:`\theta = r^{-2}`
+    and :math:`\Pi = I`. The paper's :math:`r^{-2} I` removes information also from
+    the directions a measurement with fewer rows than the state does not see,
+    which no cap can allow (its smallest eigenvalue there is 0: the term could
+    never act). Since :math:`H_s^T R^{-1} H_s \succeq \lambda_{min}^{+}\Pi`,
+    the update keeps at least (1 - c) of its information in every measured
+    direction. The bracket not positive definite: :math:`\theta = 0`.
+    Returns (P, capped, not_pd). Both RECKF (on its cubature moments) and the
+    robust :class:`LinearKF` use it; see :class:`~reckf_ros.filters.cubature.RECKF`."""
     n, m = len(P), len(R)
     P_inv = _inv(P)
     if P_inv is None:
@@ -414,16 +463,20 @@ def information_posterior(P, Pxz, R, theta: float, cap: Optional[float]) -> tupl
         measured = _symmetric(measured)
     info = _add(P_inv, measured)
     capped = False
+    projector = None
     if theta > 0.0 and cap is not None:
-        # rank(Hs^T R^-1 Hs) <= m: for m < n its smallest eigenvalue is 0
-        limit = 0.0 if m < n else cap * max(_smallest_eigenvalue(measured), 0.0)
-        if theta > limit:
-            theta, capped = limit, True
+        projector, smallest = _measured_directions(Hs, measured)
+        if theta > cap * smallest:
+            theta, capped = cap * smallest, True
     not_pd = False
     if theta > 0.0:
         bracket = [row.copy() for row in info]
-        for i in range(n):
-            bracket[i][i] = info[i][i] - theta
+        if projector is None:                                    # H informs every direction
+            for i in range(n):
+                bracket[i][i] = info[i][i] - theta
+        else:
+            bracket = [[v - theta * w for v, w in zip(row, prow)]
+                       for row, prow in zip(info, projector)]
         if _smallest_eigenvalue(bracket) > 0.0:
             info = bracket
         else:
