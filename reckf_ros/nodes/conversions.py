@@ -160,7 +160,7 @@ class MessageFeeder:
         a_x = float(msg.linear_acceleration.x)
         avg = self._averaging()
         est = self.estimator
-        if avg is None:
+        if avg is None or not math.isfinite(a_x):     # a bad sample: refused, answered now
             if gyro:
                 est.add_pitch_rate(t, float(msg.angular_velocity.y))
             return est.add_imu(t, a_x)
