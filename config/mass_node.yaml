@@ -119,3 +119,13 @@ mass_node:
     wheel_speed_spike_floor: 0.02
     # spike check: never flag an accelerometer step smaller than this [m/s^2]; default 0.3
     imu_spike_floor: 0.3
+    # T_f, front wheel centre to wheel centre: a wheel rolls v -/+ r T/2 (left/right) in a turn of yaw rate r [m]; default 1.55
+    track_width_front: 1.55
+    # T_r, as track_width_front [m]; default 1.55
+    track_width_rear: 1.55
+    # the two steering joints (front-left, front-right) whose position in the wheel_speed JointState is the road-wheel angle (rad, positive left); empty: no steering angle; default []
+    steering_joints: []
+    # lateral gate: no mass or CG update while the lateral excitation max(|a_y| low-passed, |r v|) exceeds this (cornering drag and load transfer); .inf disables [m/s^2]; default 1.0
+    max_lateral_accel: 1.0
+    # time constant of the low-pass on the IMU's a_y for the lateral gate (its noise must not trip the gate) [s]; default 0.2
+    lateral_accel_lag: 0.2

@@ -322,6 +322,21 @@ _TABLE = [
        'tyre calibrators refuse a sample whose normalised innovation squared '
        'exceeds this (chi-square, 1 dof)', 0.0, math.inf, nodes=(CG,), low_open=True,
        rebuild=TYRE),
+    # --- turns: yaw, lateral acceleration, steering (issue 15) -------------
+    _p('track_width_front', 1.55, 'm',
+       'T_f, front wheel centre to wheel centre: a wheel rolls v -/+ r T/2 (left/right) '
+       'in a turn of yaw rate r', 0.0, 10.0, low_open=True),
+    _p('track_width_rear', 1.55, 'm', 'T_r, as track_width_front', 0.0, 10.0, low_open=True),
+    _p('steering_joints', [], '',
+       'the two steering joints (front-left, front-right) whose position in the wheel_speed '
+       'JointState is the road-wheel angle (rad, positive left); empty: no steering angle'),
+    _p('max_lateral_accel', 1.0, 'm/s^2',
+       'lateral gate: no mass or CG update while the lateral excitation max(|a_y| '
+       'low-passed, |r v|) exceeds this (cornering drag and load transfer); .inf disables',
+       0.0, math.inf, low_open=True),
+    _p('lateral_accel_lag', 0.2, 's',
+       'time constant of the low-pass on the IMU\'s a_y for the lateral gate (its noise '
+       'must not trip the gate)', 0.0, 10.0),
 ]
 
 PARAMS: dict[str, ParamSpec] = {p.name: p for p in _TABLE}
@@ -409,6 +424,8 @@ def coerce(name: str, value: Any) -> Any:
     spec = PARAMS[name]
     try:
         if spec.kind is list:
+            if value is None:              # rcl reads an empty YAML list as 'not set'
+                value = []
             if isinstance(value, str):
                 value = [v.strip() for v in value.strip('[]').split(',') if v.strip()]
             value = [str(v) for v in value]
@@ -433,6 +450,12 @@ def validate(name: str, value: Any) -> str | None:
     spec = PARAMS.get(name)
     if spec is None:
         return f'unknown parameter {name!r}'
+    if spec.kind is list and name == 'steering_joints':
+        if (not isinstance(value, (list, tuple)) or len(value) not in (0, 2)
+                or not all(isinstance(v, str) and v for v in value)
+                or len(set(value)) != len(value)):
+            return f'{name} must be empty or 2 different non-empty joint names (FL, FR)'
+        return None
     if spec.kind is list:
         if (not isinstance(value, (list, tuple)) or len(value) != 4
                 or not all(isinstance(v, str) and v for v in value)):

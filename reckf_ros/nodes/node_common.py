@@ -92,6 +92,10 @@ def parameter_descriptor(spec: parameters.ParamSpec) -> ParameterDescriptor:
         constraints.append('one of ' + ', '.join(parameters.PITCH_SOURCES))
     if spec.name == 'wheel_joints':
         constraints.append('4 different non-empty names: FL, FR, RL, RR')
+    if spec.name == 'steering_joints':
+        constraints.append('empty, or 2 different non-empty names: FL, FR')
+    if spec.kind is list and not default:
+        d.dynamic_typing = True       # rclpy types an empty default as a byte array
     if constraints:
         d.additional_constraints = ' and '.join(constraints)
     finite = (spec.low is not None and spec.high is not None
