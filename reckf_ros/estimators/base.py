@@ -41,6 +41,7 @@ from .. import models, parameters
 from ..filters import CKF, RECKF
 from ..signals import SpikeFilter, StandstillDetector
 from . import wheels as wheels_mod
+from .lateral import LateralInputs
 from .wheels import WheelInputs
 
 _WHEEL_INPUTS = ('wheel_torque', 'wheel_speed')
@@ -86,6 +87,7 @@ class _Estimator:
         self._stamps: dict[str, float] = {}
         self._last_imu_t: Optional[float] = None
         self.wheels = WheelInputs(self.cfg)
+        self.lateral = LateralInputs(self.cfg)
         self._ground_speed: Optional[float] = None
         self.standstill = StandstillDetector(self.cfg.standstill_speed,
                                              self.cfg.standstill_min_duration)
@@ -232,6 +234,7 @@ class _Estimator:
             self._q_set = None
         self.wheels = self.wheels.detach()
         self.wheels.configure(c)
+        self.lateral.cfg = c
         self._spikes = {'imu': self._imu_spike_filter()}
         self.standstill.speed_threshold = c.standstill_speed
         self.standstill.min_duration = c.standstill_min_duration
@@ -293,6 +296,27 @@ class _Estimator:
             return False
         self._pitch_rate = (t, rate)
         return True
+
+    def add_yaw_rate(self, t: float, rate: float) -> bool:
+        """The IMU's yaw rate (angular_velocity.z, rad/s, positive left), when its
+        message has a gyro: the wheels' ground speeds and the lateral gate
+        (:mod:`~reckf_ros.estimators.lateral`)."""
+        return self._lateral_input('yaw_rate', self.lateral.add_yaw_rate(t, rate))
+
+    def add_lateral_accel(self, t: float, a_y: float) -> bool:
+        """The IMU's lateral specific force (linear_acceleration.y, m/s^2), when its
+        message has one: the lateral gate."""
+        return self._lateral_input('lateral_accel', self.lateral.add_lateral_accel(t, a_y))
+
+    def add_steering(self, t: float, angles: Sequence[float]) -> bool:
+        """The two front road-wheel angles (FL, FR; rad, positive left) of the
+        ``steering_joints``: the steered wheels' ground speeds."""
+        return self._lateral_input('steering', self.wheels.add_steering(t, angles))
+
+    def _lateral_input(self, name: str, ok: bool) -> bool:
+        if not ok:
+            self._rejected[f'{name}_non_finite'] += 1
+        return ok
 
     @property
     def _omega(self) -> Optional[list]:
@@ -429,6 +453,8 @@ class _Estimator:
         # a shared WheelInputs is restarted by both estimators at the same IMU
         # sample, with no wheel sample between: once or twice is the same
         self.wheels.restart()
+        if hasattr(self, 'lateral'):
+            self.lateral.restart()
         self._stamps.clear()
         self._ground_speed = None
         self.standstill.reset()
@@ -534,6 +560,9 @@ class _Estimator:
             values[f'rejected.{reason}'] = str(count)
         for reason, count in sorted(self.skipped.items()):
             values[f'skipped.{reason}'] = str(count)
+        turning = self.skipped.get('turning', 0)
+        if turning:                # the share of the would-be updates the lateral gate took
+            values['turning_share'] = f'{turning / (turning + self.updates):.4g}'
         stale = not age <= self.cfg.max_input_age
         if self._reset_unreported:
             self._reset_unreported = False

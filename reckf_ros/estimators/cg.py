@@ -43,15 +43,21 @@ class CGEstimator(_Estimator):
        h (and of the tyre calibrators), the stale-input and standstill checks,
        the tyre forces of Eq. (1)-(2);
     4. **axle sample** (:meth:`_axle_sample`): per axle, the wheel speeds
-       carried from their stamp to the IMU stamp with dω/dt (:meth:`_omega_at`)
-       and the slip of Eq. (7) with the learned rolling radius;
+       carried from their stamp to the IMU stamp with dω/dt (:meth:`_omega_at`),
+       in a turn each referred to the body's speed by its own ground speed
+       (:meth:`.LateralInputs.wheel_ground_speeds`, Eq. 15.1:
+       :math:`\omega_i v / v_i`), and the slip of Eq. (7) with the learned
+       rolling radius;
     5. **rolling radius** (:meth:`.TyreCalibration.learn_radius`): where an
        axle rolls freely, its effective radius is learned
        (:class:`~.tyre.RollingRadius`);
     6. **gates** (:meth:`_gate`): no update below ``min_speed``, with a slip
        outside [``min_slip``, ``max_slip``], an axle force below
        ``min_axle_force``, or slip and force of opposite sign (a slip that a
-       radius or speed error produced, not the force);
+       radius or speed error produced, not the force); none in a turn
+       (:meth:`.LateralInputs.turning`, Eq. 15.2: the lateral load transfer
+       and the cornering forces are not in the axle model, so neither they
+       nor the roll reach a or h; the radius is not learned there either);
     7. **tyre** (:meth:`.TyreCalibration.learn_stiffness`): the two loads must add up to the
        weight: the slip-stiffness scale where both slips are in the linear
        window (:class:`~.tyre.SlipStiffnessScale`), the curve's bend beyond it
@@ -332,8 +338,10 @@ class CGEstimator(_Estimator):
             return self._emit(t, False, 'low_speed')
         transfer = self._transfer_accel(sample)
         tyres = self.tyres
-        tyres.learn_radius(sample, self.mass, self.estimate, self.height, transfer)
-        why = self._gate(sample)
+        turning = self.lateral.turning(t, sample.v)
+        if not turning:
+            tyres.learn_radius(sample, self.mass, self.estimate, self.height, transfer)
+        why = self._gate(sample) or ('turning' if turning else None)
         if why:
             return self._emit(t, False, why, slip_front=sample.slip_f, slip_rear=sample.slip_r)
         tyres.learn_stiffness(t, sample, self.mass, self.speed.b + self._gyro_grade)
@@ -431,6 +439,13 @@ class CGEstimator(_Estimator):
             return None
         f_fl, f_fr, f_rl, f_rr = forces
         w_fl, w_fr, w_rl, w_rr = self._omega_at(t)
+        speeds = self.lateral.wheel_ground_speeds(t, v, self.wheels.steering)
+        if speeds is not None and min(speeds) > 0.0:
+            # each wheel referred to the body's speed (Eq. 15.1): the same slip
+            # against v as its own against its ground speed
+            v_fl, v_fr, v_rl, v_rr = speeds
+            w_fl, w_fr, w_rl, w_rr = (w_fl * v / v_fl, w_fr * v / v_fr,
+                                      w_rl * v / v_rl, w_rr * v / v_rr)
         w_f, w_r = 0.5 * (w_fl + w_fr), 0.5 * (w_rl + w_rr)
         radius = self.tyres.radius
         s_f = models.slip_ratio(w_f, v, radius[0].used, v_min)

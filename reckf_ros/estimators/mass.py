@@ -58,8 +58,10 @@ class MassEstimator(_Estimator):
     (:class:`~reckf_ros.signals.CausalSlope`); v (drag) from the kinematic
     observer, else the velocity topic, else the mean wheel speed times R.
     Gating: no update while :math:`|\sum F_x|` is below ``min_tyre_force``
-    (coasting carries almost no information about m), or while the vehicle
-    stands; an update whose innovation fails the gate is refused (counted:
+    (coasting carries almost no information about m), while the vehicle
+    stands, or in a turn (:meth:`.LateralInputs.turning`: the front tyres'
+    lateral force has a component along x, the cornering drag, that the
+    wheel torques do not contain); an update whose innovation fails the gate is refused (counted:
     ``rejected.innovation_gate``). IMU spikes are left to that gate; the
     kinematic observer gets the despiked specific force.
     """
@@ -87,15 +89,33 @@ class MassEstimator(_Estimator):
         return GyroPitchObserver(c.gyro_noise_stddev, c.road_pitch_rate_change,
                                  c.pitch_model_error, c.pitch_gain_stddev, c.gravity)
 
+    def pitch_path(self) -> str:
+        """Where the body's pitch gain comes from: 'velocity', 'gyro' or 'none'.
+
+        ``auto`` takes the ground speed whenever the ``velocity`` topic has
+        been fused, and the gyro only without it: the gyro path fits the
+        package's own first-order pitch model (:class:`GyroPitchObserver`),
+        which an outside suspension (its own oscillation, anti-dive) does not
+        follow, while the ground speed measures the pitch's effect on the
+        accelerometer directly (issue 15: with a perfect gyro the gyro path
+        ended +1.1 ... +2.5 % off where the velocity path held 0.2 %).
+        """
+        source = self.cfg.pitch_source
+        if self.kinematics.updates and source in ('auto', 'velocity'):
+            return 'velocity'
+        if self.gyro.updates and source in ('auto', 'gyro'):
+            return 'gyro'
+        return 'none'
+
     def _pitch(self) -> tuple[float, float, float]:
-        """(applied gain, its variance, regressor p): from the gyro when the IMU has
-        one, else from the ground speed; shrunk by significance
+        """(applied gain, its variance, regressor p): from the ground speed or the
+        gyro (:meth:`pitch_path`); shrunk by significance
         (:meth:`KinematicObserver.applied_gain`)."""
         kin = self.kinematics
-        source = self.cfg.pitch_source
-        if self.gyro.updates and source in ('auto', 'gyro'):
+        path = self.pitch_path()
+        if path == 'gyro':
             k, var = self.gyro.gain, self.gyro.gain_variance
-        elif kin.updates and source in ('auto', 'velocity'):
+        elif path == 'velocity':
             k, var = kin.kappa, kin.P[2][2]
         else:
             return 0.0, 0.0, kin.p
@@ -313,6 +333,8 @@ class MassEstimator(_Estimator):
         v = self._speed(t)
         if abs(total) < c.min_tyre_force and not abs(v) >= c.coast_min_speed:
             return self._emit(t, False, 'low_excitation', force=total, **axles)
+        if self.lateral.turning(t, v):       # cornering drag: not in the model (Eq. 15.2)
+            return self._emit(t, False, 'turning', force=total, **axles)
         gain, var, reg = self._pitch()
         pitch = gain * reg
         # the pitch gain's own uncertainty enters the measurement noise
@@ -330,10 +352,7 @@ class MassEstimator(_Estimator):
         values['speed_source'] = self.speed_source
         values['offset'] = f'{self.offset:.4g}'
         values['pitch_gain'] = f'{self.pitch_gain:.4g}'
-        src = self.cfg.pitch_source
-        values['pitch_source'] = ('gyro' if self.gyro.updates and src in ('auto', 'gyro') else
-                                  'velocity' if self.kinematics.updates
-                                  and src in ('auto', 'velocity') else 'none')
+        values['pitch_source'] = self.pitch_path()
         values['grade_offset'] = f'{self.kinematics.c:.4g}'
         values['standstill_offset_shift'] = f'{self.attitude_shift:.4g}'
         return level, msg, values

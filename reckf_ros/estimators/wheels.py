@@ -109,6 +109,7 @@ class WheelInputs:
         self.stamps: dict[str, float] = {}
         self.torque: Optional[list] = None
         self.omega: Optional[list] = None
+        self.steering: Optional[tuple] = None     # (stamp, delta_l, delta_r), rad
         self._torque_prev = None            # (stamp, torques) of the sample before
         self._forces_at = None              # (IMU stamp, tyre forces) last computed
         for f in self.spikes.values():
@@ -154,6 +155,18 @@ class WheelInputs:
         self.stamps['wheel_speed'] = t
         self.slope.add(t, a)
         self._forces_at = None
+        return True
+
+    def add_steering(self, t: float, angles: Sequence[float]) -> bool:
+        """The front road-wheel angles (FL, FR; rad, positive left) of the wheel
+        speeds' message (the ``steering_joints``). False when not two finite values."""
+        try:
+            d_l, d_r = map(float, angles)
+        except (TypeError, ValueError):
+            return False
+        if not math.isfinite(d_l + d_r + t):
+            return False
+        self.steering = (t, d_l, d_r)
         return True
 
     # ----------------------------------------------------------- outputs

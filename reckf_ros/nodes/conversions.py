@@ -1,7 +1,8 @@
 """Messages to plain values, and into the estimators: the one adapter.
 
 Duck-typed: it reads only field names (``header.stamp.sec``, ``name``,
-``effort``, ``velocity``, ``linear_acceleration.x``, ``twist.linear.x``,
+``effort``, ``velocity``, ``position`` of the steering joints,
+``linear_acceleration.x``/``.y``, ``angular_velocity``, ``twist.linear.x``,
 ``data``), so the same code takes rclpy messages in the nodes and rosbags
 messages in ``evaluate``. No ROS import here.
 
@@ -70,6 +71,12 @@ def joint_values(msg, joints: Sequence[str], field: str) -> list[float]:
     return out
 
 
+def _provided(msg, covariance: str) -> bool:
+    """REP-145: a field whose covariance[0] is -1 (any negative) is not provided."""
+    cov = getattr(msg, covariance, None)
+    return cov is not None and len(cov) > 0 and cov[0] >= 0.0
+
+
 class MessageFeeder:
     """Feeds one estimator from messages; the nodes and ``evaluate`` both use it.
 
@@ -111,13 +118,28 @@ class MessageFeeder:
             values = joint_values(msg, self.joints, 'velocity')
         except InputError as err:
             self._refuse_wheels(err)
-        return self.estimator.add_wheel_speed(stamp_seconds(msg.header.stamp), values)
+        t = stamp_seconds(msg.header.stamp)
+        steering = self.estimator.params.get('steering_joints')
+        if steering:
+            self._steering(t, msg, steering)
+        return self.estimator.add_wheel_speed(t, values)
+
+    def _steering(self, t: float, msg, joints) -> None:
+        # a message without the steering joints still carries good wheel speeds:
+        # counted (rejected.steering_<reason>), not refused
+        try:
+            self.estimator.add_steering(t, joint_values(msg, joints, 'position'))
+        except InputError as err:
+            self.estimator.reject(f'steering_{err.reason}')
 
     def imu(self, msg) -> Optional[Estimate]:
         t = stamp_seconds(msg.header.stamp)
-        cov = getattr(msg, 'angular_velocity_covariance', None)
-        if cov is not None and len(cov) and cov[0] != -1.0:   # -1: no gyro (sensor_msgs)
-            self.estimator.add_pitch_rate(t, float(msg.angular_velocity.y))
+        if _provided(msg, 'angular_velocity_covariance'):
+            w = msg.angular_velocity
+            self.estimator.add_pitch_rate(t, float(w.y))
+            self.estimator.add_yaw_rate(t, float(w.z))
+        if _provided(msg, 'linear_acceleration_covariance'):
+            self.estimator.add_lateral_accel(t, float(msg.linear_acceleration.y))
         return self.estimator.add_imu(t, float(msg.linear_acceleration.x))
 
     def velocity(self, msg) -> bool:
