@@ -1,0 +1,236 @@
+"""Estimators that know about the turn (issue 15): the IMU's a_y and gyro and the
+steering joints read, each wheel's ground speed (Eq. 15.1), the lateral gate
+(Eq. 15.2) and the pitch path that an outside suspension does not fool. Each
+test fails without its correction (say which, in its docstring); synthetic and
+fast."""
+import math
+from types import SimpleNamespace as NS
+
+import numpy as np
+import pytest
+
+from reckf_ros import parameters
+from reckf_ros.estimators import CGEstimator, MassEstimator
+from reckf_ros.estimators.lateral import LateralInputs
+from reckf_ros.nodes.conversions import MessageFeeder
+from mass_drive import drive, run
+from synthetic import segments
+
+JOINTS = parameters.DEFAULT_WHEEL_JOINTS
+STEER = ['front_left_steering_joint', 'front_right_steering_joint']
+R, L, TF, TR = 0.31, 2.91, 1.54, 1.53
+
+
+def _imu(t, a_x, a_y=0.0, w=(0.0, 0.0, 0.0), acc_cov=0.0, gyro_cov=4e-6):
+    sec, ns = divmod(round(t * 1e9), 10 ** 9)
+    return NS(header=NS(stamp=NS(sec=sec, nanosec=ns)),
+              linear_acceleration=NS(x=a_x, y=a_y, z=9.81),
+              linear_acceleration_covariance=[acc_cov] + [0.0] * 8,
+              angular_velocity=NS(x=w[0], y=w[1], z=w[2]),
+              angular_velocity_covariance=[gyro_cov] + [0.0] * 8)
+
+
+def _joints(t, velocity, position=(), names=JOINTS):
+    sec, ns = divmod(round(t * 1e9), 10 ** 9)
+    return NS(header=NS(stamp=NS(sec=sec, nanosec=ns)), name=list(names),
+              velocity=list(velocity), effort=[], position=list(position))
+
+
+# ----------------------------------------------------------------- the inputs
+def test_imu_lateral_fields_read_only_when_their_covariance_says_so():
+    est = CGEstimator()
+    feed = MessageFeeder(est)
+    feed.imu(_imu(1.0, 0.1, a_y=2.0, w=(0.01, 0.02, 0.3)))
+    assert est.lateral.yaw == (1.0, 0.3) and est.lateral.accel == [1.0, 2.0]
+    est = CGEstimator()
+    MessageFeeder(est).imu(_imu(1.0, 0.1, a_y=2.0, w=(0.0, 0.0, 0.3), acc_cov=-1.0,
+                                gyro_cov=-1.0))
+    assert est.lateral.yaw is None and est.lateral.accel is None
+
+
+def test_steering_joints_read_from_the_wheel_speed_positions():
+    est = CGEstimator({'steering_joints': STEER})
+    feed = MessageFeeder(est)
+    feed.wheel_speed(_joints(1.0, [50.0] * 4 + [0.0, 0.0], [0.0] * 4 + [0.12, 0.10],
+                             JOINTS + STEER))
+    assert est.wheels.steering == (1.0, 0.12, 0.10) and est.wheels.omega == [50.0] * 4
+    # a message without them: its wheel speeds still count, the steering is refused
+    feed.wheel_speed(_joints(1.01, [51.0] * 4))
+    assert est.wheels.omega == [51.0] * 4 and est.rejected['steering_position_array_short'] == 1
+    with pytest.raises(ValueError):
+        parameters.coerce('steering_joints', ['only_one'])
+    assert parameters.coerce('steering_joints', None) == []     # rcl's empty YAML list
+
+
+# ------------------------------------------------------- wheel ground speed
+def _steady_turn(v, r, steer=None):
+    """Pure rolling in a steady turn: each wheel's speed is its own ground speed
+    (Eq. 15.1 written out independently: the wheel centre's velocity on its heading)."""
+    half_f, half_r = 0.5 * r * TF, 0.5 * r * TR
+    if steer is None:
+        front = [v - half_f, v + half_f]
+    else:          # the centre of each front wheel moves at (v -+ r T/2, r L) (rear: no slip)
+        front = [math.hypot(v - half_f, r * L) * math.cos(math.atan2(r * L, v - half_f) - d_)
+                 for d_ in steer[:1]] + \
+                [math.hypot(v + half_f, r * L) * math.cos(math.atan2(r * L, v + half_f) - d_)
+                 for d_ in steer[1:]]
+    return [s / R for s in front + [v - half_r, v + half_r]]
+
+
+def _lateral(**kw):
+    cfg = parameters.config(parameters.CgNodeConfig, parameters.resolve(
+        parameters.CG, {'track_width_front': TF, 'track_width_rear': TR, **kw}))
+    return LateralInputs(cfg)
+
+
+def test_each_wheel_rolls_at_its_own_ground_speed_in_a_turn():
+    """Without the r T/2 terms the inner wheels' slips read -rT/(2v): -0.078 here
+    (5 m/s, r = 0.5 rad/s), seven times a braking slip."""
+    lat = _lateral()
+    lat.add_yaw_rate(1.0, 0.5)
+    omegas = _steady_turn(5.0, 0.5)
+    speeds = lat.wheel_ground_speeds(1.0, 5.0)
+    assert [w * R for w in omegas] == pytest.approx(speeds, abs=1e-12)
+    assert speeds[0] == pytest.approx(5.0 - 0.25 * TF) and speeds[3] == pytest.approx(
+        5.0 + 0.25 * TR)
+    # REP-103: a right-hand turn (r < 0) makes the left wheels the outer ones
+    lat.add_yaw_rate(1.0, -0.5)
+    assert lat.wheel_ground_speeds(1.0, 5.0)[2] > 5.0
+    lat.add_yaw_rate(1.0, 0.0)
+    assert lat.wheel_ground_speeds(1.0, 5.0) is None       # straight: the wheels roll at v
+
+
+def _cg_sample(params, v, r, steer, omegas):
+    est = CGEstimator({'track_width_front': TF, 'track_width_rear': TR, **params})
+    est.add_mass(0.0, 1270.0)
+    est.speed.v, est.speed.P = v, np.diag([1e-4, 1e-4])
+    est.add_yaw_rate(1.0, r)
+    if steer is not None:
+        est.add_steering(1.0, steer)
+    est.add_wheel_speed(0.99, omegas)
+    est.add_wheel_speed(1.0, omegas)
+    return est._axle_sample(1.0, [0.0] * 4)
+
+
+def test_steered_wheels_slip_nothing_when_they_roll_on_their_heading():
+    """5 m/s on a 10 m radius (r = 0.5 rad/s), kinematic steering: the front wheels
+    roll 4 % faster than the body. With the steering joints the axle slips are 0;
+    without the cos(delta) correction (no steering joints) the front reads +0.04
+    of slip that no force made."""
+    v, r = 5.0, 0.5
+    d_l, d_r = math.atan(r * L / (v - 0.5 * r * TF)), math.atan(r * L / (v + 0.5 * r * TF))
+    omegas = _steady_turn(v, r, (d_l, d_r))
+    s = _cg_sample({'steering_joints': STEER}, v, r, (d_l, d_r), omegas)
+    assert abs(s.slip_f) < 1e-9 and abs(s.slip_r) < 1e-9
+    s = _cg_sample({}, v, r, None, omegas)
+    assert s.slip_f > 0.03 and abs(s.slip_r) < 1e-9
+
+
+# ------------------------------------------------------------- lateral gate
+# accelerate, coast, then brake through a 3.5 m/s^2 curve, accelerate out straight
+FORCE, SECONDS = segments((2, 0), (4, 2500), (2, 0), (6, -1800), (2, 0), (4, 2000))
+CURVE = (8.0, 14.0)
+CORNERING_DRAG = 600.0      # N along -x from the front tyres' lateral force, not in the torques
+
+
+def _gate_run(**params):
+    """The curve's cornering drag is a force the wheel torques do not contain: the
+    car decelerates harder than they say (their force is 600 N too weak a brake)."""
+    est = MassEstimator({'initial_mass': 800.0, **params})
+    out = []
+    for k, (t, tq, om, vm, a_x, m, q) in enumerate(drive(FORCE, SECONDS, v0=20.0,
+                                                         accel_noise=0.15)):
+        if CURVE[0] <= t < CURVE[1]:
+            tq = tq + CORNERING_DRAG / 4 * 0.31          # the torques claim the drag's share
+            est.add_lateral_accel(t, 3.5)
+            est.add_yaw_rate(t, 3.5 / 20.0)
+        else:
+            est.add_lateral_accel(t, 0.0)
+            est.add_yaw_rate(t, 0.0)
+        est.add_wheel_torque(t, tq)
+        est.add_wheel_speed(t, om)
+        if vm is not None:
+            est.add_velocity(t, vm)
+        out.append(est.add_imu(t, a_x))
+    return est, out
+
+
+def test_lateral_gate_keeps_the_cornering_drag_out_of_the_mass():
+    """Without the gate (max_lateral_accel = inf) the curve's unmodelled drag
+    moves the final mass by several per cent; gated, the curve is skipped
+    ('turning', counted in the diagnostics) and the mass holds."""
+    est, out = _gate_run()
+    err = (out[-1].value - 1270.0) / 1270.0
+    assert abs(err) < 0.01
+    assert est.skipped['turning'] > 300
+    assert float(est.diagnostics()[2]['turning_share']) > 0.1
+    est_open, out_open = _gate_run(max_lateral_accel=math.inf)
+    assert est_open.skipped['turning'] == 0
+    assert abs((out_open[-1].value - 1270.0) / 1270.0) > abs(err) + 0.01
+
+
+def test_lateral_gate_ignores_lateral_noise():
+    """a_y noise of 0.45 m/s^2 (3 x the simulator's) never trips a 1 m/s^2 gate: it
+    is low-passed first."""
+    lat = _lateral()
+    rng = np.random.default_rng(1)
+    tripped = 0
+    for k in range(5000):
+        lat.add_lateral_accel(k * 0.01, 0.45 * rng.standard_normal())
+        tripped += lat.turning(k * 0.01, 20.0)
+    assert tripped == 0
+    lat.add_yaw_rate(50.0, 0.1)
+    assert lat.turning(50.0, 20.0) and not lat.turning(50.0, 5.0)
+
+
+# ------------------------------------------------------------- pitch path
+# the body's pitch follows an outside suspension: a 1.5 Hz pitch mode (damping
+# 0.3) and an anti-dive geometry that halves the pitch under braking; the gyro
+# reads its exact rate (REP-103), perfect or biased
+P = dict(g=9.81, cd=0.30, area=2.2, rho=1.206, froll=0.012)
+PFORCE, PSECONDS = segments((2, 0), (4, 2500), (3, 0), (4, -1500), (3, 1800), (3, -800),
+                            (4, 1200), (4, -2000), (3, 0), (4, 2200))
+
+
+def _outside_pitch_drive(gyro_bias=0.0, m=1270.0, dt=0.01, seed=7, v0=20.0):
+    rng = np.random.default_rng(seed)
+    v, th, thd = v0, 0.0, 0.0
+    w0, k_acc = 2 * math.pi * 1.5, math.radians(1.5) / 9.81
+    for k in range(int(round(PSECONDS / dt))):
+        t = k * dt
+        F = PFORCE(t)
+        acc = (F - 0.5 * P['rho'] * P['cd'] * P['area'] * v * v) / m - P['g'] * P['froll']
+        ground = F - m * P['g'] * P['froll']
+        target = k_acc * (0.5 if ground < 0 else 1.0) * ground / m
+        thd += (w0 * w0 * (target - th) - 2 * 0.3 * w0 * thd) * dt
+        th += thd * dt
+        f = acc * math.cos(th) + P['g'] * math.sin(th)
+        torques = np.full(4, F / 4 * 0.31) + 1.2 * acc / 0.31
+        omegas = np.full(4, v / 0.31) + rng.normal(size=4) * 0.002
+        vm = v + rng.normal() * 0.02 if k % 2 == 0 else None
+        yield (t, torques, omegas, vm, f + rng.normal() * 0.15, m,
+               -thd + gyro_bias + rng.normal() * 0.002)
+        v = max(0.0, v + acc * dt)
+
+
+def _pitch_error(gyro_bias=0.0, **params):
+    est = MassEstimator({'initial_mass': 800.0, **params})
+    _, m, truth = run(est, _outside_pitch_drive(gyro_bias), gyro=True)
+    return (m[-1] - truth[-1]) / truth[-1], est
+
+
+@pytest.mark.parametrize('bias_deg_s', [0.0, 0.05])
+def test_auto_pitch_path_is_no_worse_than_the_ground_speed_on_an_outside_pitch(bias_deg_s):
+    """With a gyro and the ground speed, 'auto' takes the ground speed: +0.3 %. The
+    gyro path fits the package's first-order pitch model, which this suspension does
+    not follow: +0.9 % (with or without a 0.05 deg/s bias, which its road-rate state
+    takes). Before, 'auto' took the gyro."""
+    b = math.radians(bias_deg_s)
+    err_auto, est = _pitch_error(b)
+    err_vel, _ = _pitch_error(b, pitch_source='velocity')
+    err_gyro, _ = _pitch_error(b, pitch_source='gyro')
+    err_none, _ = _pitch_error(b, pitch_source='none')
+    assert est.diagnostics()[2]['pitch_source'] == 'velocity'
+    assert abs(err_auto) <= abs(err_vel) + 1e-4 and abs(err_auto) < 0.005
+    assert abs(err_gyro) > abs(err_auto) + 0.003
+    assert abs(err_auto) < abs(err_none) and abs(err_gyro) < abs(err_none)
