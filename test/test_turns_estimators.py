@@ -130,12 +130,12 @@ def test_steered_wheels_slip_nothing_when_they_roll_on_their_heading():
 # accelerate, coast, then brake through a 3.5 m/s^2 curve, accelerate out straight
 FORCE, SECONDS = segments((2, 0), (4, 2500), (2, 0), (6, -1800), (2, 0), (4, 2000))
 CURVE = (8.0, 14.0)
-CORNERING_DRAG = 600.0      # N along -x from the front tyres' lateral force, not in the torques
+CORNERING_DRAG = 150.0      # N along -x from the front tyres' lateral force, not in the torques
 
 
 def _gate_run(**params):
     """The curve's cornering drag is a force the wheel torques do not contain: the
-    car decelerates harder than they say (their force is 600 N too weak a brake)."""
+    car decelerates harder than they say (their force is 150 N too weak a brake: 2.2 kN of front lateral force at 0.07 rad of steer)."""
     est = MassEstimator({'initial_mass': 800.0, **params})
     out = []
     for k, (t, tq, om, vm, a_x, m, q) in enumerate(drive(FORCE, SECONDS, v0=20.0,
@@ -234,3 +234,21 @@ def test_auto_pitch_path_is_no_worse_than_the_ground_speed_on_an_outside_pitch(b
     assert abs(err_auto) <= abs(err_vel) + 1e-4 and abs(err_auto) < 0.005
     assert abs(err_gyro) > abs(err_auto) + 0.003
     assert abs(err_auto) < abs(err_none) and abs(err_gyro) < abs(err_none)
+
+
+# ------------------------------------------------- the gyro in a rolled turn
+def test_yaw_leaking_into_the_gyro_pitch_axis_is_removed():
+    """A steady 3.5 m/s^2 left turn at 27 m/s, body rolled 0.055 rad, no pitch: the
+    gyro's y reads psi' sin(phi) = 0.007 rad/s (Euler kinematics). The CG's gyro
+    angle stays at 0 with Eq. (15.3); without it, it grows to 0.07 rad (4 deg:
+    0.7 m/s^2 of false grade) in 10 s."""
+    v, r, phi = 27.0, 3.5 / 27.0, 0.055
+    est = CGEstimator()
+    for k in range(1001):
+        t = k * 0.01
+        est.add_velocity(t, v)
+        est.add_yaw_rate(t, r * math.cos(phi))
+        est.add_lateral_accel(t, r * math.cos(phi) * v + 9.81 * math.sin(phi))
+        est.add_pitch_rate(t, r * math.sin(phi))
+        angle = est._gyro_pitch(t)
+    assert abs(angle) < 0.005

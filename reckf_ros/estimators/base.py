@@ -297,6 +297,12 @@ class _Estimator:
         self._pitch_rate = (t, rate)
         return True
 
+    def _body_pitch_rate(self, t: float) -> float:
+        """The pitch rate kept by :meth:`add_pitch_rate`, the yaw's share in a rolled
+        turn removed (Eq. 15.3, :meth:`.LateralInputs.pitch_rate`)."""
+        return self.lateral.pitch_rate(t, self._pitch_rate[1], self._ground_speed,
+                                       self.cfg.gravity)
+
     def add_yaw_rate(self, t: float, rate: float) -> bool:
         """The IMU's yaw rate (angular_velocity.z, rad/s, positive left), when its
         message has a gyro: the wheels' ground speeds and the lateral gate

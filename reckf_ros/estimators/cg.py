@@ -410,7 +410,7 @@ class CGEstimator(_Estimator):
         pr, g = self._pitch_rate, self._gyro
         if pr is None or pr[0] != t:
             return None if g is None else g[2]    # a sample without its rate: hold
-        rate = -pr[1]
+        rate = -self._body_pitch_rate(t)
         if g is None:
             self._gyro = [t, rate, 0.0]
             return 0.0

@@ -29,6 +29,19 @@ lateral excitation
 ``lateral_accel_lag``, so that its noise cannot trip the gate; a body-mounted
 IMU's roll adds :math:`g\sin\varphi` to it, in the same direction), skip
 reason ``turning`` beyond ``max_lateral_accel``.
+
+A body-fixed gyro reads the Euler rates through the kinematics: in a rolled
+turn the yaw rate leaks into its pitch axis,
+:math:`\omega_y = \dot\theta\cos\varphi + \dot\psi\sin\varphi\cos\theta`
+(0.007 rad/s at r = 0.13 rad/s and 0.055 rad of roll: 5 deg of false pitch
+over a 12 s curve). The pitch rate is therefore
+
+.. math::
+    \dot\theta = \omega_y\cos\varphi - \omega_z\sin\varphi, \qquad
+    \sin\varphi = (\bar a_y - r\,v_x)/g \qquad (15.3)
+
+with the roll from what the lateral accelerometer reads beyond the turn's
+centripetal acceleration (its gravity share), :meth:`LateralInputs.pitch_rate`.
 """
 from __future__ import annotations
 
@@ -90,6 +103,16 @@ class LateralInputs:
         if r is not None and v is not None and math.isfinite(v):
             e = max(e, abs(r * v))
         return e
+
+    def pitch_rate(self, t: float, w_y: float, v: Optional[float], g: float) -> float:
+        """Eq. (15.3): the body's pitch rate (REP-103 y, rad/s) from the gyro's
+        ``w_y`` with the fresh yaw rate, a_y and ground speed ``v``; ``w_y`` without
+        them."""
+        r = self.yaw_rate(t)
+        if r is None or v is None or not self._fresh(self.accel, t):
+            return w_y
+        s = max(-0.5, min(0.5, (self.accel[1] - r * v) / g))
+        return w_y * math.sqrt(1.0 - s * s) - r * s
 
     def turning(self, t: float, v: Optional[float]) -> bool:
         """True when the lateral gate refuses the update at ``t``."""

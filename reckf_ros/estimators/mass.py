@@ -314,7 +314,7 @@ class MassEstimator(_Estimator):
         clean = self._despike_imu_sample(a_x)
         self.kinematics.propagate(t, clean, self._pitch_force)
         if self._pitch_rate is not None and self._pitch_rate[0] == t:
-            self.gyro.step(t, self._pitch_rate[1], self.kinematics.p)
+            self.gyro.step(t, self._body_pitch_rate(t), self.kinematics.p)
         if dt is None:
             return self._emit(t, False, 'time_restart')
         c = self.cfg
