@@ -85,7 +85,7 @@ mass_node:
     pitch_gain_drift: 0.0
     # time constant of the body pitch behind the tyre force (suspension) [s]; default 0.1
     pitch_lag: 0.1
-    # mass: body pitch gain from 'gyro' (IMU angular_velocity.y), 'velocity' (ground speed against the accelerometer), 'auto' (velocity when the ground speed is fused, else the gyro when the IMU has one) or 'none'; default 'auto'
+    # mass: body pitch gain from 'gyro' (IMU angular_velocity.y), 'velocity' (ground speed against the accelerometer), 'auto' (gyro when the IMU has one, else velocity) or 'none'; default 'auto'
     pitch_source: 'auto'
     # pitch-rate (gyro y) noise the pitch observer assumes [rad/s]; default 0.003
     gyro_noise_stddev: 0.003

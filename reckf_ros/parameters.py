@@ -208,8 +208,8 @@ _TABLE = [
        0.0, 10.0, nodes=(MASS,)),
     _p('pitch_source', 'auto', '',
        "mass: body pitch gain from 'gyro' (IMU angular_velocity.y), 'velocity' (ground "
-       "speed against the accelerometer), 'auto' (velocity when the ground speed is "
-       "fused, else the gyro when the IMU has one) or 'none'", nodes=(MASS,)),
+       "speed against the accelerometer), 'auto' (gyro when the IMU has one, else "
+       "velocity) or 'none'", nodes=(MASS,)),
     _p('gyro_noise_stddev', 0.003, 'rad/s',
        'pitch-rate (gyro y) noise the pitch observer assumes', 0.0, 10.0,
        nodes=(MASS,), low_open=True),

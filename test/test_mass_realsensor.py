@@ -20,12 +20,8 @@ OFF = {'offset_stddev': 1e-4, 'offset_process_noise': 0.0}      # d pinned at 0
 NO_PITCH = {'pitch_gain_stddev': 0.0}                            # kappa pinned at 0
 
 
-# the gyro runs ask for the gyro path: 'auto' takes the ground speed when it is fused
-GYRO = {'pitch_source': 'gyro'}
-
-
 def _final_error(params, gyro=False, **effects):
-    est = MassEstimator({'initial_mass': 800.0, **(GYRO if gyro else {}), **params})
+    est = MassEstimator({'initial_mass': 800.0, **params})
     _, m, truth = run(est, drive(FORCE, SECONDS, v0=20.0, accel_noise=0.15, **effects),
                       gyro=gyro)
     return (m[-1] - truth[-1]) / truth[-1], est
@@ -67,7 +63,7 @@ STOP_FORCE, STOP_SECONDS = segments((1, 0), (5, 2500), (5, -2500), (9, -300), (1
 
 
 def _stop_run(**params):
-    est = MassEstimator({'initial_mass': 800.0, **GYRO, **params})
+    est = MassEstimator({'initial_mass': 800.0, **params})
     t, m, truth = run(est, drive(STOP_FORCE, STOP_SECONDS, mass=lambda t: 1270.0 if t < 14 else 1520.0,
                                  settle=lambda t: math.radians(0.6) if t >= 15 else 0.0,
                                  accel_noise=0.15, pitch=PITCH), gyro=True)
@@ -101,7 +97,7 @@ def test_pitch_gain_kept_through_a_load_change():
     62 % high (0.042 for 0.026: it fits one k to a pitch per newton that
     seems to grow with the load) and the mass after driving off sits 1.84 %
     low (here 1.49 %)."""
-    est = MassEstimator({'initial_mass': 800.0, **GYRO})
+    est = MassEstimator({'initial_mass': 800.0})
     t, m, truth = run(est, drive(LOAD_FORCE, LOAD_SECONDS,
                                  mass=lambda t: 1270.0 if t < T_LOAD else 1520.0,
                                  accel_noise=0.15, pitch=PITCH), gyro=True)

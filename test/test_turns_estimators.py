@@ -219,21 +219,17 @@ def _pitch_error(gyro_bias=0.0, **params):
     return (m[-1] - truth[-1]) / truth[-1], est
 
 
-@pytest.mark.parametrize('bias_deg_s', [0.0, 0.05])
-def test_auto_pitch_path_is_no_worse_than_the_ground_speed_on_an_outside_pitch(bias_deg_s):
-    """With a gyro and the ground speed, 'auto' takes the ground speed: +0.3 %. The
-    gyro path fits the package's first-order pitch model, which this suspension does
-    not follow: +0.9 % (with or without a 0.05 deg/s bias, which its road-rate state
-    takes). Before, 'auto' took the gyro."""
-    b = math.radians(bias_deg_s)
-    err_auto, est = _pitch_error(b)
-    err_vel, _ = _pitch_error(b, pitch_source='velocity')
-    err_gyro, _ = _pitch_error(b, pitch_source='gyro')
-    err_none, _ = _pitch_error(b, pitch_source='none')
-    assert est.diagnostics()[2]['pitch_source'] == 'velocity'
-    assert abs(err_auto) <= abs(err_vel) + 1e-4 and abs(err_auto) < 0.005
-    assert abs(err_gyro) > abs(err_auto) + 0.003
-    assert abs(err_auto) < abs(err_none) and abs(err_gyro) < abs(err_none)
+def test_gyro_path_on_an_outside_pitch_beats_none_and_ignores_a_bias():
+    """A guard, not a fix: on this suspension the gyro path ends +0.92 %, the ground
+    speed's +0.30 %, neither -1.8 % (the gyro path fits k on the transients, which
+    the 1.5 Hz mode distorts: with damping 1 it ends -0.47 %). A 0.05 deg/s bias
+    moves it by under 1e-4: the observer's road pitch-rate state takes it."""
+    err, est = _pitch_error(0.0)
+    err_b, _ = _pitch_error(math.radians(0.05))
+    err_none, _ = _pitch_error(0.0, pitch_source='none')
+    assert est.diagnostics()[2]['pitch_source'] == 'gyro'
+    assert abs(err) < abs(err_none) / 1.5 and abs(err) < 0.015
+    assert abs(err_b - err) < 1e-4
 
 
 # ------------------------------------------------- the gyro in a rolled turn

@@ -92,19 +92,22 @@ class MassEstimator(_Estimator):
     def pitch_path(self) -> str:
         """Where the body's pitch gain comes from: 'velocity', 'gyro' or 'none'.
 
-        ``auto`` takes the ground speed whenever the ``velocity`` topic has
-        been fused, and the gyro only without it: the gyro path fits the
-        package's own first-order pitch model (:class:`GyroPitchObserver`),
-        which an outside suspension (its own oscillation, anti-dive) does not
-        follow, while the ground speed measures the pitch's effect on the
-        accelerometer directly (issue 15: with a perfect gyro the gyro path
-        ended +1.1 ... +2.5 % off where the velocity path held 0.2 %).
+        ``auto`` takes the gyro when the IMU has one, else the ground speed.
+        The gyro path fits the package's first-order pitch model
+        (:class:`GyroPitchObserver`) on the transients of the force, which an
+        outside suspension's own pitch mode distorts (a 1.5 Hz mode, damping
+        0.3, anti-dive: gyro path +0.92 %, ground speed +0.30 %, neither
+        -1.8 %); the ground speed's path fails on a changing grade, which its
+        offset follows only per metre driven (``drive``, grades of +-6 %:
+        'velocity' swings the mass up to +29 % off in its first 80 s and ends
+        -0.70 %, 'gyro' holds 1.9 % and ends -0.28 %). Neither is preferred
+        on every road; 'auto' keeps the gyro.
         """
         source = self.cfg.pitch_source
-        if self.kinematics.updates and source in ('auto', 'velocity'):
-            return 'velocity'
         if self.gyro.updates and source in ('auto', 'gyro'):
             return 'gyro'
+        if self.kinematics.updates and source in ('auto', 'velocity'):
+            return 'velocity'
         return 'none'
 
     def _pitch(self) -> tuple[float, float, float]:
