@@ -135,7 +135,8 @@ CORNERING_DRAG = 150.0      # N along -x from the front tyres' lateral force, no
 
 def _gate_run(**params):
     """The curve's cornering drag is a force the wheel torques do not contain: the
-    car decelerates harder than they say (their force is 150 N too weak a brake: 2.2 kN of front lateral force at 0.07 rad of steer)."""
+    car decelerates harder than they say (their force is 150 N too weak a brake:
+    2.2 kN of front lateral force at 0.07 rad of steer)."""
     est = MassEstimator({'initial_mass': 800.0, **params})
     out = []
     for k, (t, tq, om, vm, a_x, m, q) in enumerate(drive(FORCE, SECONDS, v0=20.0,

@@ -38,7 +38,7 @@ over a 12 s curve). The pitch rate is therefore
 
 .. math::
     \dot\theta = \omega_y\cos\varphi - \omega_z\sin\varphi, \qquad
-    \sin\varphi = (\bar a_y - r\,v_x)/g \qquad (15.3)
+    \sin\varphi = (a_y - r\,v_x)/g \qquad (15.3)
 
 with the roll from what the lateral accelerometer reads beyond the turn's
 centripetal acceleration (its gravity share), :meth:`LateralInputs.pitch_rate`.
@@ -63,6 +63,7 @@ class LateralInputs:
         """Forget the samples (a time restart)."""
         self.yaw: Optional[tuple] = None          # (t, r rad/s)
         self.accel: Optional[list] = None         # [t, a_y low-passed]
+        self.accel_raw: Optional[tuple] = None    # (t, a_y) as read
 
     def add_yaw_rate(self, t: float, r: float) -> bool:
         if not (math.isfinite(r) and math.isfinite(t)):
@@ -74,6 +75,7 @@ class LateralInputs:
         """One lateral specific force sample, low-passed (first order, backward Euler)."""
         if not (math.isfinite(a_y) and math.isfinite(t)):
             return False
+        self.accel_raw = (t, a_y)
         acc = self.accel
         if acc is None or not 0.0 <= t - acc[0] <= self.cfg.max_time_jump:
             self.accel = [t, a_y]
@@ -109,9 +111,11 @@ class LateralInputs:
         ``w_y`` with the fresh yaw rate, a_y and ground speed ``v``; ``w_y`` without
         them."""
         r = self.yaw_rate(t)
-        if r is None or v is None or not self._fresh(self.accel, t):
+        if r is None or v is None or not self._fresh(self.accel_raw, t):
             return w_y
-        s = max(-0.5, min(0.5, (self.accel[1] - r * v) / g))
+        # a_y as read, not low-passed: r v is not, and a lag between the two is a
+        # false roll in every steering ramp (0.8 m/s^2 at 4 m/s^3 and 0.2 s)
+        s = max(-0.5, min(0.5, (self.accel_raw[1] - r * v) / g))
         return w_y * math.sqrt(1.0 - s * s) - r * s
 
     def turning(self, t: float, v: Optional[float]) -> bool:
