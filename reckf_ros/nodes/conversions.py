@@ -1,7 +1,8 @@
 """Messages to plain values, and into the estimators: the one adapter.
 
 Duck-typed: it reads only field names (``header.stamp.sec``, ``name``,
-``effort``, ``velocity``, ``linear_acceleration.x``, ``twist.linear.x``,
+``effort``, ``velocity``, ``position`` of the steering joints,
+``linear_acceleration.x``/``.y``, ``angular_velocity``, ``twist.linear.x``,
 ``data``), so the same code takes rclpy messages in the nodes and rosbags
 messages in ``evaluate``. No ROS import here.
 
@@ -84,6 +85,12 @@ def joint_values(msg, joints: Sequence[str], field: str) -> list[float]:
     return out
 
 
+def _provided(msg, covariance: str) -> bool:
+    """REP-145: a field whose covariance[0] is -1 (any negative) is not provided."""
+    cov = getattr(msg, covariance, None)
+    return cov is not None and len(cov) > 0 and cov[0] >= 0.0
+
+
 class MessageFeeder:
     """Feeds one estimator from messages; the nodes and ``evaluate`` both use it.
 
@@ -96,6 +103,9 @@ class MessageFeeder:
     def __init__(self, estimator):
         self.estimator = estimator
         self._averager: Optional[PeriodAverager] = None
+        self._adders = {name: getattr(estimator, 'add_' + name) for name in (
+            'wheel_torque', 'wheel_speed', 'steering', 'pitch_rate', 'yaw_rate',
+            'lateral_accel')}
 
     def _averaging(self) -> Optional[PeriodAverager]:
         """The period averager of ``filter_rate`` (None: every IMU message updates);
@@ -144,38 +154,57 @@ class MessageFeeder:
             self._refuse_wheels(err)
         if t is None:
             t = stamp_seconds(msg.header.stamp)
+        steering = self.estimator.cfg.steering_joints
+        angles = self._steering(msg, steering) if steering else None
         avg = self._averaging()
         if avg is not None:
+            if angles is not None:
+                avg.add('steering', t, angles)
             avg.add('wheel_speed', t, values)
             return True
+        if angles is not None:
+            self.estimator.add_steering(t, angles)
         return self.estimator.add_wheel_speed(t, values)
+
+    def _steering(self, msg, joints) -> Optional[list]:
+        # a message without the steering joints still carries good wheel speeds:
+        # counted (rejected.steering_<reason>), not refused
+        try:
+            return joint_values(msg, joints, 'position')
+        except InputError as err:
+            self.estimator.reject(f'steering_{err.reason}')
+            return None
 
     def imu(self, msg, t: Optional[float] = None) -> Optional[Estimate]:
         """The estimate after this IMU message; with ``filter_rate`` set, only for
         the message that closes a period (None for the others)."""
         if t is None:
             t = stamp_seconds(msg.header.stamp)
-        cov = getattr(msg, 'angular_velocity_covariance', None)
-        gyro = cov is not None and len(cov) and cov[0] != -1.0   # -1: no gyro (sensor_msgs)
+        side = []                                  # the IMU's other fields, where provided
+        if _provided(msg, 'angular_velocity_covariance'):
+            w = msg.angular_velocity
+            side += (('pitch_rate', float(w.y)), ('yaw_rate', float(w.z)))
+        if _provided(msg, 'linear_acceleration_covariance'):
+            side.append(('lateral_accel', float(msg.linear_acceleration.y)))
         a_x = float(msg.linear_acceleration.x)
         avg = self._averaging()
-        est = self.estimator
+        est, adders = self.estimator, self._adders
         if avg is None or not math.isfinite(a_x):     # a bad sample: refused, answered now
-            if gyro:
-                est.add_pitch_rate(t, float(msg.angular_velocity.y))
+            for name, value in side:
+                adders[name](t, value)
             return est.add_imu(t, a_x)
-        if gyro:
-            avg.add('pitch_rate', t, (float(msg.angular_velocity.y),))
+        for name, value in side:
+            avg.add(name, t, (value,))
         if not avg.add_imu(t, (a_x,)):
             return None
-        for name, add in (('wheel_torque', est.add_wheel_torque),
-                          ('wheel_speed', est.add_wheel_speed)):
+        for name in ('wheel_torque', 'steering', 'wheel_speed'):
             mean = avg.take(name)
             if mean is not None:
-                add(*mean)
-        mean = avg.take('pitch_rate')
-        if mean is not None:
-            est.add_pitch_rate(mean[0], mean[1][0])
+                adders[name](*mean)
+        for name in ('pitch_rate', 'yaw_rate', 'lateral_accel'):
+            mean = avg.take(name)
+            if mean is not None:
+                adders[name](mean[0], mean[1][0])
         t_imu, (a_mean,) = avg.take('imu')
         return est.add_imu(t_imu, a_mean)
 
