@@ -49,7 +49,7 @@ def test_imu_lateral_fields_read_only_when_their_covariance_says_so():
 
 
 def test_steering_joints_read_from_the_wheel_speed_positions():
-    est = CGEstimator({'steering_joints': STEER})
+    est = CGEstimator({'steering_joints': STEER, 'filter_rate': 0.0})   # each message applied
     feed = MessageFeeder(est)
     feed.wheel_speed(_joints(1.0, [50.0] * 4 + [0.0, 0.0], [0.0] * 4 + [0.12, 0.10],
                              JOINTS + STEER))
