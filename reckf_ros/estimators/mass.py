@@ -58,8 +58,10 @@ class MassEstimator(_Estimator):
     (:class:`~reckf_ros.signals.CausalSlope`); v (drag) from the kinematic
     observer, else the velocity topic, else the mean wheel speed times R.
     Gating: no update while :math:`|\sum F_x|` is below ``min_tyre_force``
-    (coasting carries almost no information about m), or while the vehicle
-    stands; an update whose innovation fails the gate is refused (counted:
+    (coasting carries almost no information about m), while the vehicle
+    stands, or in a turn (:meth:`.LateralInputs.turning`: the front tyres'
+    lateral force has a component along x, the cornering drag, that the
+    wheel torques do not contain); an update whose innovation fails the gate is refused (counted:
     ``rejected.innovation_gate``). IMU spikes are left to that gate; the
     kinematic observer gets the despiked specific force.
     """
@@ -87,15 +89,36 @@ class MassEstimator(_Estimator):
         return GyroPitchObserver(c.gyro_noise_stddev, c.road_pitch_rate_change,
                                  c.pitch_model_error, c.pitch_gain_stddev, c.gravity)
 
-    def _pitch(self) -> tuple[float, float, float]:
-        """(applied gain, its variance, regressor p): from the gyro when the IMU has
-        one, else from the ground speed; shrunk by significance
-        (:meth:`KinematicObserver.applied_gain`)."""
-        kin = self.kinematics
+    def pitch_path(self) -> str:
+        """Where the body's pitch gain comes from: 'velocity', 'gyro' or 'none'.
+
+        ``auto`` takes the gyro when the IMU has one, else the ground speed.
+        The gyro path fits the package's first-order pitch model
+        (:class:`GyroPitchObserver`) on the transients of the force, which an
+        outside suspension's own pitch mode distorts (a 1.5 Hz mode, damping
+        0.3, anti-dive: gyro path +0.92 %, ground speed +0.30 %, neither
+        -1.8 %); the ground speed's path fails on a changing grade, which its
+        offset follows only per metre driven (``drive``, grades of +-6 %:
+        'velocity' swings the mass up to +29 % off in its first 80 s and ends
+        -0.70 %, 'gyro' holds 1.9 % and ends -0.28 %). Neither is preferred
+        on every road; 'auto' keeps the gyro.
+        """
         source = self.cfg.pitch_source
         if self.gyro.updates and source in ('auto', 'gyro'):
+            return 'gyro'
+        if self.kinematics.updates and source in ('auto', 'velocity'):
+            return 'velocity'
+        return 'none'
+
+    def _pitch(self) -> tuple[float, float, float]:
+        """(applied gain, its variance, regressor p): from the ground speed or the
+        gyro (:meth:`pitch_path`); shrunk by significance
+        (:meth:`KinematicObserver.applied_gain`)."""
+        kin = self.kinematics
+        path = self.pitch_path()
+        if path == 'gyro':
             k, var = self.gyro.gain, self.gyro.gain_variance
-        elif kin.updates and source in ('auto', 'velocity'):
+        elif path == 'velocity':
             k, var = kin.kappa, kin.P[2][2]
         else:
             return 0.0, 0.0, kin.p
@@ -298,7 +321,7 @@ class MassEstimator(_Estimator):
         clean = self._despike_imu_sample(a_x)
         self.kinematics.propagate(t, clean, self._pitch_force)
         if self._pitch_rate is not None and self._pitch_rate[0] == t:
-            self.gyro.step(t, self._pitch_rate[1], self.kinematics.p)
+            self.gyro.step(t, self._body_pitch_rate(t), self.kinematics.p)
         if dt is None:
             return self._emit(t, False, 'time_restart')
         c = self.cfg
@@ -317,6 +340,8 @@ class MassEstimator(_Estimator):
         v = self._speed(t)
         if abs(total) < c.min_tyre_force and not abs(v) >= c.coast_min_speed:
             return self._emit(t, False, 'low_excitation', force=total, **axles)
+        if self.lateral.turning(t, v):       # cornering drag: not in the model (Eq. 15.2)
+            return self._emit(t, False, 'turning', force=total, **axles)
         gain, var, reg = self._pitch()
         pitch = gain * reg
         # the pitch gain's own uncertainty enters the measurement noise
@@ -334,10 +359,7 @@ class MassEstimator(_Estimator):
         values['speed_source'] = self.speed_source
         values['offset'] = f'{self.offset:.4g}'
         values['pitch_gain'] = f'{self.pitch_gain:.4g}'
-        src = self.cfg.pitch_source
-        values['pitch_source'] = ('gyro' if self.gyro.updates and src in ('auto', 'gyro') else
-                                  'velocity' if self.kinematics.updates
-                                  and src in ('auto', 'velocity') else 'none')
+        values['pitch_source'] = self.pitch_path()
         values['grade_offset'] = f'{self.kinematics.c:.4g}'
         values['standstill_offset_shift'] = f'{self.attitude_shift:.4g}'
         return level, msg, values
