@@ -176,8 +176,12 @@ def test_json_has_every_key_for_both_filters(default_runs, name):
     assert doc['bag'].endswith(name)
     assert set(doc['results']) == {'reckf', 'ckf'}
     for alg, res in doc['results'].items():
-        # the spec's keys, then the height's scores when the bag has ground_truth/cg_height
-        assert list(res) in (list(metrics.KEYS), list(metrics.KEYS + metrics.HEIGHT_KEYS))
+        # the spec's keys, then the height's scores when the bag has ground_truth/cg_height,
+        # then the consistency of each scored estimate
+        spec = [k for k in res if k in metrics.KEYS + metrics.HEIGHT_KEYS]
+        assert spec in (list(metrics.KEYS), list(metrics.KEYS + metrics.HEIGHT_KEYS))
+        assert list(res)[:len(spec)] == spec
+        assert {'mass_coverage_2sigma', 'front_axle_distance_final_error_sigma'} <= set(res)
         assert isinstance(res['cg_height_final_m'], float)
         for key in ('mass_rmse_kg', 'mass_final_error_kg', 'front_axle_distance_rmse_m',
                     'front_axle_distance_final_error_m'):

@@ -116,10 +116,12 @@ def to_json(bag, scores: Mapping[str, Mapping[str, Any]]) -> dict:
     """The spec's structure: ``{"bag": ..., "results": {alg: {keys}}}``.
 
     :data:`metrics.KEYS` always; the CG height's RMSE and final error when
-    the bag has ``ground_truth/cg_height``.
+    the bag has ``ground_truth/cg_height``; the consistency of each estimate
+    the bag has the truth of (:data:`metrics.CONSISTENCY_KEYS`).
     """
     order = [a for a in ('reckf', 'ckf') if a in scores]
-    keys = metrics.KEYS + metrics.HEIGHT_KEYS
+    keys = metrics.KEYS + metrics.HEIGHT_KEYS + tuple(
+        k for pair in metrics.CONSISTENCY_KEYS.values() for k in pair)
     return {'bag': str(bag),
             'results': {a: {k: scores[a][k] for k in keys if k in scores[a]} for a in order}}
 
