@@ -121,8 +121,11 @@ _TABLE = [
     _p('cubature_rho', 1.5, '',
        'embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian '
        'fourth moment)', 0.5, 100.0, rebuild=FILTER),
-    _p('robust_bound', 150.0, 'state unit',
-       'r of Eq. (27); .inf disables the robust term', 0.0, math.inf,
+    _p('robust_bound', math.inf, 'kg',
+       'r of Eq. (27) for the mass (in the directions the measurement informs); .inf: '
+       'none (the default: measured, r = 150 kg costs the mass on a pitching body and '
+       'on outliers more than it gains, docs/validation.md); RECKF keeps Huber\'s weight',
+       0.0, math.inf,
        nodes=(MASS,), low_open=True),
     _p('robust_inflation_cap', 0.5, '',
        'RECKF: the robust term removes at most this fraction of the information '

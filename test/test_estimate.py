@@ -296,7 +296,8 @@ def test_evaluate_scores_the_cg_height_against_its_truth(tmp_path):
     assert evaluate.main([str(bag), '--algorithm', 'reckf', '--json', str(path)]) == 0
     res = json.loads(path.read_text())['results']['reckf']
     h = res['cg_height_final_m']
-    assert list(res)[-3:] == ['cg_height_final_m', 'cg_height_rmse_m', 'cg_height_final_error_m']
+    assert [k for k in res if k.startswith('cg_height_') and 'sigma' not in k] == [
+        'cg_height_final_m', 'cg_height_rmse_m', 'cg_height_final_error_m']
     assert res['cg_height_final_error_m'] == pytest.approx(h - 0.60, abs=1e-12)
     ref = evaluate.evaluate_bag(bag, algorithms=['reckf'])['reckf']
     assert res['cg_height_rmse_m'] == pytest.approx(

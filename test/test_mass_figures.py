@@ -16,7 +16,7 @@ from reckf_ros.offline.evaluate import evaluate_bag
 TOP = Path(__file__).resolve().parents[1]
 
 # docs/validation.md 'Mass on the scenarios': (RMSE kg, final error kg)
-FIXTURES = {'acceleration': (44.4, -5.2), 'deceleration': (42.8, -2.3)}
+FIXTURES = {'acceleration': (44.2, -3.8), 'deceleration': (39.7, -2.7)}
 
 
 @pytest.mark.parametrize('name', sorted(FIXTURES))

@@ -45,8 +45,8 @@ mass_node:
     mass_max: 10000.0
     # embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian fourth moment); default 1.5
     cubature_rho: 1.5
-    # r of Eq. (27); .inf disables the robust term [state unit]; default 150.0
-    robust_bound: 150.0
+    # r of Eq. (27) for the mass (in the directions the measurement informs); .inf: none (the default: measured, r = 150 kg costs the mass on a pitching body and on outliers more than it gains, docs/validation.md); RECKF keeps Huber's weight [kg]; default .inf
+    robust_bound: .inf
     # RECKF: the robust term removes at most this fraction of the information an update brings (so weak excitation cannot inflate P); 1 allows all; default 0.5
     robust_inflation_cap: 0.5
     # RECKF, mass: an innovation beyond this many sigma of the noise seen (the NIS median's scale) is weighed down by Huber's weight k/|e| (its R raised by |e|/k); .inf: none; default 2.0

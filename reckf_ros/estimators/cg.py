@@ -252,7 +252,7 @@ class CGEstimator(_Estimator):
         estimated."""
         if self.filter.n == 2:
             return math.sqrt(self.filter.P_floats[1][1])
-        return self.params['cg_height_stddev']
+        return self.cfg.cg_height_stddev
 
     @property
     def radius(self):
