@@ -551,17 +551,14 @@ def spin(node, executor=None) -> None:
             try:
                 while node.context.ok():
                     executor.spin_once(timeout_sec=EVENTS_SPIN_TIMEOUT)
-            except RuntimeError:
-                # Ctrl-C under load: a message taken as the context shuts down fails
-                # its conversion ("Unable to convert call argument '0' to Python
-                # object"); a shutdown, not a crash
-                if node.context.ok():
-                    raise
             finally:
                 executor.remove_node(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RCLError:
+    except (RCLError, RuntimeError):
+        # RuntimeError: Ctrl-C under load, with either executor: a message taken
+        # as the context shuts down fails its conversion ("Unable to convert
+        # call argument '0' to Python object"); a shutdown, not a crash
         if node.context.ok():
             raise
 
