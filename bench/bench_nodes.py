@@ -116,7 +116,7 @@ def offline(inputs):
     replay = Replay({'initial_mass': 800.0}, {}, keep_traces=False)
     mass, a = [], []
 
-    def on_imu(msg, est, cg_est, height):
+    def on_imu(msg, est, cg_est, height, height_stddev):
         mass.append(est.value if est is not None else None)
         a.append(cg_est.value if cg_est is not None else None)
     replay.on_imu = on_imu
@@ -283,13 +283,15 @@ def rss_slope(samples) -> float | None:
 
 
 def node_figures(received, want, sent, warmup: int, by_value: bool) -> dict:
-    """Latency, drops and equality with offline of one node's answers."""
+    """Latency, drops and equality with offline of one node's answers (one per
+    IMU message the offline replay answers: with filter_rate, one per period)."""
+    answering = [k for k, w in enumerate(want) if w is not None]
     n = len(sent)
     index = []                                     # IMU index of each answer
     if by_value:
         where: dict = {}
-        for k, value in enumerate(want):
-            where.setdefault(value, []).append(k)
+        for k in answering:
+            where.setdefault(want[k], []).append(k)
         last_k, unmatched = -1, 0
         for _t, value in received:
             k = next((i for i in where.get(value, ()) if i > last_k), None)
@@ -300,7 +302,7 @@ def node_figures(received, want, sent, warmup: int, by_value: bool) -> dict:
             last_k = k
         kind = 'value' if unmatched == 0 else f'value, {unmatched} by order'
     else:
-        index = list(range(n - len(received), n))  # answers from the end, in order
+        index = answering[max(0, len(answering) - len(received)):]   # from the end
         kind = 'order from the end'
     lat = sorted((t - sent[k]) / 1e3 for (t, _v), k in zip(received, index) if k >= warmup)
     diffs = [abs(v - want[k]) for (_t, v), k in zip(received, index) if want[k] is not None]
@@ -308,7 +310,8 @@ def node_figures(received, want, sent, warmup: int, by_value: bool) -> dict:
 
     def pct(p):
         return lat[min(len(lat) - 1, int(p / 100 * len(lat)))] if lat else None
-    return {'answers': len(received), 'dropped': n - len(received), 'matched_by': kind,
+    return {'answers': len(received), 'dropped': len(answering) - len(received),
+            'expected': len(answering), 'matched_by': kind,
             'equal_to_offline': equal, 'compared': len(diffs),
             'max_abs_diff': max(diffs) if diffs else None,
             'latency_us_median': statistics.median(lat) if lat else None,
@@ -325,7 +328,7 @@ def report(r: dict) -> None:
         stop = r['stop'][name]
         print(f'    {name:>9}: cpu {100 * x["cpu_share"]:5.1f} %  latency median '
               f'{f(x["latency_us_median"])} us p99 {f(x["latency_us_p99"])} us max '
-              f'{f(x["latency_us_max"])} us  dropped {x["dropped"]}/{r["imu_published"]}  '
+              f'{f(x["latency_us_max"])} us  dropped {x["dropped"]}/{x["expected"]}  '
               f'equal to offline {x["equal_to_offline"]}/{x["compared"]} (max diff '
               f'{f(x["max_abs_diff"], ".3g")})  RSS {f(x["rss_mb_end"], ".1f")} MB, '
               f'{f(x["rss_mb_per_h"], ".2f")} MB/h  exit {stop["exit_code"]}'
