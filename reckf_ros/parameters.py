@@ -275,7 +275,8 @@ _TABLE = [
        'updates per second: the inputs (IMU, gyro, wheel torques and speeds) are '
        'averaged over each period and the estimators update, and publish, once per '
        'period; at an input rate of filter_rate or below nothing changes; 0: one '
-       'update per IMU message', 0.0, 1.0e4),
+       'update per IMU message', 0.0, 1.0e4,
+       rebuild=WHEELS),     # the wheel samples reach the estimator per period
     _p('reorder_window', 0.05, 's',
        'nodes: inputs applied in header.stamp order, each held until every input has '
        'caught up with it, at most until the stamps run this far past it; one stamped '

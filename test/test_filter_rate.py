@@ -68,3 +68,12 @@ def test_filter_rate_below_the_input_rate_updates_once_per_period():
     assert len(half.mass) == pytest.approx(len(every.mass) / 2, abs=1)
     assert np.all(np.diff(half.mass.t)[1:] == pytest.approx(0.02, abs=1e-6))   # the first closes alone
     assert abs(half.mass.value[-1] - every.mass.value[-1]) < 0.01 * every.mass.value[-1]
+
+
+def test_a_replay_shares_the_wheel_inputs_only_at_equal_filter_rates():
+    """The replay feeds shared wheel inputs through the mass feeder's averager: with
+    another rate for the CG its wheel samples would come per the mass's period, not
+    as cg_node (its own averager) gets them."""
+    from reckf_ros.estimators import CGEstimator, MassEstimator
+    assert CGEstimator({}).share_wheels_with(MassEstimator({}))
+    assert not CGEstimator({'filter_rate': 50.0}).share_wheels_with(MassEstimator({}))

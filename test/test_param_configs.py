@@ -33,7 +33,8 @@ def test_the_rebuild_flags_are_the_hand_lists_they_replace():
     assert flagged[P.WHEELS] == {
         'wheel_accel_window', 'spike_threshold', 'spike_smoothing', 'spike_max_run',
         'spike_common_channels', 'torque_spike_floor', 'wheel_speed_spike_floor',
-        'max_time_jump', 'wheel_radius', 'wheel_inertia', 'wheel_joints'}
+        'max_time_jump', 'wheel_radius', 'wheel_inertia', 'wheel_joints',
+        'filter_rate'}     # added since: the wheel samples reach the estimator per period
     assert flagged[P.TYRE] == {
         'wheel_radius', 'radius_prior_stddev', 'radius_process_noise', 'radius_band',
         'stiffness_scale_stddev', 'stiffness_scale_process_noise', 'stiffness_scale_band',
