@@ -51,9 +51,9 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import _linalg
-from ._linalg import (_check_cap, _check_gate, _check_r, _cholesky, _finite, _inputs, _matrix,
+from ._linalg import (_check_gate, _cholesky, _finite, _inputs, _matrix,
                       _refused, _svd_sqrt, _symmetric, _vector)
-from .linear import information_posterior
+from .linear import RobustTerm, information_posterior
 from .rules import EmbeddedRule, PointRule, SphericalRadialRule
 
 __all__ = ['CKF', 'RECKF', 'identity']
@@ -366,7 +366,7 @@ class CKF(_CubatureFilter):
         return P_pred - K @ Pxz.T, False, False
 
 
-class RECKF(_CubatureFilter):
+class RECKF(RobustTerm, _CubatureFilter):
     r"""Robust embedded cubature Kalman filter (the paper's RECKF).
 
     ``RECKF(fx, hx, x0, P0, Q, R, rho=..., r=...)`` as
@@ -416,22 +416,6 @@ class RECKF(_CubatureFilter):
         self.inflation_cap = inflation_cap
         super().__init__(fx, hx, x0, P0, Q, R, points, gate, vectorized)
         self.rho = getattr(self.points, 'rho', None)
-
-    @property
-    def r(self) -> float:
-        return self._r
-
-    @r.setter
-    def r(self, value):
-        self._r, self._theta = _check_r(value)
-
-    @property
-    def inflation_cap(self) -> Optional[float]:
-        return self._cap
-
-    @inflation_cap.setter
-    def inflation_cap(self, value):
-        self._cap = _check_cap(value)
 
     def _default_rule(self, n):
         return EmbeddedRule(n, self._rule_rho)

@@ -43,7 +43,7 @@ import numpy as np
 from ._linalg import (_check_cap, _check_gate, _check_r, _finite, _inputs, _matrix, _refused,
                       _vector, _vector_floats)
 
-__all__ = ['LinearKF', 'information_posterior']
+__all__ = ['LinearKF', 'RobustTerm', 'information_posterior']
 
 
 # ------------------------------------------------- small matrices as rows of floats
@@ -170,7 +170,35 @@ def _rows(M) -> list:
     return M if M.__class__ is list else [list(row) for row in M]
 
 
-class LinearKF:
+class RobustTerm:
+    """The robust bound ``r`` of Eq. (27) (with its r^-2) and the inflation cap, validated
+    when set; shared by :class:`LinearKF` and :class:`~reckf_ros.filters.cubature.RECKF`.
+    ``r`` may be None (the covariance-form posterior) where ``_r_optional``."""
+
+    _r_optional = False
+
+    @property
+    def r(self) -> Optional[float]:
+        """The robust bound of Eq. (27) (None: the covariance-form posterior)."""
+        return self._r
+
+    @r.setter
+    def r(self, value):
+        if value is None and self._r_optional:
+            self._r, self._theta = None, 0.0
+        else:
+            self._r, self._theta = _check_r(value)
+
+    @property
+    def inflation_cap(self) -> Optional[float]:
+        return self._cap
+
+    @inflation_cap.setter
+    def inflation_cap(self, value):
+        self._cap = _check_cap(value)
+
+
+class LinearKF(RobustTerm):
     r"""Linear Kalman filter on floats, with the cubature filters' gate and robust term.
 
     ``LinearKF(x0, P0, Q, R, F=None, h=None, gate=None, r=None, inflation_cap=None)``:
@@ -186,6 +214,8 @@ class LinearKF:
     tuples of floats. ``nis`` and the counters ``innovation_rejections``,
     ``robust_capped``, ``robust_not_pd`` as the cubature filters'.
     """
+
+    _r_optional = True
 
     def __init__(self, x0, P0, Q, R, F=None, h: Optional[Callable] = None,
                  gate: Optional[float] = None, r: Optional[float] = None,
@@ -286,26 +316,6 @@ class LinearKF:
     @gate.setter
     def gate(self, value):
         self._gate = _check_gate(value)
-
-    @property
-    def r(self) -> Optional[float]:
-        """The robust bound of Eq. (27), or None (covariance-form posterior)."""
-        return self._r
-
-    @r.setter
-    def r(self, value):
-        if value is None:
-            self._r, self._theta = None, 0.0
-        else:
-            self._r, self._theta = _check_r(value)
-
-    @property
-    def inflation_cap(self) -> Optional[float]:
-        return self._cap
-
-    @inflation_cap.setter
-    def inflation_cap(self, value):
-        self._cap = _check_cap(value)
 
     # -- the two steps
     def predict(self, *, F=None, Q=None, x=None) -> None:
