@@ -193,7 +193,8 @@ PFORCE, PSECONDS = segments((2, 0), (4, 2500), (3, 0), (4, -1500), (3, 1800), (3
                             (4, 1200), (4, -2000), (3, 0), (4, 2200))
 
 
-def _outside_pitch_drive(gyro_bias=0.0, m=1270.0, dt=0.01, seed=7, v0=20.0):
+def _outside_pitch_drive(gyro_bias=0.0, m=1270.0, dt=0.01, seed=7, v0=20.0, damping=0.3,
+                         anti_dive=0.5):
     rng = np.random.default_rng(seed)
     v, th, thd = v0, 0.0, 0.0
     w0, k_acc = 2 * math.pi * 1.5, math.radians(1.5) / 9.81
@@ -202,8 +203,8 @@ def _outside_pitch_drive(gyro_bias=0.0, m=1270.0, dt=0.01, seed=7, v0=20.0):
         F = PFORCE(t)
         acc = (F - 0.5 * P['rho'] * P['cd'] * P['area'] * v * v) / m - P['g'] * P['froll']
         ground = F - m * P['g'] * P['froll']
-        target = k_acc * (0.5 if ground < 0 else 1.0) * ground / m
-        thd += (w0 * w0 * (target - th) - 2 * 0.3 * w0 * thd) * dt
+        target = k_acc * (anti_dive if ground < 0 else 1.0) * ground / m
+        thd += (w0 * w0 * (target - th) - 2 * damping * w0 * thd) * dt
         th += thd * dt
         f = acc * math.cos(th) + P['g'] * math.sin(th)
         torques = np.full(4, F / 4 * 0.31) + 1.2 * acc / 0.31
@@ -214,23 +215,37 @@ def _outside_pitch_drive(gyro_bias=0.0, m=1270.0, dt=0.01, seed=7, v0=20.0):
         v = max(0.0, v + acc * dt)
 
 
-def _pitch_error(gyro_bias=0.0, **params):
+def _pitch_error(gyro_bias=0.0, drive=None, **params):
     est = MassEstimator({'initial_mass': 800.0, **params})
-    _, m, truth = run(est, _outside_pitch_drive(gyro_bias), gyro=True)
+    _, m, truth = run(est, _outside_pitch_drive(gyro_bias, **(drive or {})), gyro=True)
     return (m[-1] - truth[-1]) / truth[-1], est
 
 
 def test_gyro_path_on_an_outside_pitch_beats_none_and_ignores_a_bias():
-    """A guard, not a fix: on this suspension the gyro path ends +0.92 %, the ground
-    speed's +0.30 %, neither -1.8 % (the gyro path fits k on the transients, which
-    the 1.5 Hz mode distorts: with damping 1 it ends -0.47 %). A 0.05 deg/s bias
-    moves it by under 1e-4: the observer's road pitch-rate state takes it."""
+    """On this suspension (1.5 Hz, damping 0.3, anti-dive) the gyro path ends
+    +0.43 %, the ground speed's +0.24 %, neither -1.8 %. A 0.05 deg/s bias moves it
+    by under 1e-4: the observers' road pitch-rate state takes it."""
     err, est = _pitch_error(0.0)
     err_b, _ = _pitch_error(math.radians(0.05))
     err_none, _ = _pitch_error(0.0, pitch_source='none')
     assert est.diagnostics()[2]['pitch_source'] == 'gyro'
-    assert abs(err) < abs(err_none) / 1.5 and abs(err) < 0.015
+    assert abs(err) < abs(err_none) / 3 and abs(err) < 0.006
     assert abs(err_b - err) < 1e-4
+
+
+@pytest.mark.parametrize('damping, mode', [(0.3, '1.5 Hz, damping 0.35'),
+                                           (1.0, '1.5 Hz, damping 1')])
+def test_gyro_pitch_bank_finds_the_suspensions_mode(damping, mode):
+    """The bank of body responses (:class:`GyroPitchBank`) picks the pitch mode
+    nearest the suspension's and fits the static gain: the mass ends within 0.4 %
+    for an underdamped and an overdamped mode. With the first-order lag alone
+    (the earlier observer) the gain came out 1.31 x and 0.72 x, the mass +0.83 %
+    and -0.50 %."""
+    err, est = _pitch_error(drive=dict(damping=damping, anti_dive=1.0))
+    assert est.diagnostics()[2]['pitch_response'] == mode
+    assert abs(err) < 0.004
+    k_true = 9.81 * math.radians(1.5) / 9.81 * 800.0 / 1270.0
+    assert abs(est.gyro.gain / k_true - 1.0) < 0.1
 
 
 # ------------------------------------------------- the gyro in a rolled turn

@@ -10,7 +10,8 @@ import numpy as np
 from .. import models, parameters
 from ..filters import identity
 from .base import Estimate, _Estimator
-from .kinematic import GyroPitchObserver, KinematicObserver
+from .kinematic import KinematicObserver
+from .pitch_modes import GyroPitchBank
 
 #: the measurement noise R is set again only when it changes by more than this
 #: fraction (it follows the pitch gain's variance at every sample): a speed-up, not a
@@ -84,24 +85,24 @@ class MassEstimator(_Estimator):
         self.kinematics = self._kinematic_observer()
         self.gyro = self._gyro_observer()
 
-    def _gyro_observer(self) -> GyroPitchObserver:
+    def _gyro_observer(self) -> GyroPitchBank:
         c = self.cfg
-        return GyroPitchObserver(c.gyro_noise_stddev, c.road_pitch_rate_change,
-                                 c.pitch_model_error, c.pitch_gain_stddev, c.gravity)
+        return GyroPitchBank(c.gyro_noise_stddev, c.road_pitch_rate_change,
+                             c.pitch_model_error, c.pitch_gain_stddev, c.gravity,
+                             c.pitch_lag)
 
     def pitch_path(self) -> str:
         """Where the body's pitch gain comes from: 'velocity', 'gyro' or 'none'.
 
         ``auto`` takes the gyro when the IMU has one, else the ground speed.
-        The gyro path fits the package's first-order pitch model
-        (:class:`GyroPitchObserver`) on the transients of the force, which an
-        outside suspension's own pitch mode distorts (a 1.5 Hz mode, damping
-        0.3, anti-dive: gyro path +0.92 %, ground speed +0.30 %, neither
-        -1.8 %); the ground speed's path fails on a changing grade, which its
-        offset follows only per metre driven (``drive``, grades of +-6 %:
-        'velocity' swings the mass up to +29 % off in its first 80 s and ends
-        -0.70 %, 'gyro' holds 1.9 % and ends -0.28 %). Neither is preferred
-        on every road; 'auto' keeps the gyro.
+        The gyro path fits a bank of body responses (:class:`GyroPitchBank`)
+        and keeps the best: on an outside suspension (1.5 Hz, damping 0.3,
+        anti-dive) it ends +0.43 % (a single first-order model: +0.89 %), the
+        ground speed +0.24 %, neither -1.8 %. The ground speed's path fails on a
+        changing grade, which its offset follows only per metre driven (a
+        3 % grade wave every 300 m: +10.6 %, the gyro +0.44 %; ``drive``,
+        grades of +-6 %: 'velocity' swings the mass up to +29 % off in its
+        first 80 s). 'auto' keeps the gyro.
         """
         source = self.cfg.pitch_source
         if self.gyro.updates and source in ('auto', 'gyro'):
@@ -117,13 +118,13 @@ class MassEstimator(_Estimator):
         kin = self.kinematics
         path = self.pitch_path()
         if path == 'gyro':
-            k, var = self.gyro.gain, self.gyro.gain_variance
+            k, var, reg = self.gyro.gain, self.gyro.gain_variance, self.gyro.regressor
         elif path == 'velocity':
-            k, var = kin.kappa, kin.P[2][2]
+            k, var, reg = kin.kappa, kin.P[2][2], kin.p
         else:
             return 0.0, 0.0, kin.p
         applied = 0.0 if k * k <= var else k * (1.0 - var / (k * k))
-        return applied, var, kin.p
+        return applied, var, reg
 
     def _kinematic_observer(self) -> KinematicObserver:
         c = self.cfg
@@ -279,7 +280,7 @@ class MassEstimator(_Estimator):
     def _on_params_changed(self, old):
         """New tunables for the two pitch observers; each hands its running state
         over to its successor (:meth:`KinematicObserver.take_state`,
-        :meth:`GyroPitchObserver.take_state`)."""
+        :meth:`GyroPitchBank.take_state`)."""
         self._r_set = None
         kin = self._kinematic_observer()
         kin.take_state(self.kinematics)
@@ -321,7 +322,7 @@ class MassEstimator(_Estimator):
         clean = self._despike_imu_sample(a_x)
         self.kinematics.propagate(t, clean, self._pitch_force)
         if self._pitch_rate is not None and self._pitch_rate[0] == t:
-            self.gyro.step(t, self._body_pitch_rate(t), self.kinematics.p)
+            self.gyro.step(t, self._body_pitch_rate(t), self._pitch_force)
         if dt is None:
             return self._emit(t, False, 'time_restart')
         c = self.cfg
@@ -360,6 +361,7 @@ class MassEstimator(_Estimator):
         values['offset'] = f'{self.offset:.4g}'
         values['pitch_gain'] = f'{self.pitch_gain:.4g}'
         values['pitch_source'] = self.pitch_path()
+        values['pitch_response'] = self.gyro.response if self.gyro.updates else 'none'
         values['grade_offset'] = f'{self.kinematics.c:.4g}'
         values['standstill_offset_shift'] = f'{self.attitude_shift:.4g}'
         return level, msg, values
