@@ -51,17 +51,30 @@ _EIGH, _EIGVALSH, _INV, _SOLVE, _CHOLESKY = _lapack_kernels()
 
 # ---------------------------------------------------------------- validation
 
-def _vector(name: str, v, n: int) -> np.ndarray:
-    if v.__class__ is list and len(v) == n:      # the estimators' lists of floats
-        try:
-            if math.isfinite(sum(v)):
-                return np.array(v, dtype=float)
-        except TypeError:
-            pass
+def _finite_list(v) -> Optional[np.ndarray]:
+    """A list of finite numbers (the estimators' lists of floats) as an array, taken
+    without the checks; None for anything else, which the caller checks."""
     try:
-        a = np.asarray(v, dtype=float)
+        if math.isfinite(sum(v)):
+            return np.array(v, dtype=float)
+    except TypeError:
+        pass
+    return None
+
+
+def _numeric(name: str, v) -> np.ndarray:
+    try:
+        return np.asarray(v, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f'{name} must be numeric, got {v!r}') from None
+
+
+def _vector(name: str, v, n: int) -> np.ndarray:
+    if v.__class__ is list and len(v) == n:
+        a = _finite_list(v)
+        if a is not None:
+            return a
+    a = _numeric(name, v)
     if a.ndim == 0:
         a = a.reshape(1)
     if a.shape != (n,):
@@ -128,16 +141,11 @@ def _inputs(u):
     """``u`` as the user gave it after checking it is finite (or None)."""
     if u is None:
         return None
-    if u.__class__ is list:                     # the estimators' lists of floats
-        try:
-            if math.isfinite(sum(u)):
-                return np.array(u, dtype=float)
-        except TypeError:
-            pass
-    try:
-        a = np.asarray(u, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f'u must be numeric, got {u!r}') from None
+    if u.__class__ is list:
+        a = _finite_list(u)
+        if a is not None:
+            return a
+    a = _numeric('u', u)
     if not _finite(a):
         raise ValueError(f'u must be finite, got {a}')
     return a

@@ -51,9 +51,9 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import _linalg
-from ._linalg import (_check_gate, _cholesky, _finite, _inputs, _matrix,
+from ._linalg import (_cholesky, _finite, _inputs, _matrix,
                       _refused, _svd_sqrt, _symmetric, _vector)
-from .linear import RobustTerm, information_posterior
+from .linear import GateTerm, RobustTerm, information_posterior
 from .rules import EmbeddedRule, PointRule, SphericalRadialRule
 
 __all__ = ['CKF', 'RECKF', 'identity']
@@ -64,7 +64,7 @@ def identity(x, u=None):
     return x
 
 
-class _CubatureFilter:
+class _CubatureFilter(GateTerm):
     r"""Shared time and measurement update of the cubature filters (Eq. 13-26).
 
     Every state size n and measurement size m goes through the same
@@ -175,15 +175,6 @@ class _CubatureFilter:
             self._Q = Q if not check else _matrix('Q', Q, self.n, definite=False)
         if R is not None:
             self._R = R if not check else _matrix('R', R, self.m, definite=True)
-
-    @property
-    def gate(self) -> Optional[float]:
-        """Chi-square threshold on the NIS, or None (no gate: every update applied)."""
-        return self._gate
-
-    @gate.setter
-    def gate(self, value):
-        self._gate = _check_gate(value)
 
     # -- pieces the subclasses choose
     def _default_rule(self, n: int) -> PointRule:

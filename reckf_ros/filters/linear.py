@@ -43,7 +43,7 @@ import numpy as np
 from ._linalg import (_check_cap, _check_gate, _check_r, _finite, _inputs, _matrix, _refused,
                       _vector, _vector_floats)
 
-__all__ = ['LinearKF', 'RobustTerm', 'information_posterior']
+__all__ = ['GateTerm', 'LinearKF', 'RobustTerm', 'information_posterior']
 
 
 # ------------------------------------------------- small matrices as rows of floats
@@ -170,6 +170,20 @@ def _rows(M) -> list:
     return M if M.__class__ is list else [list(row) for row in M]
 
 
+class GateTerm:
+    """The innovation gate, a chi-square threshold on the NIS, validated when set;
+    shared by :class:`LinearKF` and the cubature filters."""
+
+    @property
+    def gate(self) -> Optional[float]:
+        """Chi-square threshold on the NIS, or None (no gate: every update applied)."""
+        return self._gate
+
+    @gate.setter
+    def gate(self, value):
+        self._gate = _check_gate(value)
+
+
 class RobustTerm:
     """The robust bound ``r`` of Eq. (27) (with its r^-2) and the inflation cap, validated
     when set; shared by :class:`LinearKF` and :class:`~reckf_ros.filters.cubature.RECKF`.
@@ -198,7 +212,7 @@ class RobustTerm:
         self._cap = _check_cap(value)
 
 
-class LinearKF(RobustTerm):
+class LinearKF(RobustTerm, GateTerm):
     r"""Linear Kalman filter on floats, with the cubature filters' gate and robust term.
 
     ``LinearKF(x0, P0, Q, R, F=None, h=None, gate=None, r=None, inflation_cap=None)``:
@@ -307,15 +321,6 @@ class LinearKF(RobustTerm):
     x_floats = property(lambda f: f._x, doc='x as a tuple of floats')
     P_floats = property(lambda f: f._P, doc='P as a tuple of row tuples of floats')
     y_floats = property(lambda f: f._y, doc='y as a tuple of floats')
-
-    @property
-    def gate(self) -> Optional[float]:
-        """Chi-square threshold on the NIS, or None (every update applied)."""
-        return self._gate
-
-    @gate.setter
-    def gate(self, value):
-        self._gate = _check_gate(value)
 
     # -- the two steps
     def predict(self, *, F=None, Q=None, x=None) -> None:
