@@ -124,21 +124,22 @@ class MessageFeeder:
         self.estimator.reject(err.reason)
         raise err
 
-    def _refuse_wheels(self, err: InputError):
-        # counted with the wheel inputs (which two estimators of a replay may share)
-        self.estimator.reject_wheels(err.reason)
-        raise err
+    def _wheel_sample(self, msg, field: str, t: Optional[float]) -> tuple:
+        """(t, the four wheels' ``field`` in joint order) of a joint_states message;
+        ``t`` None: its stamp. A refusal raises InputError, counted with the wheel
+        inputs (which two estimators of a replay may share)."""
+        try:
+            values = joint_values(msg, self.joints, field)
+        except InputError as err:
+            self.estimator.reject_wheels(err.reason)
+            raise
+        return (stamp_seconds(msg.header.stamp) if t is None else t), values
 
     def wheel_torque(self, msg, t: Optional[float] = None) -> bool:
         # len(), not truth: rosbags gives numpy arrays, whose truth is ambiguous
         if len(msg.effort) == 0:
             return False     # a joint_states message without efforts: not for us
-        try:
-            values = joint_values(msg, self.joints, 'effort')
-        except InputError as err:
-            self._refuse_wheels(err)
-        if t is None:
-            t = stamp_seconds(msg.header.stamp)
+        t, values = self._wheel_sample(msg, 'effort', t)
         avg = self._averaging()
         if avg is not None:
             avg.add('wheel_torque', t, values)
@@ -148,12 +149,7 @@ class MessageFeeder:
     def wheel_speed(self, msg, t: Optional[float] = None) -> bool:
         if len(msg.velocity) == 0:
             return False
-        try:
-            values = joint_values(msg, self.joints, 'velocity')
-        except InputError as err:
-            self._refuse_wheels(err)
-        if t is None:
-            t = stamp_seconds(msg.header.stamp)
+        t, values = self._wheel_sample(msg, 'velocity', t)
         steering = self.estimator.cfg.steering_joints
         angles = self._steering(msg, steering) if steering else None
         avg = self._averaging()

@@ -38,7 +38,7 @@ from typing import Any, Iterable, Mapping, Optional, Sequence
 
 from . import metrics
 from .bag_io import bag_messages
-from .protocol import EvaluateError, build_params, parse_sets
+from .protocol import EvaluateError, build_params, cli_parser, parse_sets
 from .replay import TOPICS, Replay
 
 #: the paper's RMSE (Tables 4 and 5): test -> algorithm -> (mass kg, a m)
@@ -213,16 +213,13 @@ def format_table(bag, scores: Mapping[str, Mapping[str, Any]], results=None) -> 
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog='evaluate',
-        description='Run the mass and CG estimators offline over a rosbag2 directory '
-                    'and score them against its ground truth (RMSE, final error, '
-                    'settle time), under the evaluation protocol: initial_mass = 800 kg, '
-                    'initial_front_axle_distance = wheelbase / 2.')
+    p = cli_parser('evaluate',
+                   'Run the mass and CG estimators offline over a rosbag2 directory and score '
+                   'them against its ground truth (RMSE, final error, settle time), under the '
+                   'evaluation protocol: initial_mass = 800 kg, '
+                   'initial_front_axle_distance = wheelbase / 2.',
+                   'ROS 2 params file with mass_node/cg_node sections (default: BAG/params.yaml)')
     p.add_argument('bag', help='rosbag2 directory (metadata.yaml inside)')
-    p.add_argument('--params', metavar='FILE',
-                   help='ROS 2 params file with mass_node/cg_node sections '
-                        '(default: BAG/params.yaml)')
     p.add_argument('--algorithm', choices=tuple(ALGORITHM_CHOICES), default='both',
                    help='which filter to run (default: both)')
     p.add_argument('--json', metavar='FILE', help='write the metrics as JSON to FILE')

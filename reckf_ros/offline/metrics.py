@@ -138,20 +138,16 @@ def summarize(result) -> dict:
     m, c = result.mass, result.cg
     t0 = result.t0 if result.t0 is not None else 0.0
     out = dict.fromkeys(KEYS)
-    if _scored(result, TRUTH_MASS):
-        m_true = result.truth_at(TRUTH_MASS, m.t)
-        out.update(mass_rmse_kg=rmse(m.value, m_true),
-                   mass_final_error_kg=final_error(m.value, m_true),
-                   mass_settle_time_s=settle_time(m.t, m.value, m_true, t0,
-                                                  rel_tol=MASS_REL_TOLERANCE))
-        _consistency(out, 'mass', m.t, m.value, m.stddev, m_true, t0)
-    if _scored(result, TRUTH_A):
-        a_true = result.truth_at(TRUTH_A, c.t)
-        out.update(front_axle_distance_rmse_m=rmse(c.value, a_true),
-                   front_axle_distance_final_error_m=final_error(c.value, a_true),
-                   front_axle_distance_settle_time_s=settle_time(c.t, c.value, a_true, t0,
-                                                                 abs_tol=A_ABS_TOLERANCE))
-        _consistency(out, 'a', c.t, c.value, c.stddev, a_true, t0)
+    for topic, tr, which, keys, band in (
+            (TRUTH_MASS, m, 'mass', KEYS[0:3], {'rel_tol': MASS_REL_TOLERANCE}),
+            (TRUTH_A, c, 'a', KEYS[3:6], {'abs_tol': A_ABS_TOLERANCE})):
+        if _scored(result, topic):
+            truth = result.truth_at(topic, tr.t)
+            rmse_key, final_key, settle_key = keys
+            out[rmse_key] = rmse(tr.value, truth)
+            out[final_key] = final_error(tr.value, truth)
+            out[settle_key] = settle_time(tr.t, tr.value, truth, t0, **band)
+            _consistency(out, which, tr.t, tr.value, tr.stddev, truth, t0)
     out['cg_height_final_m'] = float(c.height[-1]) if len(c) else None
     if _scored(result, TRUTH_H):
         h_true = result.truth_at(TRUTH_H, c.t)

@@ -112,6 +112,17 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def _input_axes(ax, ylabel: str, t_span: float, title: str, zero_line: bool = False) -> None:
+    """An input figure's axes: the zero line (``zero_line``), the labels, the time
+    range (``t_span`` s from the first message) and the title."""
+    if zero_line:
+        ax.axhline(0.0, color='0.4', linewidth=0.7)
+    ax.set_ylabel(ylabel)
+    ax.set_xlabel('time since the first message [s]')
+    ax.set_xlim(0.0, max(t_span, 1e-3))
+    ax.set_title(title, fontsize=10, loc='left')
+
+
 def _estimate_figure(results: Mapping, which: str, t0: float, title: str, unit: str,
                      truth_topic: str, scale: float, innov_labels, innov_unit: str,
                      innov_scale: float, ylim_pad: float):
@@ -218,12 +229,9 @@ def make_figures(results: Mapping, name: str = 'bag', test_label: Optional[str] 
             y = ws[:, list(cols)].mean(axis=1) * R * 3.6
             ax.plot(x, y, color=color, linewidth=0.9, linestyle='--')
             items.append((f'{axle} ω·R', x[-1], y[-1], color))
-    ax.set_ylabel('speed [km/h]')
-    ax.set_xlabel('time since the first message [s]')
-    ax.set_xlim(0.0, max(t_end - t0, 1e-3))
-    ax.set_title(f'{label}: vehicle speed (cf. paper {figs["speed"]})\nsolid: ground speed '
-                 f'(velocity topic); dashed: mean wheel speed × R per axle',
-                 fontsize=10, loc='left')
+    _input_axes(ax, 'speed [km/h]', t_end - t0,
+                f'{label}: vehicle speed (cf. paper {figs["speed"]})\nsolid: ground speed '
+                f'(velocity topic); dashed: mean wheel speed × R per axle')
     _label_ends(ax, items, min_gap=0.07)
     made['speed'] = fig
 
@@ -238,12 +246,9 @@ def make_figures(results: Mapping, name: str = 'bag', test_label: Optional[str] 
         _label_ends(ax, [('IMU a_x, raw', x[-1], float(tr.a_x[-1]), '0.45'),
                          ('0.1 s moving average (causal)', x[-1], float(smooth[-1]), 'black')],
                     min_gap=0.08)
-    ax.axhline(0.0, color='0.4', linewidth=0.7)
-    ax.set_ylabel('longitudinal specific force [m/s²]')
-    ax.set_xlabel('time since the first message [s]')
-    ax.set_xlim(0.0, max(t_end - t0, 1e-3))
-    ax.set_title(f'{label}: longitudinal acceleration, accelerometer (cf. paper '
-                 f'{figs["acceleration"]})', fontsize=10, loc='left')
+    _input_axes(ax, 'longitudinal specific force [m/s²]', t_end - t0,
+                f'{label}: longitudinal acceleration, accelerometer (cf. paper '
+                f'{figs["acceleration"]})', zero_line=True)
     made['acceleration'] = fig
 
     # tyre forces per axle
@@ -267,12 +272,9 @@ def make_figures(results: Mapping, name: str = 'bag', test_label: Optional[str] 
         y = first.mass.extra['force']
         ax.plot(x, y, color='black', linewidth=1.2)
         items.append(('total (as the mass filter used it)', x[-1], y[-1], 'black'))
-    ax.axhline(0.0, color='0.4', linewidth=0.7)
-    ax.set_ylabel('longitudinal tyre force [N]')
-    ax.set_xlabel('time since the first message [s]')
-    ax.set_xlim(0.0, max(t_end - t0, 1e-3))
-    ax.set_title(f'{label}: tyre forces per axle, (T − J·dω/dt)/R from the wheel topics '
-                 f'(cf. paper {figs["tyre_forces"]})', fontsize=10, loc='left')
+    _input_axes(ax, 'longitudinal tyre force [N]', t_end - t0,
+                f'{label}: tyre forces per axle, (T − J·dω/dt)/R from the wheel topics '
+                f'(cf. paper {figs["tyre_forces"]})', zero_line=True)
     _label_ends(ax, items, min_gap=0.07)
     made['tyre_forces'] = fig
 

@@ -8,6 +8,7 @@ initial values (``protocol=False``).
 """
 from __future__ import annotations
 
+import argparse
 from typing import Any, Mapping, Optional, Sequence
 
 from .. import parameters
@@ -20,6 +21,14 @@ _ROS_KEYS = {'use_sim_time', 'qos_overrides', 'start_type_description_service'}
 
 class EvaluateError(Exception):
     """A usage problem (bad parameter, missing file): exit code 2."""
+
+
+def cli_parser(prog: str, description: str, params_help: str) -> argparse.ArgumentParser:
+    """The command line of an offline tool (``evaluate``, ``estimate``), with the
+    ``--params FILE`` both read through :func:`build_params`."""
+    p = argparse.ArgumentParser(prog=prog, description=description)
+    p.add_argument('--params', metavar='FILE', help=params_help)
+    return p
 
 
 def parse_sets(items: Sequence[str]) -> dict[str, Any]:
