@@ -28,7 +28,7 @@ ROOT = Path(os.environ.get('RECKF_SIM_CACHE', REPO / '.cache' / 'sim-bags'))
 #: reckf_ros module ``simulate`` imports
 SOURCES = ('reckf_ros/__init__.py', 'reckf_ros/simulate.py', 'reckf_ros/sim/*.py',
            'reckf_ros/offline/__init__.py', 'reckf_ros/offline/bag_io.py',
-           'reckf_ros/parameters.py')
+           'reckf_ros/param_table.py', 'reckf_ros/parameters.py')
 
 
 def source_files() -> list:

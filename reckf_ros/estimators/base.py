@@ -42,6 +42,7 @@ from ..filters import CKF, RECKF, LinearKF
 from ..signals import SpikeFilter, StandstillDetector
 from . import wheels as wheels_mod
 from .lateral import LateralInputs
+from .update_guards import UpdateGuards
 from .wheels import WheelInputs
 
 _WHEEL_INPUTS = ('wheel_torque', 'wheel_speed')
@@ -50,10 +51,6 @@ _WHEEL_INPUTS = ('wheel_torque', 'wheel_speed')
 #: not a tuning (sample-time jitter would re-set it at every sample); the estimators'
 #: figures were validated with it
 Q_REFRESH = 0.05
-
-#: the median of chi-square with one degree of freedom: the NIS's median when the
-#: told R is the true one (the gate's unit, not a tuning)
-CHI2_1_MEDIAN = 0.455
 
 
 @dataclass
@@ -69,8 +66,9 @@ class Estimate:
     extra: dict = field(default_factory=dict)
 
 
-class _Estimator:
-    """What both estimators share: parameters, filter choice, time, bookkeeping."""
+class _Estimator(UpdateGuards):
+    """What both estimators share: parameters, filter choice, time, bookkeeping; the
+    update's guards (gate, physical range, variance raise) are :class:`UpdateGuards`'."""
 
     node = ''
     state_name = ''
@@ -93,10 +91,7 @@ class _Estimator:
                                              self.cfg.standstill_min_duration)
         self.standstill_releases = 0
         self._spikes = {'imu': self._imu_spike_filter()}
-        self._refusals = 0                   # innovation-gate refusals in a row
-        self.gate_reopened = 0               # updates applied past the gate after refusals
-        self.constrained = 0                 # updates projected back into the physical range
-        self._nis_median = CHI2_1_MEDIAN     # running median of the NIS
+        self._init_guards()
         self._init_filter(*self._initial_state())
 
     # ----------------------------------------------------------- filter
@@ -384,9 +379,6 @@ class _Estimator:
         return models.road_specific_force(a_x, c.imu_pitch_gradient, c.gravity)
 
     # -------------------------------------------------------- standstill
-    #: state indices whose variance a standstill release raises (default: all)
-    _released_states: Optional[Sequence[int]] = None
-
     def add_velocity(self, t: float, v: float) -> bool:
         """Ground speed, m/s (the ``velocity`` topic); non-finite is refused.
 
@@ -434,25 +426,6 @@ class _Estimator:
         few updates of re-convergence).
         """
         self._raise_variance()
-
-    def _raise_variance(self, target=None) -> None:
-        """P <- P + diag(max(0, target - P_ii)) for the released states
-        (``target``: the released variances by default)."""
-        if target is None:
-            target = self._released_variances()
-        P = self.filter.P.copy()
-        idx = range(len(P)) if self._released_states is None else self._released_states
-        for i in idx:
-            P[i, i] += max(0.0, target[i] - P[i, i])
-        self.filter.P = P
-
-    def _prior_variances(self) -> Sequence[float]:
-        """The priors' variances of the filter's states (default: the initial ones)."""
-        return np.diagonal(self._initial_state()[1])
-
-    def _released_variances(self) -> Sequence[float]:
-        """The variances a release raises to (default: the priors')."""
-        return self._prior_variances()
 
     # -------------------------------------------------------------- time
     def _check_time(self, t: float) -> Optional[float]:
@@ -504,79 +477,6 @@ class _Estimator:
             return None, 'standstill'
         forces = self._tyre_forces(t)
         return (forces, None) if forces is not None else (None, 'differentiator_warming_up')
-
-    def _safe_update(self, z, u) -> bool:
-        try:
-            self.filter.update(z, u)
-        except (ValueError, np.linalg.LinAlgError, OverflowError):
-            self._hard_reset('filter_failure')
-            return False
-        self._keep_physical()
-        self.updates += 1
-        return True
-
-    def _physical_range(self) -> Sequence[tuple[float, float]]:
-        """(low, high) of each state the update may not leave (none by default)."""
-        return ()
-
-    def _keep_physical(self) -> None:
-        r"""An updated state outside its physical range is projected back onto it,
-        :math:`x_i \leftarrow \min(\max(x_i, l_i), u_i)` (estimate projection,
-        Simon 2010, IET Control Theory Appl. 4(8)), and counted (``constrained``):
-        an estimate that no vehicle can have is never published, whatever noise
-        the update saw. An update that left the range was not to be trusted, nor
-        the variance it shrank: it is raised as after a standstill, so the next
-        data pull the estimate back."""
-        x = self.filter.x_floats
-        clipped = [min(max(v, low), high) for v, (low, high) in zip(x, self._physical_range())]
-        if any(v != w for v, w in zip(clipped, x)):
-            self.filter.x = np.array(clipped + list(x[len(clipped):]))
-            self._raise_variance(self._prior_variances())
-            self.constrained += 1
-
-    def _gated_update(self, z, u) -> Optional[str]:
-        r"""One measurement update behind the filter's innovation gate.
-
-        The core refuses an update whose normalised innovation squared
-        :math:`\mathrm{NIS} = y^T S^{-1} y` exceeds ``f.gate``; here the gate
-        is ``innovation_gate`` times a running scale :math:`\hat s` of the NIS,
-        so a noise level other than the told R (the filters are not told the
-        true one) neither opens nor shuts it. :math:`\hat s` tracks the NIS
-        median (a quantile tracker, :math:`\hat q \leftarrow \hat q\,
-        e^{\pm\eta}`; :math:`\hat s = \hat q / 0.455`, the median of
-        :math:`\chi^2_1`), which the few outliers barely move. After
-        ``gate_max_refusals`` refusals in a row the state's variance is raised
-        as after a standstill and the next update is applied without the gate
-        (``gate_reopened``): a genuine change cannot be locked out. Returns ``None`` when applied, else the skip reason.
-        """
-        c = self.cfg
-        gate = c.innovation_gate
-        open_ = (not math.isfinite(gate)) or self._refusals >= c.gate_max_refusals
-        if open_ and math.isfinite(gate):
-            self._raise_variance()           # a genuine change: let the estimate move
-        self.filter.gate = None if open_ else gate * self._nis_median / CHI2_1_MEDIAN
-        if self.filter.__class__ is LinearKF:
-            self.filter.huber_k = c.robust_huber_k
-            self.filter.noise_scale = self._nis_median / CHI2_1_MEDIAN
-        try:
-            applied = self.filter.update(z, u)
-        except (ValueError, np.linalg.LinAlgError, OverflowError):
-            self._hard_reset('filter_failure')
-            return 'filter_failure'
-        nis = self.filter.nis
-        if math.isfinite(nis):
-            eta = c.gate_scale_rate
-            self._nis_median *= math.exp(eta if nis > self._nis_median else -eta)
-        if not applied:
-            self._refusals += 1
-            self._rejected['innovation_gate'] += 1
-            return 'innovation_gate'
-        if open_ and math.isfinite(gate):
-            self.gate_reopened += 1
-        self._refusals = 0
-        self._keep_physical()
-        self.updates += 1
-        return None
 
     # ------------------------------------------------------- diagnostics
     def diagnostics(self, now: Optional[float] = None) -> tuple[str, str, dict]:

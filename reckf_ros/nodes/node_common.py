@@ -570,7 +570,7 @@ Usage: ros2 run reckf_ros {node} --ros-args --params-file config/{node}.yaml
 Every key: meaning [unit]; default. Units are SI. Every parameter can be
 changed at run time with `ros2 param set /{node} NAME VALUE`; a value that
 makes no sense is refused with a reason and the estimate is kept.
-Generated from reckf_ros/parameters.py (the one parameter table) by
+Generated from reckf_ros/param_table.py (the one parameter table) by
 `python -c "from reckf_ros.nodes.node_common import write_configs; write_configs('config')"`;
 a test checks that this file still matches the table."""
 
