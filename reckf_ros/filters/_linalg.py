@@ -151,13 +151,18 @@ def _inputs(u):
     return a
 
 
+def _number(name: str, value, what: str) -> float:
+    """A setting's ``value`` as a float; else ValueError '``name`` must be ``what``'."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be {what}, got {value!r}') from None
+
+
 def _check_gate(value) -> Optional[float]:
     """A chi-square threshold on the NIS (> 0), or None."""
     if value is not None:
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            raise ValueError(f'gate must be None or a number, got {value!r}') from None
+        value = _number('gate', value, 'None or a number')
         if math.isnan(value) or not value > 0.0:
             raise ValueError(f'gate must be None or a chi-square threshold > 0, got {value}')
     return value
@@ -170,10 +175,7 @@ def _refused(gate: Optional[float], nis: float) -> bool:
 
 def _check_r(value) -> tuple[float, float]:
     """The robust bound r of Eq. (27) (> 0, math.inf: no robust term) and r^-2."""
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'r must be a number, got {value!r}') from None
+    value = _number('r', value, 'a number')
     if math.isnan(value) or not value > 0.0:
         raise ValueError(f'r must be > 0 (math.inf disables the robust term), got {value}')
     return value, (0.0 if math.isinf(value) else value ** -2)
@@ -182,10 +184,7 @@ def _check_r(value) -> tuple[float, float]:
 def _check_cap(value) -> Optional[float]:
     """RECKF's inflation cap, in (0, 1], or None."""
     if value is not None:
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            raise ValueError(f'inflation_cap must be a number or None, got {value!r}') from None
+        value = _number('inflation_cap', value, 'a number or None')
         if not 0.0 < value <= 1.0:
             raise ValueError(f'inflation_cap must lie in (0, 1], got {value}')
     return value
