@@ -51,17 +51,30 @@ _EIGH, _EIGVALSH, _INV, _SOLVE, _CHOLESKY = _lapack_kernels()
 
 # ---------------------------------------------------------------- validation
 
-def _vector(name: str, v, n: int) -> np.ndarray:
-    if v.__class__ is list and len(v) == n:      # the estimators' lists of floats
-        try:
-            if math.isfinite(sum(v)):
-                return np.array(v, dtype=float)
-        except TypeError:
-            pass
+def _finite_list(v) -> Optional[np.ndarray]:
+    """A list of finite numbers (the estimators' lists of floats) as an array, taken
+    without the checks; None for anything else, which the caller checks."""
     try:
-        a = np.asarray(v, dtype=float)
+        if math.isfinite(sum(v)):
+            return np.array(v, dtype=float)
+    except TypeError:
+        pass
+    return None
+
+
+def _numeric(name: str, v) -> np.ndarray:
+    try:
+        return np.asarray(v, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f'{name} must be numeric, got {v!r}') from None
+
+
+def _vector(name: str, v, n: int) -> np.ndarray:
+    if v.__class__ is list and len(v) == n:
+        a = _finite_list(v)
+        if a is not None:
+            return a
+    a = _numeric(name, v)
     if a.ndim == 0:
         a = a.reshape(1)
     if a.shape != (n,):
@@ -128,28 +141,28 @@ def _inputs(u):
     """``u`` as the user gave it after checking it is finite (or None)."""
     if u is None:
         return None
-    if u.__class__ is list:                     # the estimators' lists of floats
-        try:
-            if math.isfinite(sum(u)):
-                return np.array(u, dtype=float)
-        except TypeError:
-            pass
-    try:
-        a = np.asarray(u, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f'u must be numeric, got {u!r}') from None
+    if u.__class__ is list:
+        a = _finite_list(u)
+        if a is not None:
+            return a
+    a = _numeric('u', u)
     if not _finite(a):
         raise ValueError(f'u must be finite, got {a}')
     return a
 
 
+def _number(name: str, value, what: str) -> float:
+    """A setting's ``value`` as a float; else ValueError '``name`` must be ``what``'."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be {what}, got {value!r}') from None
+
+
 def _check_gate(value) -> Optional[float]:
     """A chi-square threshold on the NIS (> 0), or None."""
     if value is not None:
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            raise ValueError(f'gate must be None or a number, got {value!r}') from None
+        value = _number('gate', value, 'None or a number')
         if math.isnan(value) or not value > 0.0:
             raise ValueError(f'gate must be None or a chi-square threshold > 0, got {value}')
     return value
@@ -162,10 +175,7 @@ def _refused(gate: Optional[float], nis: float) -> bool:
 
 def _check_r(value) -> tuple[float, float]:
     """The robust bound r of Eq. (27) (> 0, math.inf: no robust term) and r^-2."""
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'r must be a number, got {value!r}') from None
+    value = _number('r', value, 'a number')
     if math.isnan(value) or not value > 0.0:
         raise ValueError(f'r must be > 0 (math.inf disables the robust term), got {value}')
     return value, (0.0 if math.isinf(value) else value ** -2)
@@ -174,10 +184,7 @@ def _check_r(value) -> tuple[float, float]:
 def _check_cap(value) -> Optional[float]:
     """RECKF's inflation cap, in (0, 1], or None."""
     if value is not None:
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            raise ValueError(f'inflation_cap must be a number or None, got {value!r}') from None
+        value = _number('inflation_cap', value, 'a number or None')
         if not 0.0 < value <= 1.0:
             raise ValueError(f'inflation_cap must lie in (0, 1], got {value}')
     return value
