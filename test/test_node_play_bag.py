@@ -100,6 +100,72 @@ def test_play_bag_loses_nothing_at_the_start(ros, bag):
     assert cg.received['imu'] == len(imu), out
 
 
+#: a node of its own process: subscribes to TOPIC (TYPE, reliable), counts, and on
+#: SIGINT prints ``received N`` (with ``--first``: and the first message's stamp)
+COUNTER = """
+import importlib, sys
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+name, topic, module, cls = sys.argv[1:5]
+rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+node = rclpy.create_node(name)
+got = []
+node.create_subscription(getattr(importlib.import_module(module), cls), topic, got.append,
+                         QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE))
+print('up', flush=True)
+try:
+    while True:                  # bounded waits: SIGINT lands between two of them
+        rclpy.spin_once(node, timeout_sec=0.1)
+except KeyboardInterrupt:
+    pass
+stamp = got[0].header.stamp if got and hasattr(got[0], 'header') else None
+print('received', len(got), stamp.sec * 10**9 + stamp.nanosec if stamp else '', flush=True)
+"""
+
+
+def start_counter(name, topic, msg_class):
+    module, cls = msg_class.__module__.rsplit('.', 1)[0], msg_class.__name__
+    return subprocess.Popen([sys.executable, '-c', COUNTER, name, topic, module, cls],
+                            cwd=REPO, env=dict(os.environ, PYTHONUNBUFFERED='1'),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=sigint_as_from_a_terminal)
+
+
+def test_play_bag_waits_for_a_subscriber_of_the_inputs_not_for_any_node(ros, bag):
+    """Issue 17 item 6: an unrelated node is already in the graph (as the ros2 daemon
+    is); play_bag starts with no --expect, and the IMU's subscriber, a process of its
+    own, only 2.5 s later. It still gets every IMU message of the bag."""
+    import time
+
+    from rclpy.node import Node
+    from sensor_msgs.msg import Imu
+    from std_msgs.msg import String
+    path, messages = bag('acceleration')
+    imu = [m for m in messages if m.topic == 'imu']
+    watcher = ros.node(Node, 'watcher')
+    procs = [start_counter('chatter_listener', '/chatter', String)]
+    try:
+        ros.wait(lambda: watcher.count_subscribers('/chatter') >= 1, 30.0, 'the unrelated node')
+        player = start_play_bag(path)
+        procs.append(player)
+        time.sleep(2.5)           # the subscriber comes late, on purpose (not a DDS wait)
+        counter = start_counter('imu_counter', '/imu', Imu)
+        procs.append(counter)
+        finished = ros.spin_until(lambda: player.poll() is not None, timeout=90.0)
+        rc, out = stop(player)
+        ros.spin_until(lambda: False, 0.5)                 # the last acks in flight
+        _rc, counted = stop(counter)
+    finally:
+        for proc in procs:
+            stop(proc)
+    assert finished and rc == 0, out
+    received = [line.split() for line in counted.splitlines() if line.startswith('received')]
+    assert received, counted
+    assert received[-1][1:] == [str(len(imu)), str(imu[0].t_ns)], (counted, out)
+    assert 'waiting' in out and '/imu' in out, out
+
+
 def test_play_bag_names_the_topics_whose_subscribers_never_match(ros, bag):
     """A subscriber in the graph that cannot match (it wants TRANSIENT_LOCAL): the
     wait ends at its bound and says which topic it waited for."""
@@ -217,21 +283,24 @@ def test_demo_runs_and_stops_what_it_started(bag):
 
 
 class _FakePublisher:
-    def __init__(self, acked=True):
-        self.acked, self.timeouts = acked, []
+    def __init__(self, acked=True, matched=0):
+        self.acked, self.timeouts, self.matched = acked, [], matched
 
     def wait_for_all_acked(self, timeout):
         self.timeouts.append(timeout.nanoseconds)
         return self.acked
 
     def get_subscription_count(self):
-        return 0
+        return self.matched
 
 
 class _EmptyGraphNode:
     """A node that sees no other node and no subscription (nothing discovered yet)."""
+    others = ()
+    subscribers: dict = {}
+
     def count_subscribers(self, topic):
-        return 0
+        return self.subscribers.get(topic, 0)
 
     def get_name(self):
         return 'play_bag'
@@ -240,7 +309,19 @@ class _EmptyGraphNode:
         return '/'
 
     def get_node_names_and_namespaces(self):
-        return [('play_bag', '/')]
+        return [('play_bag', '/'), *self.others]
+
+    def get_publisher_names_and_types_by_node(self, name, namespace):
+        return [('/rosout', ['rcl_interfaces/msg/Log'])]
+
+
+class _GraphNode(_EmptyGraphNode):
+    """The ros2 daemon and a node of another topic in the graph, and a listener of
+    the ground truth: none of them subscribes to an input of the bag."""
+    others = (('_ros2cli_daemon_0_1', '/'), ('chatter_listener', '/'), ('truth_plot', '/'))
+
+    def __init__(self):
+        self.subscribers = {'/ground_truth/mass': 1}
 
 
 def _player(publishers, node=None):
@@ -259,12 +340,51 @@ def test_play_bag_end_waits_for_every_reliable_ack():
     assert all(p.timeouts and 0 < p.timeouts[0] <= 2e9 for p in pubs.values())
 
 
-def test_play_bag_believes_an_empty_graph_only_after_the_longer_discovery_time():
-    """An empty graph after MIN_DISCOVERY may be discovery still running (a loaded
-    machine): the wait goes on to EMPTY_DISCOVERY before playing to nobody."""
+def test_play_bag_plays_to_an_empty_graph_only_at_the_bound_of_the_wait():
+    """No subscriber in the graph (the nodes not yet discovered, which on a loaded
+    machine takes seconds): the wait runs to its bound and says which inputs had no
+    subscriber. (It used to believe an empty graph after 3 s: issue 17 item 6.)"""
     import time
-    player = _player({'/imu': _FakePublisher()}, node=_EmptyGraphNode())
+    player = _player({'/imu': _FakePublisher(), '/velocity': _FakePublisher()},
+                     node=_EmptyGraphNode())
+    said = []
     start = time.monotonic()
-    assert player.wait_for_subscribers(10.0, settle=0.05, min_discovery=0.1,
-                                       empty_discovery=0.6)
+    assert not player.wait_for_subscribers(0.6, settle=0.05, log=said.append)
     assert 0.6 <= time.monotonic() - start < 5.0
+    assert said[0].startswith('waiting (at most 0.6 s) for a subscriber of the bag\'s inputs '
+                              '/imu, /velocity'), said
+    assert said[-1] == 'no subscriber within 0.6 s on /imu, /velocity; playing anyway', said
+
+
+def test_play_bag_waits_for_an_input_subscriber_not_for_other_nodes():
+    """Visible nodes, subscriptions to other topics and a matched listener of the
+    ground truth do not end the wait; a matched subscriber of an input does, after
+    the settle time."""
+    import time
+    pubs = {'/imu': _FakePublisher(), '/wheel_speed': _FakePublisher(),
+            '/ground_truth/mass': _FakePublisher(matched=1)}
+    node = _GraphNode()
+    player = _player(pubs, node=node)
+    said = []
+    assert not player.wait_for_subscribers(0.5, settle=0.05, log=said.append)
+    assert said[-1] == 'no subscriber within 0.5 s on /imu, /wheel_speed; playing anyway', said
+    node.subscribers['/imu'] = 1                     # seen in the graph, not matched yet
+    said = []
+    assert not player.wait_for_subscribers(0.3, settle=0.05, log=said.append)
+    assert said[-1] == ('not matched within 0.3 s: /imu (0 of 1); no subscriber within 0.3 s '
+                        'on /wheel_speed; playing anyway'), said
+    pubs['/imu'].matched = 1
+    start = time.monotonic()
+    assert player.wait_for_subscribers(5.0, settle=0.2)
+    assert 0.2 <= time.monotonic() - start < 2.0
+
+
+def test_play_bag_input_topics_leave_out_truth_outputs_and_ros():
+    from reckf_ros.offline.play_bag import input_topics
+    topics = ['/imu', '/wheel_torque', '/wheel_speed', '/velocity', '/mass', '/joint_states',
+              '/car1/imu', '/ground_truth/mass', '/ground_truth/front_axle_distance',
+              '/car1/ground_truth/cg_height', '/truth/mass', '/mass/stddev',
+              '/cg/front_axle_distance', '/cg/height/stddev', '/diagnostics', '/rosout',
+              '/parameter_events', '/clock']
+    assert input_topics(topics) == ['/car1/imu', '/imu', '/joint_states', '/mass',
+                                    '/velocity', '/wheel_speed', '/wheel_torque']

@@ -1,6 +1,7 @@
 """``play_bag BAG [--rate R] [--loop] [--clock]``: replay a rosbag2 directory without rosbag2.
 
-Extra options: ``--wait S`` (bound of the wait for subscribers, default 10),
+Extra options: ``--wait S`` (bound of the wait for subscribers, default 10;
+``--wait 0`` plays at once, e.g. to a graph where no one subscribes),
 ``--expect TOPIC=N`` (wait until TOPIC has N matched subscriptions),
 ``--delay S`` (sleep before playing, as ``ros2 bag play --delay``).
 
@@ -14,15 +15,19 @@ each message and at least every 20 ms in between, for nodes run with
 ``use_sim_time:=true``. ``--loop`` starts again at the end.
 
 **Nothing lost at the start.** Before the first message the player waits,
-at most ``--wait`` seconds, until every subscription to the bag's topics
-that the graph shows has matched one of its publishers, and the graph has
-stopped changing (:data:`SETTLE` s without a new node, subscription or
-match, and at least :data:`MIN_DISCOVERY` s after start, the time discovery
-needs to find the participants already running; an empty graph is believed
-only after :data:`EMPTY_DISCOVERY` s, since on a loaded machine the first
-participant can take longer than a second to be discovered). It logs the topics it
-waits for, and on timeout the ones still unmatched. With ``--expect`` it
-waits for those counts instead.
+at most ``--wait`` seconds, for the subscribers of the bag's inputs
+(:func:`input_topics`: every topic but the ground truth, the estimators'
+outputs and ROS's own): until at least one of them has a subscription
+matched to its publisher, every subscription the graph shows on the bag's
+topics has matched too, and the graph has stopped changing (:data:`SETTLE` s
+without a new node, endpoint, subscription or match: time for the nodes
+started alongside the first subscriber to match as well). A node that is
+merely visible (the ros2 daemon, a node on other topics, a listener of the
+ground truth) does not end the wait: a node started from a fresh process
+is discovered 2-3 s after the player. The player logs what it waits for,
+and on timeout the topics still unmatched or without a subscriber; then it
+plays anyway. With ``--expect`` it waits for those counts instead; with
+``--wait 0`` it does not wait.
 
 **Nothing dropped by the publisher.** Publishers are RELIABLE (a reliable
 publisher serves reliable and best-effort subscribers alike), KEEP_LAST with
@@ -54,12 +59,14 @@ import time
 from pathlib import Path
 
 CLOCK_PERIOD = 0.02          # s of wall time between two /clock messages while waiting
-SETTLE = 0.5                 # s the graph must stay unchanged before playing
-MIN_DISCOVERY = 1.0          # s after start before an unchanged graph counts as complete
-EMPTY_DISCOVERY = 3.0        # s after start before a graph without other nodes counts as complete
+SETTLE = 1.0                 # s the graph must stay unchanged before playing
 HISTORY_S = 5.0              # s of a topic's traffic the publisher's history holds
 MIN_DEPTH = 100
 ACK_TIMEOUT = 5.0            # s the end of playback waits for reliable subscribers' acks
+#: the estimators' output-only topics (spec, "Output topics"), never a replay's input
+OUTPUTS = ('/mass/stddev', '/cg/front_axle_distance', '/cg/front_axle_distance/stddev',
+           '/cg/rear_axle_distance', '/cg/height', '/cg/height/stddev', '/diagnostics')
+ROS_TOPICS = ('/rosout', '/parameter_events', '/clock')
 
 
 def read_raw(bag_dir):
@@ -75,6 +82,21 @@ def read_raw(bag_dir):
     with Reader(Path(bag_dir)) as reader:
         for con, t_ns, raw in reader.messages():
             yield con.topic, con.msgtype, int(t_ns), bytes(raw)
+
+
+def input_topics(topics) -> list:
+    """The bag's topics a consumer of the replay subscribes to, sorted.
+
+    All but the ground truth (a topic with a ``*truth`` namespace, e.g.
+    ``/ground_truth/mass``), the estimators' output-only topics (:data:`OUTPUTS`,
+    under any namespace; ``mass`` stays an input: cg_node takes it) and ROS's
+    own (:data:`ROS_TOPICS`).
+    """
+    def is_input(topic: str) -> bool:
+        parts = topic.strip('/').split('/')
+        return not (any(p.endswith('truth') for p in parts[:-1]) or topic in ROS_TOPICS
+                    or any(('/' + '/'.join(parts)).endswith(o) for o in OUTPUTS))
+    return sorted(t for t in topics if is_input(t))
 
 
 def message_class(msgtype: str):
@@ -95,8 +117,8 @@ def parse_args(argv=None):
     p.add_argument('--loop', action='store_true', help='start again at the end')
     p.add_argument('--clock', action='store_true', help='publish /clock with the bag time')
     p.add_argument('--wait', type=float, default=10.0,
-                   help='seconds to wait at most for the graph\'s subscribers to match '
-                        '(default 10)')
+                   help='seconds to wait at most for a subscriber of the bag\'s inputs '
+                        '(default 10; 0: play at once, whoever listens)')
     p.add_argument('--expect', action='append', default=[], metavar='TOPIC=N',
                    help='before playing, wait (at most --wait s) until TOPIC has N matched '
                         'subscriptions (repeatable); for scripts that know their graph')
@@ -185,21 +207,26 @@ class Player:
         return wanted, matched, frozenset(nodes)
 
     def wait_for_subscribers(self, timeout: float, expect=None, settle: float = SETTLE,
-                             min_discovery: float = MIN_DISCOVERY,
-                             empty_discovery: float = EMPTY_DISCOVERY, log=None) -> bool:
+                             log=None) -> bool:
         """Bounded wait before playing; True when the condition was met.
 
         With ``expect`` ({topic: n}): until each of those topics has n matched
-        subscriptions. Without: until every subscription the graph shows on
-        the bag's topics has matched, and the graph (nodes, their endpoints,
-        subscriptions, matches) has not changed for ``settle`` s, and
-        ``min_discovery`` s have passed since the start (``empty_discovery`` s
-        while the graph shows no other node).
+        subscriptions. Without: until at least one of the bag's
+        :func:`input_topics` has a subscription matched to its publisher,
+        every subscription the graph shows on the bag's topics has matched,
+        and the graph (nodes, their endpoints, subscriptions, matches) has not
+        changed for ``settle`` s. Other nodes, and subscriptions to other
+        topics or to the ground truth, never end the wait.
         """
         start = time.monotonic()
         deadline = start + timeout
         last, changed = None, start
+        inputs = input_topics(self.publishers) or sorted(self.publishers)
         announced = set()
+        if log and not expect:
+            log(f'waiting (at most {timeout:g} s) for a subscriber of the bag\'s inputs '
+                f'{", ".join(inputs)} (--expect TOPIC=N names the subscribers, '
+                f'--wait 0 plays at once)')
         while True:
             now = time.monotonic()
             if expect:
@@ -214,21 +241,33 @@ class Player:
                 if state != last:
                     last, changed = state, now
                 pending = {t: (matched[t], n) for t, n in wanted.items() if matched[t] < n}
+                served = [t for t in inputs if matched.get(t, 0) >= 1]
                 unknown = [n for n in nodes if not n[2]]
-                discovery = min_discovery if nodes else empty_discovery
-                if (not pending and not unknown and now - changed >= settle
-                        and now - start >= discovery):
+                if served and not pending and not unknown and now - changed >= settle:
                     return True
             if log and pending and set(pending) - announced:
                 announced |= set(pending)
                 log(f'waiting (at most {timeout:g} s) for the subscribers of '
                     f'{", ".join(sorted(pending))} to match')
             if now >= deadline:
-                if log and pending:
-                    log('not matched within {:g} s: {}; playing anyway'.format(timeout, ', '.join(
-                        f'{t} ({m} of {n})' for t, (m, n) in sorted(pending.items()))))
-                return not pending
+                if log:
+                    log(self._timeout_line(timeout, pending, None if expect else inputs))
+                return False
             time.sleep(0.02)
+
+    def _timeout_line(self, timeout, pending, inputs) -> str:
+        """What was still missing when the wait ended at its bound."""
+        parts = []
+        if pending:
+            parts.append('not matched within {:g} s: {}'.format(timeout, ', '.join(
+                f'{t} ({m} of {n})' for t, (m, n) in sorted(pending.items()))))
+        if inputs is not None:
+            alone = [t for t in inputs if t not in pending
+                     and not self.publishers[t].get_subscription_count()]
+            if alone:
+                parts.append(f'no subscriber within {timeout:g} s on {", ".join(alone)}')
+        return '; '.join(parts or [f'graph still changing after {timeout:g} s']) + \
+            '; playing anyway'
 
     def wait_for_acks(self, timeout: float = ACK_TIMEOUT) -> list:
         """Wait until every reliable subscriber acknowledged all; the topics not acked."""
@@ -290,10 +329,14 @@ def play(node, player, opts) -> None:
         unknown = sorted(set(opts.expect) - set(player.publishers))
         if unknown:
             log.warning(f'--expect: the bag has no topic {unknown}')
-        if player.wait_for_subscribers(opts.wait, opts.expect, log=log.info):
+        if not opts.wait:
+            log.info('--wait 0: playing at once, for whoever subscribes')
+        elif player.wait_for_subscribers(opts.wait, opts.expect, log=log.info):
+            counts = {t: p.get_subscription_count() for t, p in player.publishers.items()}
+            alone = [t for t in input_topics(counts) if not counts[t]]
             log.info('subscribers matched: ' + (', '.join(
-                f'{t} ({p.get_subscription_count()})' for t, p in sorted(player.publishers.items())
-                if p.get_subscription_count()) or 'none in the graph'))
+                f'{t} ({n})' for t, n in sorted(counts.items()) if n) or 'none')
+                + (f'; none on {", ".join(alone)}' if alone and not opts.expect else ''))
         elif opts.expect:
             log.warning(f'--expect not met within {opts.wait} s; playing anyway')
         while True:
