@@ -127,7 +127,7 @@ class _Estimator:
         linear = self._linear_model()
         c = self.cfg
         robust = c.algorithm != 'ckf'
-        cap = c.robust_inflation_cap
+        cap = self._inflation_cap()
         if linear is not None:
             self.filter = LinearKF(x0, P0, Q, self._R(), h=linear,
                                    r=self._robust_bound() if robust else None,
@@ -144,6 +144,10 @@ class _Estimator:
     def _robust_bound(self) -> float:
         """r of Eq. (27) in the filter's state units."""
         raise NotImplementedError
+
+    def _inflation_cap(self) -> Optional[float]:
+        """RECKF's inflation cap (``robust_inflation_cap``); None: Eq. (27) as printed."""
+        return self.cfg.robust_inflation_cap
 
     def _converged_stddev(self) -> float:
         """The stddev below which the estimate counts as converged."""
@@ -236,7 +240,7 @@ class _Estimator:
             self.filter.R = self._R()
             if getattr(self.filter, 'r', None) is not None:     # RECKF, robust LinearKF
                 self.filter.r = self._robust_bound()
-                self.filter.inflation_cap = c.robust_inflation_cap
+                self.filter.inflation_cap = self._inflation_cap()
             self._q_dt = 0.0
             self._q_set = None
         self.wheels = self.wheels.detach()

@@ -186,13 +186,17 @@ class MassEstimator(_Estimator):
             late = [f for t, f in a['recent'] if t_start <= t <= t_end]
             if late and t_start > self._stop_t_settled():
                 shift = sum(late) / len(late) - a['s0'] / a['n0']
-                x = self.filter.x.copy()
-                x[1] += shift
-                self.filter.x = x
+                self._shift_offset(shift)
                 self.kinematics.c += shift
                 self.attitude_shift = shift
         a.update(n0=0, s0=0.0)
         a['recent'].clear()
+
+    def _shift_offset(self, shift: float) -> None:
+        """The filter's offset d moved by ``shift`` (m/s^2), its variance kept."""
+        x = self.filter.x.copy()
+        x[1] += shift
+        self.filter.x = x
 
     def _stop_t_settled(self) -> float:
         # the late window must not overlap the reference second

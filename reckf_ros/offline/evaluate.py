@@ -3,7 +3,7 @@
 ::
 
     evaluate BAG [--params FILE] [--algorithm reckf|ckf|both] [--json FILE]
-                 [--plots DIR] [--set name=value ...]
+                 [--plots DIR] [--set name=value ...] [--paper]
 
 The messages go through :func:`reckf_ros.offline.replay.replay`, i.e. through the same
 :class:`~reckf_ros.nodes.conversions.MessageFeeder` and estimator objects the nodes
@@ -25,6 +25,14 @@ without ground truth (a real vehicle's log) is not an error: ``evaluate``
 says so and prints the final estimates unscored (``--json`` then holds
 ``null`` scores and the ``cg_height_final_m``). ``estimate`` is the command
 made for such logs.
+
+``--paper`` also runs the paper's own filters on the same pass
+(:mod:`reckf_ros.offline.paper`: x = [m] with h = (sum F - drag)/m - g f_roll,
+x = [a], the embedded rule, the SVD square root, Eq. 27 as printed) and prints
+the comparison paper-RECKF / paper-CKF / production RECKF / CKF; ``--json``
+then also holds ``paper_reckf``, ``paper_ckf`` and ``paper_mode``. A changed
+parameter that cannot act in the run (``cubature_rho`` in the production
+estimators; without ``--paper`` it acts nowhere) is reported on stderr.
 """
 from __future__ import annotations
 
@@ -37,6 +45,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping, Optional, Sequence
 
 from . import metrics
+from . import paper as paper_mode
 from .bag_io import bag_messages
 from .protocol import EvaluateError, build_params, parse_sets
 from .replay import TOPICS, Replay
@@ -74,8 +83,12 @@ def paper_test(bag) -> Optional[str]:
 
 def evaluate_bag(bag, params_file=None, algorithms: Sequence[str] = ('ckf', 'reckf'),
                  sets: Optional[Mapping[str, Any]] = None, record_inputs: bool = False,
-                 progress: bool = False, warn=None) -> dict:
-    """Replay ``bag`` (one pass, one estimator pair per algorithm); ``{algorithm: ReplayResult}``."""
+                 progress: bool = False, warn=None, paper: bool = False) -> dict:
+    """Replay ``bag`` (one pass, one estimator pair per algorithm); ``{algorithm: ReplayResult}``.
+
+    With ``paper`` the paper-mode pairs run too, keyed ``paper_reckf`` /
+    ``paper_ckf`` (:func:`reckf_ros.offline.paper.runs`).
+    """
     bag = Path(bag)
     if not (bag / 'metadata.yaml').is_file():
         raise EvaluateError(f'{bag} is not a rosbag2 directory (no metadata.yaml)')
@@ -86,12 +99,15 @@ def evaluate_bag(bag, params_file=None, algorithms: Sequence[str] = ('ckf', 'rec
     total = _message_count(bag) if progress else None
     runs = {a: Replay(mass_params, cg_params, a, record_inputs=record_inputs)
             for a in algorithms}
+    if paper:
+        runs.update({key: Replay(mass_params, cg_params, a, estimators=paper_mode.ESTIMATORS)
+                     for key, a in paper_mode.runs(algorithms).items()})
     feeds = [r.feed for r in runs.values()]
     messages = bag_messages(bag)
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(messages, total=total, desc=f'{bag.name} {"+".join(algorithms)}',
+        bar = tqdm(messages, total=total, desc=f'{bag.name} {"+".join(runs)}',
                    unit='msg', file=sys.stderr, leave=False)
         messages = bar
     try:
@@ -112,18 +128,24 @@ def missing_truth(results: Mapping) -> list[str]:
     return [t for t in (TRUTH_MASS, TRUTH_A) if res.truth[t][0].size == 0]
 
 
-def to_json(bag, scores: Mapping[str, Mapping[str, Any]]) -> dict:
+def to_json(bag, scores: Mapping[str, Mapping[str, Any]],
+            paper_setting: Optional[Mapping[str, Any]] = None) -> dict:
     """The spec's structure: ``{"bag": ..., "results": {alg: {keys}}}``.
 
     :data:`metrics.KEYS` always; the CG height's RMSE and final error when
     the bag has ``ground_truth/cg_height``; the consistency of each estimate
-    the bag has the truth of (:data:`metrics.CONSISTENCY_KEYS`).
+    the bag has the truth of (:data:`metrics.CONSISTENCY_KEYS`). The
+    paper-mode runs (``--paper``) come after the spec's, with the same keys,
+    and ``paper_setting`` as ``paper_mode``.
     """
-    order = [a for a in ('reckf', 'ckf') if a in scores]
+    order = [a for a in ('reckf', 'ckf', *paper_mode.PAPER_RUNS) if a in scores]
     keys = metrics.KEYS + metrics.HEIGHT_KEYS + tuple(
         k for pair in metrics.CONSISTENCY_KEYS.values() for k in pair)
-    return {'bag': str(bag),
-            'results': {a: {k: scores[a][k] for k in keys if k in scores[a]} for a in order}}
+    out = {'bag': str(bag),
+           'results': {a: {k: scores[a][k] for k in keys if k in scores[a]} for a in order}}
+    if paper_setting is not None:
+        out['paper_mode'] = dict(paper_setting)
+    return out
 
 
 def format_unscored(bag, results: Mapping, missing: Sequence[str]) -> str:
@@ -230,6 +252,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
                    dest='sets', help='override an estimator parameter (repeatable), '
                                      'e.g. --set accel_noise_stddev=0.5')
+    p.add_argument('--paper', action='store_true',
+                   help="also run the paper's filters as printed (x = [m], nonlinear h, "
+                        "embedded rule, SVD square root, Eq. 27) beside the production "
+                        "estimators and print the paper's comparison")
     return p
 
 
@@ -240,13 +266,19 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     def warn(text):
         print(f'evaluate: warning: {text}', file=sys.stderr)
 
+    algorithms = ALGORITHM_CHOICES[args.algorithm]
     try:
         sets = parse_sets(args.sets)
-        results = evaluate_bag(args.bag, args.params, ALGORITHM_CHOICES[args.algorithm],
+        results = evaluate_bag(args.bag, args.params, algorithms,
                                sets, record_inputs=bool(args.plots),
-                               progress=sys.stderr.isatty(), warn=warn)
+                               progress=sys.stderr.isatty(), warn=warn, paper=args.paper)
     except EvaluateError as err:
         parser.error(str(err))          # exit code 2
+    first = results[algorithms[0]]
+    mass_params, cg_params = first.mass_estimator.params, first.cg_estimator.params
+    for note in paper_mode.knob_notes(mass_params, cg_params, args.paper, algorithms):
+        warn(note)
+    setting = paper_mode.settings(mass_params, cg_params) if args.paper else None
     scores = {a: metrics.summarize(r) for a, r in results.items()}
     missing = missing_truth(results)
     if len(missing) == 2:
@@ -255,15 +287,20 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(format_table(args.bag, scores, results))
         if missing:
             print(f'no ground truth on {", ".join(missing)}: not scored (n/a)')
-    h_final = ', '.join(f'{a.upper()} {s["cg_height_final_m"]:.4f} m'
-                        for a, s in scores.items() if s['cg_height_final_m'] is not None)
+    h_final = ', '.join(f'{a.upper()} {s["cg_height_final_m"]:.4f} m' for a, s in scores.items()
+                        if a in algorithms and s['cg_height_final_m'] is not None)
     if h_final:
         h_rmse = ', '.join(f'{a.upper()} {s["cg_height_rmse_m"]:.4f} m'
-                           for a, s in scores.items() if s.get('cg_height_rmse_m') is not None)
+                           for a, s in scores.items()
+                           if a in algorithms and s.get('cg_height_rmse_m') is not None)
         print(f'CG height, final: {h_final}' + (f'; RMSE: {h_rmse}' if h_rmse else ''))
+    if args.paper and len(missing) < 2:
+        print()
+        print(paper_mode.format_comparison(args.bag, scores, results, setting,
+                                           PAPER_RMSE.get(paper_test(args.bag))))
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as fh:
-            json.dump(to_json(args.bag, scores), fh, indent=2)
+            json.dump(to_json(args.bag, scores, setting), fh, indent=2)
             fh.write('\n')
     if args.plots:
         from .plots import write_figures

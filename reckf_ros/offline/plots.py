@@ -12,6 +12,10 @@
 ``<bag>_front_axle_distance.png``  the same for a (innovations of both loads)
 ==========================  ==============================================
 
+With ``evaluate --paper`` the paper-mode filters' traces
+(:mod:`reckf_ros.offline.paper`) are drawn beside the production ones in the
+mass and a figures.
+
 Every line is labelled where it ends (no legend to hunt for); the shading is
 explained in the title.
 """
@@ -22,8 +26,12 @@ from typing import Mapping, Optional
 
 import numpy as np
 
-COLORS = {'ckf': '#d62728', 'reckf': '#1f77b4', 'truth': 'black'}
-NAMES = {'ckf': 'CKF', 'reckf': 'RECKF'}
+COLORS = {'ckf': '#d62728', 'reckf': '#1f77b4', 'truth': 'black',
+          'paper_ckf': '#ff7f0e', 'paper_reckf': '#17becf'}
+NAMES = {'ckf': 'CKF', 'reckf': 'RECKF', 'paper_ckf': 'paper CKF',
+         'paper_reckf': 'paper RECKF'}
+#: the traces drawn, in this order (the paper-mode ones when ``evaluate --paper`` ran them)
+ORDER = ('ckf', 'reckf', 'paper_ckf', 'paper_reckf')
 SKIP_COLOR = '0.88'
 DPI = 110
 
@@ -77,8 +85,9 @@ def _shade_skipped(ax, t, updated) -> None:
 
 
 def _traces(results, which):
-    """(algorithm, non-empty trace of ``which``) for CKF then RECKF, as run."""
-    for alg in ('ckf', 'reckf'):
+    """(algorithm, non-empty trace of ``which``) for CKF then RECKF (then the paper
+    mode's), as run."""
+    for alg in ORDER:
         tr = getattr(results[alg], which) if alg in results else None
         if tr is not None and len(tr):
             yield alg, tr

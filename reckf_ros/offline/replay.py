@@ -201,18 +201,23 @@ class Replay:
     ``finish()`` for the :class:`ReplayResult`. Several ``Replay`` objects can
     share one pass over a bag (``evaluate --algorithm both`` reads it once);
     they only read the messages. :func:`replay` is the one-call form.
+    ``estimators`` = (mass class, CG class): the pair to build, by default the
+    nodes' (``evaluate --paper`` passes the paper-mode pair,
+    :mod:`reckf_ros.estimators.paper`).
     """
 
     def __init__(self, mass_params: Optional[Mapping[str, Any]] = None,
                  cg_params: Optional[Mapping[str, Any]] = None,
                  algorithm: Optional[str] = None, routes: Optional[Mapping] = None,
-                 record_inputs: bool = False, keep_traces: bool = True, on_imu=None):
+                 record_inputs: bool = False, keep_traces: bool = True, on_imu=None,
+                 estimators: tuple = (MassEstimator, CGEstimator)):
         mass_params = dict(mass_params or {})
         cg_params = dict(cg_params or {})
         if algorithm is not None:
             mass_params['algorithm'] = cg_params['algorithm'] = algorithm
-        self.mass_estimator = MassEstimator(mass_params)
-        self.cg_estimator = CGEstimator(cg_params)
+        mass_class, cg_class = estimators
+        self.mass_estimator = mass_class(mass_params)
+        self.cg_estimator = cg_class(cg_params)
         # one WheelInputs for both when they condition the wheels alike: fed once
         self.cg_estimator.share_wheels_with(self.mass_estimator)
         self.mass_feeder = MessageFeeder(self.mass_estimator)
