@@ -288,14 +288,14 @@ def make_figures(results: Mapping, name: str = 'bag', test_label: Optional[str] 
     # mass
     fig = _estimate_figure(
         results, 'mass', t0,
-        f'{label}: estimated mass, both filters vs truth (cf. paper {figs["mass"]})',
+        f'{label}: estimated mass, each filter run vs truth (cf. paper {figs["mass"]})',
         'mass [kg]', TRUTH_MASS, 1.0, ['innovation a_x − ẑ'], '[m/s²]', 1.0, 20.0)
     made['mass'] = fig
 
     # a
     fig = _estimate_figure(
         results, 'cg', t0,
-        f'{label}: CG to front axle a, both filters vs truth (cf. paper '
+        f'{label}: CG to front axle a, each filter run vs truth (cf. paper '
         f'{figs["front_axle_distance"]})',
         'a [m]', TRUTH_A, 1.0, ['front load innov.', 'rear load innov.'], '[kN]', 1e-3, 0.05)
     made['front_axle_distance'] = fig
