@@ -264,3 +264,15 @@ def test_yaw_leaking_into_the_gyro_pitch_axis_is_removed():
         est.add_pitch_rate(t, r * math.sin(phi))
         angle = est._gyro_pitch(t)
     assert abs(angle) < 0.005
+
+
+def test_the_gyro_bias_is_learned_from_the_ground_speed():
+    """A 0.05 deg/s bias on the gyro's pitch axis, 40 s of the outside-pitch drive:
+    the kinematic offset against the gyro's angle gives it within 20 % (the
+    diagnostics' 'gyro_bias'); with an unbiased gyro it reads under a tenth."""
+    bias = math.radians(0.05)
+    _, est = _pitch_error(bias)
+    assert abs(est.gyro_bias.bias / bias - 1.0) < 0.2
+    assert est.diagnostics()[2]['gyro_bias'].endswith('rad/s')
+    _, est0 = _pitch_error(0.0)
+    assert abs(est0.gyro_bias.bias) < 0.1 * bias

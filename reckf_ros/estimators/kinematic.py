@@ -41,6 +41,12 @@ the mass filter a pitch-free specific force, :math:`f - \kappa p`.
 """
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
+from ..filters import LinearKF
+
 
 class KinematicObserver:
     """Linear KF on [v, c, kappa] (speed, grade + bias offset, pitch gain)."""
@@ -151,4 +157,71 @@ class KinematicObserver:
         self.updates += 1
 
 
-__all__ = ['KinematicObserver']
+#: the gyro-bias comparison runs once per this many seconds (its samples are the
+#: kinematic observer's filtered offset, correlated within a second)
+GYRO_BIAS_PERIOD = 1.0
+#: the comparison's noise, m/s^2: the kinematic offset's tracking error on a changing
+#: grade. A diagnostic, not a tuning: no filter uses the bias it gives
+GYRO_BIAS_NOISE = 0.02
+#: prior stddevs of the comparison's intercept (m/s^2: g sin(theta_0) + b_acc) and of
+#: the gyro bias (rad/s: 1 deg/s, far above a car IMU's)
+GYRO_BIAS_INTERCEPT0 = 1.0
+GYRO_BIAS_RATE0 = math.radians(1.0)
+
+
+class GyroBiasObserver:
+    r"""The gyro's pitch-rate bias, from the ground speed (a diagnostic).
+
+    The kinematic difference and the gyro's angle see the same pitch:
+    :math:`f - \dot v = g\sin\theta + b_a` (:class:`KinematicObserver`'s
+    :math:`c + \kappa p`) and :math:`\psi = \theta(t) - \theta(t_0) - b_g (t - t_0)`
+    (REP-103 rate :math:`-\dot\theta + b_g`, integrated). Their difference is a
+    line in time whose slope is the bias,
+
+    .. math::
+        z = c + \kappa p - g\psi = e_0 + g\,b_g\,(t - t_0), \qquad
+        x = [e_0, b_g]
+
+    fitted by a linear KF (constant states) once per :data:`GYRO_BIAS_PERIOD`.
+    The pitch observers take a constant bias in their road pitch-rate state;
+    this makes it visible (``gyro_bias`` in the mass diagnostics).
+    """
+
+    def __init__(self, gravity: float):
+        self.gravity = gravity
+        self.t0 = None
+        self._next = -math.inf
+        self.updates = 0
+        self.filter = LinearKF([0.0, 0.0], np.diag([GYRO_BIAS_INTERCEPT0 ** 2,
+                                                    GYRO_BIAS_RATE0 ** 2]),
+                               None, [[GYRO_BIAS_NOISE ** 2]])
+
+    @property
+    def bias(self) -> float:
+        """b_g, rad/s (REP-103 y), and its stddev."""
+        return self.filter.x_floats[1]
+
+    @property
+    def stddev(self) -> float:
+        return math.sqrt(self.filter.P_floats[1][1])
+
+    def step(self, t: float, kinematic_offset: float, psi: float, t_angle0: float) -> None:
+        """Compare at ``t`` the kinematic offset c + kappa p with the gyro angle psi
+        (relative to ``t_angle0``)."""
+        if t < self._next:
+            return
+        self._next = t + GYRO_BIAS_PERIOD
+        if t_angle0 != self.t0:              # a new angle: a new intercept, the bias kept
+            self.t0 = t_angle0
+            P = self.filter.P
+            P[0, :] = P[:, 0] = 0.0
+            P[0, 0] = GYRO_BIAS_INTERCEPT0 ** 2
+            self.filter.P = P
+        g = self.gravity
+        self.filter.update([kinematic_offset - g * psi], H=[[1.0, g * (t - self.t0)]],
+                           c=[0.0])
+        self.updates += 1
+
+
+__all__ = ['GyroBiasObserver', 'KinematicObserver']
+

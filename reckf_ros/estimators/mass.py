@@ -10,7 +10,7 @@ import numpy as np
 from .. import models, parameters
 from ..filters import identity
 from .base import Estimate, _Estimator
-from .kinematic import KinematicObserver
+from .kinematic import GyroBiasObserver, KinematicObserver
 from .pitch_modes import GyroPitchBank
 
 #: the measurement noise R is set again only when it changes by more than this
@@ -84,6 +84,7 @@ class MassEstimator(_Estimator):
         super().__init__(params)
         self.kinematics = self._kinematic_observer()
         self.gyro = self._gyro_observer()
+        self.gyro_bias = GyroBiasObserver(self.cfg.gravity)
 
     def _gyro_observer(self) -> GyroPitchBank:
         c = self.cfg
@@ -327,6 +328,10 @@ class MassEstimator(_Estimator):
         self.kinematics.propagate(t, clean, self._pitch_force)
         if self._pitch_rate is not None and self._pitch_rate[0] == t:
             self.gyro.step(t, self._body_pitch_rate(t), self._pitch_force)
+            kin = self.kinematics
+            if kin.updates and self.gyro.updates:
+                self.gyro_bias.step(t, kin.c + kin.kappa * kin.p, self.gyro.psi,
+                                    self.gyro.t_angle0)
         if dt is None:
             return self._emit(t, False, 'time_restart')
         c = self.cfg
@@ -366,6 +371,9 @@ class MassEstimator(_Estimator):
         values['pitch_gain'] = f'{self.pitch_gain:.4g}'
         values['pitch_source'] = self.pitch_path()
         values['pitch_response'] = self.gyro.response if self.gyro.updates else 'none'
+        bias = self.gyro_bias
+        values['gyro_bias'] = (f'{bias.bias:.3g} +- {bias.stddev:.2g} rad/s'
+                               if bias.updates else 'none')
         values['grade_offset'] = f'{self.kinematics.c:.4g}'
         values['standstill_offset_shift'] = f'{self.attitude_shift:.4g}'
         return level, msg, values

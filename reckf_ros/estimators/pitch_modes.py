@@ -81,6 +81,7 @@ class GyroPitchBank:
     def _reset_angle(self) -> None:
         n = len(self.k)
         self.psi: float | None = None
+        self.t_angle0: float | None = None
         self._t: float | None = None
         self._rate = 0.0
         self.p = np.zeros(n)                     # the responses' regressors
@@ -101,7 +102,7 @@ class GyroPitchBank:
     def take_state(self, old: 'GyroPitchBank') -> None:
         """Continue from ``old``'s running state (a parameter change: this bank has
         the new tunables)."""
-        for name in ('k', 'P22', 'score', 'best', 'psi', '_t', '_rate', 'p', '_pd',
+        for name in ('k', 'P22', 'score', 'best', 'psi', 't_angle0', '_t', '_rate', 'p', '_pd',
                      'x0', 'x1', 'P00', 'P11', 'P01', 'P02', 'P12', 'updates'):
             setattr(self, name, getattr(old, name))
 
@@ -136,6 +137,7 @@ class GyroPitchBank:
         if self._t is None:
             self._t, self._rate = t, -pitch_rate
             self.psi = 0.0
+            self.t_angle0 = t                    # the angle psi is relative to this stamp
             self.p[:] = force
             self.x0 = -self.k * force            # start: angle 0 is the body's now
             return
