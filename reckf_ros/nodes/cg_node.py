@@ -14,9 +14,6 @@ has arrived (the height is its prior ``cg_height`` until the load transfer has
 been seen both ways); ``/diagnostics`` at 1 Hz, with the learned tyre values
 (rolling radius per axle, slip-stiffness scale, each with its spread). Service
 ``~/reset``.
-
-Thin shell around :class:`~reckf_ros.estimators.CGEstimator` and
-:class:`~reckf_ros.nodes.conversions.MessageFeeder`; see :mod:`reckf_ros.nodes.node_common`.
 """
 import math
 import sys
@@ -33,7 +30,12 @@ NO_MASS_WARN_AFTER = 2.0      # s (wall) of IMU input without a mass before the 
 
 
 class CGNode(EstimatorNode):
-    """CG position and height from slip-based axle loads, given the mass estimate."""
+    """CG position and height from slip-based axle loads, given the mass estimate.
+
+    Thin shell around :class:`~reckf_ros.estimators.CGEstimator` and
+    :class:`~reckf_ros.nodes.conversions.MessageFeeder`; see :mod:`reckf_ros.nodes.node_common`.
+    The module doc is what ``--help`` prints (:mod:`reckf_ros.nodes.cli`).
+    """
 
     def __init__(self, **kwargs):
         super().__init__('cg_node', CGEstimator, **kwargs)

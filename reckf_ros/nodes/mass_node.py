@@ -10,10 +10,6 @@ Subscribes (best effort, relative names, remappable):
 
 Publishes (reliable): ``mass`` (std_msgs/Float64, kg), one message per ``imu``
 message from the first on; ``/diagnostics`` at 1 Hz. Service ``~/reset``.
-
-The node is a thin shell: all conversion goes through
-:class:`~reckf_ros.nodes.conversions.MessageFeeder`, all estimation through
-:class:`~reckf_ros.estimators.MassEstimator`; see :mod:`reckf_ros.nodes.node_common`.
 """
 import sys
 
@@ -26,7 +22,13 @@ from .node_common import OUTPUT_QOS, EstimatorNode, run
 
 
 class MassNode(EstimatorNode):
-    """Vehicle mass from wheel torques, wheel speeds and the accelerometer."""
+    """Vehicle mass from wheel torques, wheel speeds and the accelerometer.
+
+    A thin shell: all conversion goes through
+    :class:`~reckf_ros.nodes.conversions.MessageFeeder`, all estimation through
+    :class:`~reckf_ros.estimators.MassEstimator`; see :mod:`reckf_ros.nodes.node_common`.
+    The module doc is what ``--help`` prints (:mod:`reckf_ros.nodes.cli`).
+    """
 
     def __init__(self, **kwargs):
         super().__init__('mass_node', MassEstimator, **kwargs)

@@ -27,8 +27,6 @@ arrived, so it works with bag stamps and sim time alike.
 from __future__ import annotations
 
 import math
-import os
-import re
 import sys
 import time
 import traceback
@@ -50,7 +48,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from std_srvs.srv import Trigger
 
 from .. import parameters
-from . import reorder
+from . import cli, reorder
 from .conversions import InputError, MessageFeeder
 
 #: inputs: best effort matches reliable and best-effort publishers alike
@@ -412,92 +410,23 @@ class EstimatorNode(Node):
 
 
 
-def help_text(node_class, name: str) -> str:
-    """What ``<node> --help`` prints: the node's module doc (what it does, its
-    topics) and its parameters from the one table."""
-    import inspect
-    doc = inspect.getdoc(sys.modules[node_class.__module__]) or name
-    lines = [doc, '', f'Usage: ros2 run reckf_ros {name} [--ros-args -p NAME:=VALUE ...'
-             ' --params-file FILE -r TOPIC:=NEW]', '', 'Parameters (name [unit], default: meaning):']
-    for pname in parameters.names_for(name):
-        spec = parameters.PARAMS[pname]
-        unit = f' [{spec.unit}]' if spec.unit else ''
-        lines.append(f'  {pname}{unit}, {parameters._yaml_value(spec.default)}: {spec.description}')
-    return '\n'.join(lines) + '\n'
-
-
-def _user_args(args) -> list:
-    """The arguments before ``--ros-args`` (those are the node's own)."""
-    argv = list(sys.argv[1:] if args is None else args)
-    return argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
-
-
-def ros_args_problem(args) -> Optional[str]:
-    """What is wrong with the ``--ros-args`` part, in one sentence, or ``None``.
-
-    Checked before ``rclpy.init`` (whose parser logs its own error lines and
-    raises): a ``-p``/``--param`` without ``NAME:=VALUE``, a ``--params-file``
-    that is missing or unreadable, an option without its value.
-    """
-    argv = list(sys.argv[1:] if args is None else args)
-    inside, i = False, 0
-    while i < len(argv):
-        a = argv[i]
-        i += 1
-        if a == '--ros-args':
-            inside = True
-            continue
-        if a == '--':
-            inside = False
-            continue
-        if not inside:
-            continue
-        if a in ('-p', '--param', '--params-file', '-r', '--remap'):
-            if i >= len(argv) or argv[i].startswith('-'):
-                return f'{a} needs a value'
-            value = argv[i]
-            i += 1
-            if a in ('-p', '--param') and ':=' not in value:
-                return f"bad parameter '{a} {value}': write {a} NAME:=VALUE"
-            if a in ('-r', '--remap') and ':=' not in value:
-                return f"bad remapping '{a} {value}': write {a} FROM:=TO"
-            if a == '--params-file':
-                if not os.path.isfile(value):
-                    return f'params file not found: {value}'
-                if not os.access(value, os.R_OK):
-                    return f'params file not readable: {value}'
-    return None
-
-
-def _rcl_reason(err: Exception) -> str:
-    """The first sentence of an rcl error, without the C source locations."""
-    text = str(err).replace('failed to initialize rcl: ', '')
-    text = re.split(r'(?:\. Error: |, at /)', text, maxsplit=1)[0].strip().rstrip('.')
-    if 'parameter override rule' in text:
-        text += " (write -p NAME:=VALUE)"
-    return text
-
-
 def run(node_class, name: str, args=None) -> int:
     """The body of a node's ``main`` (the Jazzy demo_nodes_py talker shape).
 
-    ``--help``/``-h`` (before ``--ros-args``) prints :func:`help_text` and
-    returns 0. Malformed ROS arguments (``-p name=value`` without ``:=``, a
-    params file that is missing or not YAML) print one line and return 2; a
-    refused start parameter is logged and returns 1. The executor is the one
+    The command line first (:func:`reckf_ros.nodes.cli.check`): ``--help``
+    prints the help and returns 0; malformed or unknown ROS arguments (``-p
+    name=value`` without ``:=``, a params file that is missing or not YAML) and
+    unknown options (``--bogus-flag``) print one line and return 2. A refused
+    start parameter is logged and returns 1. The executor is the one
     the ``executor`` parameter names (read here, once).
     """
-    if any(a in ('-h', '--help') for a in _user_args(args)):
-        sys.stdout.write(help_text(node_class, name))
-        return 0
-    problem = ros_args_problem(args)
-    if problem:
-        print(f'{name}: cannot start: {problem}', file=sys.stderr)
-        return 2
+    code = cli.check(node_class, name, args)
+    if code is not None:
+        return code
     try:
         rclpy.init(args=args)
     except RCLError as err:
-        print(f'{name}: cannot start: {_rcl_reason(err)}', file=sys.stderr)
+        print(f'{name}: cannot start: {cli.rcl_reason(err)}', file=sys.stderr)
         return 2
     try:
         node = node_class()
