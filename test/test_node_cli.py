@@ -74,8 +74,10 @@ def test_unknown_option_one_line_on_stderr_exit_2(how, args, words):
         assert word in lines[0]
 
 
-def _start_and_stop(argv, expect: str, timeout=30.0):
-    """Run ``argv`` until its output shows ``expect``, then Ctrl-C; (rc, output)."""
+def _start_and_stop(argv, expect: str, timeout=30.0, again=None):
+    """Run ``argv`` until its output shows ``expect``, then Ctrl-C (with ``again``:
+    0.5 s later, the node spinning by then, and once more ``again`` s after the
+    first); (rc, output)."""
     env = dict(os.environ, PYTHONUNBUFFERED='1')
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=env, cwd=REPO, preexec_fn=sigint_as_from_a_terminal)
@@ -87,8 +89,13 @@ def _start_and_stop(argv, expect: str, timeout=30.0):
         while (not any(expect in line for line in lines) and proc.poll() is None
                and time.monotonic() < deadline):
             time.sleep(0.05)
+        if again is not None:
+            time.sleep(0.5)       # the log line comes before the executor is made
         up = proc.poll() is None
         proc.send_signal(signal.SIGINT)
+        if again is not None:
+            time.sleep(again)
+            proc.send_signal(signal.SIGINT)
         rc = proc.wait(timeout=15.0)
     finally:
         if proc.poll() is None:
@@ -129,3 +136,16 @@ def test_launch_ros_command_line_runs(node, tmp_path):
                                  '-r', 'wheel_speed:=/joint_states'],
         expect='joints [')
     assert rc == 0 and f'[{node}]' in out, out
+
+
+@pytest.mark.parametrize('executor', ['events', 'single_threaded'])
+@pytest.mark.parametrize('node', NODES)
+@pytest.mark.parametrize('again', [0.002, 0.005, 0.02])
+def test_ctrl_c_from_ros2_launch_twice_exits_0(node, again, executor):
+    """Ctrl-C in a terminal running ``ros2 launch`` reaches each node twice: the
+    terminal's SIGINT to the process group, then launch's own a few ms later.
+    The second must not break the clean-up (before: a KeyboardInterrupt in
+    destroy_node, exit -2, seen in a launch run)."""
+    rc, out = _start_and_stop(_argv('module', node) + ['--ros-args', '-p', f'executor:={executor}'],
+                              expect='joints [', again=again)
+    assert rc == 0 and 'Traceback' not in out, out

@@ -27,6 +27,7 @@ arrived, so it works with bag stamps and sim time alike.
 from __future__ import annotations
 
 import math
+import signal
 import sys
 import time
 import traceback
@@ -410,6 +411,25 @@ class EstimatorNode(Node):
 
 
 
+def _one_sigint() -> None:
+    """Ctrl-C stops the node as before (KeyboardInterrupt, after rclpy's own
+    handler, which calls this one, has shut the context down); every SIGINT
+    after the first is ignored.
+
+    A Ctrl-C in the terminal of ``ros2 launch`` reaches each node twice: the
+    terminal's SIGINT to the process group, then launch's own a few ms later.
+    The second broke the clean-up (a KeyboardInterrupt in ``destroy_node``,
+    exit -2; seen in a launch run).
+    Installed before ``rclpy.init`` so that rclpy's handler chains to it; a
+    process started with SIGINT ignored keeps it ignored.
+    """
+    def first(signum, frame):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        raise KeyboardInterrupt
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, first)
+
+
 def run(node_class, name: str, args=None) -> int:
     """The body of a node's ``main`` (the Jazzy demo_nodes_py talker shape).
 
@@ -423,6 +443,7 @@ def run(node_class, name: str, args=None) -> int:
     code = cli.check(node_class, name, args)
     if code is not None:
         return code
+    _one_sigint()
     try:
         rclpy.init(args=args)
     except RCLError as err:
