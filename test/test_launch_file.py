@@ -1,16 +1,24 @@
-"""launch/reckf.launch.py loaded with stand-ins for ``launch`` and ``launch_ros``.
+"""launch/reckf.launch.py: its params-file check and its shutdown on a node's exit.
 
 Neither ``launch`` nor ``launch_ros`` is installable here (no PyPI wheel of
-ros-jazzy-launch or ros-jazzy-launch-ros), so a real ``ros2 launch`` run was
-not possible: these tests import the launch file with fake ``launch``,
-``launch_ros`` and ``ament_index_python`` modules in ``sys.modules`` that record
-what it builds, and check what it builds: the params-file check raises before
-any node is made (launch reports an exception of an OpaqueFunction and exits
-non-zero), and every node has an OnProcessExit handler that emits Shutdown with
-its name in the reason. What launch then does with them is launch's own code,
-not run here.
+ros-jazzy-launch or ros-jazzy-launch-ros), and neither is ``ros2 launch``. The
+first tests import the launch file with fake ``launch``, ``launch_ros`` and
+``ament_index_python`` modules in ``sys.modules`` that record what it builds,
+and check that: the params-file check raises before any node is made (launch
+reports an exception of an OpaqueFunction and exits non-zero), and every node
+has an OnProcessExit handler that emits Shutdown with its name in the reason.
+
+The ``test_real_launch_*`` tests run the file with the real launch and
+launch_ros (ros2launch's LaunchService calls, without ros2cli) and are skipped
+where those are not importable, as in CI. They passed once by hand with the
+Jazzy branches' sources of ros2/launch and ros2/launch_ros on PYTHONPATH
+(composition_interfaces, which only composable nodes use, stubbed); a run
+with the ``ros2 launch`` command itself has not been possible here.
 """
 import importlib.util
+import os
+import signal
+import subprocess
 import sys
 import types
 from pathlib import Path
@@ -121,3 +129,64 @@ def test_each_node_exit_shuts_the_launch_down(launch_file):
         shutdown = emit.kwargs['event']
         assert type(shutdown).__name__ == 'Shutdown'
         assert name in shutdown.kwargs['reason'] and 'code 1' in shutdown.kwargs['reason']
+
+
+# ----------------------------------------------------- with launch installed
+RUN_LAUNCH = '''
+import sys
+from launch import LaunchService
+from launch.actions import IncludeLaunchDescription
+from launch.launch_description_sources import AnyLaunchDescriptionSource
+path, *args = sys.argv[1:]
+service = LaunchService(argv=args, noninteractive=True)
+service.include_launch_description(IncludeLaunchDescription(
+    AnyLaunchDescriptionSource(path), launch_arguments=[tuple(a.split(':=', 1)) for a in args]))
+sys.exit(service.run())
+'''
+
+
+def _real_launch(tmp_path, *args, timeout=30):
+    """``ros2 launch reckf_ros reckf.launch.py ARGS`` without ros2cli (ros2launch's
+    own LaunchService calls), against an ament prefix of this source tree."""
+    pytest.importorskip('launch')
+    pytest.importorskip('launch_ros')
+    repo = LAUNCH_FILE.parents[1]
+    prefix = tmp_path / 'prefix'
+    (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages').mkdir(parents=True)
+    (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'reckf_ros').touch()
+    (prefix / 'share' / 'reckf_ros').mkdir()
+    (prefix / 'share' / 'reckf_ros' / 'config').symlink_to(repo / 'config')
+    (prefix / 'lib' / 'reckf_ros').mkdir(parents=True)
+    for node in ('mass_node', 'cg_node'):
+        script = prefix / 'lib' / 'reckf_ros' / node
+        script.write_text(f'#!/bin/sh\nexec {sys.executable} -m reckf_ros.nodes.{node} "$@"\n')
+        script.chmod(0o755)
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix), PYTHONUNBUFFERED='1',
+               PYTHONPATH=os.pathsep.join([str(repo), os.environ.get('PYTHONPATH', '')]))
+    proc = subprocess.Popen([sys.executable, '-c', RUN_LAUNCH, str(LAUNCH_FILE), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env, start_new_session=True)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)         # launch and the nodes it started
+        out, _ = proc.communicate()
+        pytest.fail(f'the launch ran on for {timeout} s:\n{out}')
+    return proc.returncode, out
+
+
+def test_real_launch_refuses_a_missing_params_file(tmp_path):
+    """Skipped where launch and launch_ros are not installed (as here, in CI)."""
+    missing = tmp_path / 'no_such_vehicle.yaml'
+    rc, out = _real_launch(tmp_path, f'params_file:={missing}')
+    assert rc != 0 and str(missing) in out, out
+    assert 'process started' not in out, out
+
+
+def test_real_launch_ends_when_mass_node_dies_at_start(tmp_path):
+    """mass_node refuses its start parameters: cg_node is stopped, the launch ends."""
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('mass_node:\n  ros__parameters:\n    wheel_radius: -0.31\n')
+    _rc, out = _real_launch(tmp_path, f'params_file:={bad}')
+    assert 'process has died' in out and 'exit code 1' in out, out     # (launch does not
+    assert "sending signal 'SIGINT' to process[cg_node" in out, out     # print the reason)
