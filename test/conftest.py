@@ -69,6 +69,15 @@ def sigint_as_from_a_terminal() -> None:
     installs no KeyboardInterrupt handler for an ignored SIGINT."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def reap(proc) -> None:
+    """A child process a test is done with: killed if it still runs, waited for."""
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait(timeout=5.0)
+
+
 BAG_WAIT = float(os.environ.get('RECKF_BAG_WAIT', '300'))   # s, for bags still being made
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import sigint_as_from_a_terminal
+from conftest import reap, sigint_as_from_a_terminal
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
 
@@ -108,9 +108,7 @@ def test_installed_mass_node_runs_with_installed_config_and_stops_on_sigint(work
         proc.send_signal(signal.SIGINT)
         rc = proc.wait(timeout=15.0)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(timeout=5.0)
+        reap(proc)
     out = proc.stdout.read()
     assert up and alive and seen, out
     assert rc == 0, out

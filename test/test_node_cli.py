@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import sigint_as_from_a_terminal
+from conftest import reap, sigint_as_from_a_terminal
 
 pytestmark = pytest.mark.ros
 
@@ -98,9 +98,7 @@ def _start_and_stop(argv, expect: str, timeout=30.0, again=None):
             proc.send_signal(signal.SIGINT)
         rc = proc.wait(timeout=15.0)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(timeout=5.0)
+        reap(proc)
     reader.join(timeout=5.0)
     out = ''.join(lines)
     assert up and expect in out, out
