@@ -75,6 +75,8 @@ mass_node:
     standstill_speed: 0.1
     # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0
     standstill_min_duration: 2.0
+    # while standing the published mass variance grows as a random walk of this intensity (a load may change), up to initial_mass_stddev about the estimate (the release at driving off); 50: 1 s 50 kg (a door, a bag), 3 s 87 kg (a person gets in), 10 s 158 kg, 25 s the 250 kg cap (a pallet); 0: none [kg/sqrt(s)]; default 50.0
+    standstill_mass_change: 50.0
     # mass filter: initial stddev of the accelerometer offset d (bias, f_roll and drag errors); 0 pins it [m/s^2]; default 0.02
     offset_stddev: 0.02
     # mass filter: below min_tyre_force, update (the offset d) only above this speed (coasting at speed); .inf: never [m/s]; default 5.0

@@ -196,6 +196,17 @@ _TABLE = [
     _p('standstill_min_duration', 2.0, 's',
        'a standstill at least this long raises the variance back to its initial '
        'value on driving off (load may have changed); .inf disables', 0.0, math.inf),
+    _p('standstill_mass_change', 50.0, 'kg/sqrt(s)',
+       'while standing the published mass variance grows as a random walk of this '
+       'intensity (a load may change), up to initial_mass_stddev about the estimate '
+       '(the release at driving off); 50: 1 s 50 kg (a door, a bag), 3 s 87 kg (a '
+       'person gets in), 10 s 158 kg, 25 s the 250 kg cap (a pallet); 0: none',
+       0.0, 1.0e4, nodes=(MASS,)),
+    _p('standstill_cg_change', 0.05, 'm/sqrt(s)',
+       'while standing the published variances of a and h grow as a random walk of '
+       'this intensity (cargo moves the CG), up to their initial stddevs; 0.05: 10 s '
+       '0.16 m (250 kg put 2 m behind the CG of a 1500 kg car moves a 0.29 m), h at '
+       'its 0.1 m prior after 4 s; 0: none', 0.0, 10.0, nodes=(CG,)),
     _p('offset_stddev', 0.02, 'm/s^2',
        'mass filter: initial stddev of the accelerometer offset d (bias, f_roll and '
        'drag errors); 0 pins it', 0.0, 100.0, nodes=(MASS,), low_open=True),

@@ -174,7 +174,19 @@ class _Estimator(UpdateGuards):
 
     @property
     def stddev(self) -> float:
-        return math.sqrt(self.filter.P_floats[0][0])
+        """The published stddev: the filter's, widened while the vehicle stands by
+        what a load change may have added (:meth:`_standstill_variances`)."""
+        return self._stddev_of(self._variance(0))
+
+    def _variance(self, i: int, standstill: bool = True) -> float:
+        """State i's variance P_ii; plus (``standstill``) the standstill's growth."""
+        v = self.filter.P_floats[i][i]
+        grown = self._standstill_variances() if standstill else ()
+        return v + grown[i] if i < len(grown) else v
+
+    def _stddev_of(self, variance: float) -> float:
+        """The estimate's stddev from its state's variance (state units)."""
+        return math.sqrt(variance)
 
     @property
     def algorithm(self) -> str:
@@ -183,7 +195,7 @@ class _Estimator(UpdateGuards):
     @property
     def converged(self) -> bool:
         return (self.updates >= self.cfg.converged_min_updates
-                and self.stddev <= self._converged_stddev())
+                and self._stddev_of(self._variance(0, False)) <= self._converged_stddev())
 
     def reset(self) -> None:
         """Back to the initial value and variance (the ``~/reset`` service)."""
@@ -431,6 +443,19 @@ class _Estimator(UpdateGuards):
         """
         self._raise_variance()
 
+    def _variance_state(self) -> str:
+        """Diagnostics: whether the published variance grows because the vehicle
+        stands (``growing (standstill 4.2 s)``, ``at release cap (...)``)."""
+        stand = self.standstill
+        if not stand.standing:
+            return 'moving'
+        grown = self._standstill_variances()
+        if not grown:
+            return 'constant (standstill, no change configured)'
+        t_s = stand.standstill_duration
+        capped = all(g < v * v * t_s for g, v in zip(grown, self._standstill_change()) if v)
+        return f"{'at release cap' if capped else 'growing'} (standstill {t_s:.1f} s)"
+
     # -------------------------------------------------------------- time
     def _check_time(self, t: float) -> Optional[float]:
         """dt since the last IMU sample, or None when the time handling restarts."""
@@ -501,6 +526,7 @@ class _Estimator(UpdateGuards):
             'robust_not_pd': str(self.filter.robust_not_pd),
             'standstill': str(self.standstill.standing),
             'standstill_releases': str(self.standstill_releases),
+            f'{self.state_name}_variance': self._variance_state(),
             'gate_reopened': str(self.gate_reopened),
             'constrained': str(self.constrained),
         }

@@ -104,7 +104,9 @@ class CGEstimator(_Estimator):
 
     After a standstill (:meth:`_Estimator._release_after_standstill`) the
     variances of a and h are raised to their initial values: a load change at
-    a stop moves the CG. The interface is ``shared/spec/interface.md``.
+    a stop moves the CG. While it stands, their published variances grow as a
+    random walk of ``standstill_cg_change`` up to those values
+    (:meth:`~.UpdateGuards._standstill_variances`). The interface is ``shared/spec/interface.md``.
     """
 
     node = parameters.CG
@@ -165,6 +167,11 @@ class CGEstimator(_Estimator):
         if self.filter.n == 2:
             floor.append(c.cg_height_stddev ** 2)
         return floor
+
+    def _standstill_change(self):
+        """``standstill_cg_change`` (m/sqrt(s)) for a and h: cargo moves the CG."""
+        q = self.cfg.standstill_cg_change
+        return (q,) * self.filter.n if q else ()
 
     def _count_transfer(self, a_x: float) -> None:
         lim = self.cfg.height_min_accel
@@ -251,7 +258,7 @@ class CGEstimator(_Estimator):
         """h's standard deviation, m: the prior's (``cg_height_stddev``) until h is
         estimated."""
         if self.filter.n == 2:
-            return math.sqrt(self.filter.P_floats[1][1])
+            return math.sqrt(self._variance(1))
         return self.cfg.cg_height_stddev
 
     @property

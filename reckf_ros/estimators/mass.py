@@ -218,10 +218,16 @@ class MassEstimator(_Estimator):
     def estimate(self) -> float:
         return self._m_ref / self.filter.x_floats[0]
 
-    @property
-    def stddev(self) -> float:
+    def _stddev_of(self, variance: float) -> float:
+        # sigma_m = m_ref sigma_mu / mu^2
         mu = self.filter.x_floats[0]
-        return self._m_ref * math.sqrt(self.filter.P_floats[0][0]) / (mu * mu)
+        return self._m_ref * math.sqrt(variance) / (mu * mu)
+
+    def _standstill_change(self):
+        r"""``standstill_mass_change`` (kg/sqrt(s)) in mu units at the current
+        estimate, :math:`q_\mu = \mu q_m / m` (as ``mass_process_noise``); d none."""
+        q = self.cfg.standstill_mass_change
+        return (q * self.filter.x_floats[0] / self.estimate, 0.0) if q else ()
 
     def _R(self):
         return np.array([[self.cfg.accel_noise_stddev ** 2]])

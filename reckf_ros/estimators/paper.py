@@ -110,6 +110,7 @@ class PaperMassEstimator(_PaperFilter, MassEstimator):
 
     estimate = _Estimator.estimate
     stddev = _Estimator.stddev
+    _stddev_of = _Estimator._stddev_of
 
     @property
     def offset(self) -> float:

@@ -11,7 +11,9 @@ physical range, and the variance raise both fall back on.
 - :meth:`~UpdateGuards._keep_physical`: an updated state outside its physical
   range projected back onto it (``constrained``);
 - :meth:`~UpdateGuards._raise_variance`: the state's variance raised back to
-  its prior (a standstill release, a reopened gate, a projection).
+  its prior (a standstill release, a reopened gate, a projection);
+- :meth:`~UpdateGuards._standstill_variances`: the variance a load change may
+  have added while the vehicle stands, up to what the release raises to.
 """
 from __future__ import annotations
 
@@ -49,6 +51,36 @@ class UpdateGuards:
         for i in idx:
             P[i, i] += max(0.0, target[i] - P[i, i])
         self.filter.P = P
+
+    def _standstill_change(self) -> Sequence[float]:
+        """Per state, the random walk (state units per sqrt(s)) of a load that may
+        change while the vehicle stands (none by default)."""
+        return ()
+
+    def _standstill_variances(self) -> list[float]:
+        r"""What a load change may have added to each state's variance since the
+        vehicle stopped (Eq. S1; empty while it moves):
+
+        .. math::
+            \Delta_i = \min\big(q_i^2\, t_s,\ \max(0,\ P_{rel,ii} - P_{ii})\big)
+
+        a random walk of intensity :math:`q_i` (:meth:`_standstill_change`) over
+        the standstill's :math:`t_s` seconds, capped at the variance the release
+        at driving off raises to (:meth:`_released_variances`). The filter's own
+        P is left alone (no update uses it while standing): the published
+        variance is :math:`P_{ii} + \Delta_i`; driving off after a counted
+        standstill raises P to the cap (so the band goes on from where it
+        stood), after a stop shorter than ``standstill_min_duration`` (too short,
+        by that rule, for a load change) the growth is dropped."""
+        stand = self.standstill
+        q = self._standstill_change() if stand.standing else ()
+        if not any(q):
+            return []
+        t_s = stand.standstill_duration
+        target = self._released_variances()
+        P = self.filter.P_floats
+        return [min(qi * qi * t_s, max(0.0, float(target[i]) - P[i][i]))
+                for i, qi in enumerate(q)]
 
     def _prior_variances(self) -> Sequence[float]:
         """The priors' variances of the filter's states (default: the initial ones)."""
