@@ -75,6 +75,8 @@ mass_node:
     standstill_speed: 0.1
     # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0
     standstill_min_duration: 2.0
+    # while standing the published mass variance grows as a random walk of this intensity (a load may change), up to initial_mass_stddev about the estimate (the release at driving off); 50: 1 s 50 kg (a door, a bag), 3 s 87 kg (a person gets in), 10 s 158 kg, 25 s the 250 kg cap (a pallet); 0: none [kg/sqrt(s)]; default 50.0
+    standstill_mass_change: 50.0
     # mass filter: initial stddev of the accelerometer offset d (bias, f_roll and drag errors); 0 pins it [m/s^2]; default 0.02
     offset_stddev: 0.02
     # mass filter: below min_tyre_force, update (the offset d) only above this speed (coasting at speed); .inf: never [m/s]; default 5.0
@@ -219,6 +221,8 @@ cg_node:
     standstill_speed: 0.1
     # a standstill at least this long raises the variance back to its initial value on driving off (load may have changed); .inf disables [s]; default 2.0
     standstill_min_duration: 2.0
+    # while standing the published variances of a and h grow as a random walk of this intensity (cargo moves the CG), up to their initial stddevs; 0.05: 10 s 0.16 m (250 kg put 2 m behind the CG of a 1500 kg car moves a 0.29 m), h at its 0.1 m prior after 4 s; 0: none [m/sqrt(s)]; default 0.05
+    standstill_cg_change: 0.05
     # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
     spike_threshold: 8.0
     # weight of the newest sample in the spike check's running slope and scale; default 0.2
