@@ -26,7 +26,10 @@ moving sample calls :meth:`_Estimator._release_after_standstill`, which
 raises the state's variance back to its initial value, so that the estimate
 can move to a changed load within the first seconds of driving. No update is
 made while the vehicle stands (skip reason ``standstill``). Counted in the
-diagnostics (``standstill_releases``).
+diagnostics (``standstill_releases``). While it stands the published variance
+grows toward that release value
+(:meth:`~.update_guards.UpdateGuards._standstill_variances`; diagnostics
+``<state>_variance``).
 """
 from __future__ import annotations
 
@@ -194,6 +197,7 @@ class _Estimator(UpdateGuards):
 
     @property
     def converged(self) -> bool:
+        # the filter's own variance: a stop widens the band, it does not unlearn
         return (self.updates >= self.cfg.converged_min_updates
                 and self._stddev_of(self._variance(0, False)) <= self._converged_stddev())
 
