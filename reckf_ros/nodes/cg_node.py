@@ -27,7 +27,8 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
 from ..estimators import CGEstimator
-from .node_common import OUTPUT_QOS, EstimatorNode, run
+from ..offline.cdr import encode_float64
+from .node_common import OUTPUT_QOS, EstimatorNode, raw_publisher, run
 
 NO_MASS_WARN_AFTER = 2.0      # s (wall) of IMU input without a mass before the one warning
 
@@ -43,7 +44,9 @@ class CGNode(EstimatorNode):
         self.front_stddev_pub = self.create_publisher(Float64, 'cg/front_axle_distance/stddev',
                                                       OUTPUT_QOS)
         self.height_stddev_pub = self.create_publisher(Float64, 'cg/height/stddev', OUTPUT_QOS)
-        self._out = Float64()
+        self._raw = tuple(raw_publisher(p) for p in (
+            self.front_pub, self.front_stddev_pub, self.rear_pub, self.height_pub,
+            self.height_stddev_pub))
         self._no_mass_since = None
         self._no_mass_warned = False
         self.subscribe(Float64, 'mass', self.mass_callback)
@@ -94,13 +97,13 @@ class CGNode(EstimatorNode):
             self._publish(self.estimator.estimate, self.estimator.stddev)
 
     def _publish(self, a: float, a_stddev: float) -> None:
-        est, out = self.estimator, self._out  # one message, refilled (no allocation)
-        for pub, value in ((self.front_pub, a), (self.front_stddev_pub, a_stddev),
-                           (self.rear_pub, est.rear_axle_distance),
-                           (self.height_pub, est.height),
-                           (self.height_stddev_pub, est.height_stddev)):
-            out.data = value
-            pub.publish(out)
+        est = self.estimator
+        front, front_stddev, rear, height, height_stddev = self._raw
+        front(encode_float64(a))
+        front_stddev(encode_float64(a_stddev))
+        rear(encode_float64(est.rear_axle_distance))
+        height(encode_float64(est.height))
+        height_stddev(encode_float64(est.height_stddev))
 
 
 def main(args=None):

@@ -22,7 +22,8 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
 from ..estimators import MassEstimator
-from .node_common import OUTPUT_QOS, EstimatorNode, run
+from ..offline.cdr import encode_float64
+from .node_common import OUTPUT_QOS, EstimatorNode, raw_publisher, run
 
 
 class MassNode(EstimatorNode):
@@ -32,7 +33,8 @@ class MassNode(EstimatorNode):
         super().__init__('mass_node', MassEstimator, **kwargs)
         self.mass_pub = self.create_publisher(Float64, 'mass', OUTPUT_QOS)
         self.stddev_pub = self.create_publisher(Float64, 'mass/stddev', OUTPUT_QOS)
-        self._mass_msg = Float64()
+        self._publish_mass = raw_publisher(self.mass_pub)
+        self._publish_stddev = raw_publisher(self.stddev_pub)
         self.subscribe(JointState, 'wheel_torque', self.wheel_torque_callback)
         self.subscribe(JointState, 'wheel_speed', self.wheel_speed_callback)
         self.subscribe(TwistStamped, 'velocity', self.velocity_callback)
@@ -61,11 +63,8 @@ class MassNode(EstimatorNode):
         self._publish(self.estimator.estimate, self.estimator.stddev)
 
     def _publish(self, value: float, stddev: float) -> None:
-        out = self._mass_msg                 # one message, refilled (no allocation)
-        out.data = value
-        self.mass_pub.publish(out)
-        out.data = stddev
-        self.stddev_pub.publish(out)
+        self._publish_mass(encode_float64(value))
+        self._publish_stddev(encode_float64(stddev))
 
 
 def main(args=None):

@@ -18,6 +18,14 @@ Parameters come from the one table, :mod:`reckf_ros.parameters`:
   (``ros2 param set /mass_node initial_mass 900``) into a double, and the
   same is done for overrides at start (``-p initial_mass:=800``).
 
+Per message: each input is taken serialized (``raw=True``) and decoded once
+with the straight CDR decoders of :mod:`reckf_ros.offline.cdr` (the ones
+``estimate`` uses; rclpy's own conversion built seven Python message objects
+per IMU message, a third of the node's time), and each output goes out as
+pre-encoded CDR bytes (:func:`raw_publisher`). The reorder window's flush
+timer runs only while it holds something. No parameter is looked up per
+message.
+
 Time: every estimate is stamped by the messages' ``header.stamp`` (inside
 the feeder). The node clock (wall or ``/clock`` with ``use_sim_time``) only
 drives the 1 Hz diagnostics timer. The ``now`` of the input-age check is in
@@ -43,6 +51,7 @@ from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 import rclpy.executors
+import rclpy.task
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -50,6 +59,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from std_srvs.srv import Trigger
 
 from .. import parameters
+from ..offline import cdr
 from . import reorder
 from .conversions import InputError, MessageFeeder
 
@@ -65,7 +75,7 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 
 DIAGNOSTICS_PERIOD = 1.0          # s (node clock)
 WARN_THROTTLE = 5.0               # s (wall) between two warnings of one kind
-EVENTS_SPIN_TIMEOUT = 0.1         # s: one EventsExecutor.spin_once (see spin)
+EVENTS_SPIN_TIMEOUT = 0.1         # s: one EventsExecutor spin slice (see spin)
 REORDER_FLUSH_PERIOD = 0.02       # s (wall): how often held inputs are checked for a quiet input
 
 _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
@@ -124,6 +134,18 @@ def _as_double(param: Parameter) -> Parameter:
     return param
 
 
+def cdr_decoder(msg_type) -> Callable:
+    """The straight CDR decoder (:mod:`reckf_ros.offline.cdr`) of an rclpy message class."""
+    package = msg_type.__module__.split('.')[0]
+    return cdr.decoder(f'{package}/msg/{msg_type.__name__}')
+
+
+def raw_publisher(publisher) -> Callable[[bytes], None]:
+    """``publish(cdr_bytes)`` for an rclpy publisher, without its per-call type
+    dispatch (``Publisher.publish`` checks the message class, then bytes)."""
+    return publisher.handle.publish_raw
+
+
 class EstimatorNode(Node):
     """Base of ``mass_node`` and ``cg_node``: one estimator behind ROS plumbing.
 
@@ -150,6 +172,7 @@ class EstimatorNode(Node):
         self._handlers: dict[int, tuple] = {}
         self._reorder: Optional[reorder.ReorderBuffer] = None
         self._reorder_timer = None
+        self._flush_armed = False                    # the flush timer is running
 
         try:
             values = self._declare_parameters()
@@ -244,15 +267,21 @@ class EstimatorNode(Node):
         stamped = topic in reorder.TIE_ORDER
         index = self._input_index.setdefault(topic, len(self._input_index))
         self._handlers[index] = (topic, callback)
-        return self.create_subscription(msg_type, topic, self._arrival(topic, index, stamped),
-                                        INPUT_QOS)
+        return self.create_subscription(
+            msg_type, topic, self._arrival(topic, index, stamped, cdr_decoder(msg_type)),
+            INPUT_QOS, raw=True)
 
-    def _arrival(self, name: str, index: int, stamped: bool) -> Callable:
+    def _arrival(self, name: str, index: int, stamped: bool, decode: Callable) -> Callable:
         received = self.received
         monotonic = time.monotonic
 
-        def arrival_callback(msg):
+        def arrival_callback(raw: bytes):
             received[name] += 1
+            try:
+                msg = decode(raw)
+            except cdr.CdrError as err:
+                self._undecodable(name, err)
+                return
             if not stamped:                     # 'mass': no header, applied at once
                 self._apply(index, msg, math.nan)
                 return
@@ -264,10 +293,18 @@ class EstimatorNode(Node):
             buffer = self._reorder
             if buffer is None:
                 self._apply(index, msg, t)
-            elif not buffer.push(index, sec * 1_000_000_000 + nsec, (msg, t)):
+                return
+            if not buffer.push(index, sec * 1_000_000_000 + nsec, (msg, t)):
                 self._late(name)
+            if not self._flush_armed and len(buffer):
+                self._arm_flush(True)              # something held: watch for a quiet input
         arrival_callback.__name__ = f'{name}_arrival_callback'
         return arrival_callback
+
+    def _undecodable(self, name: str, err: Exception) -> None:
+        """Bytes that are not the topic's type: refused and counted."""
+        self.estimator.reject(f'{name}_undecodable')
+        self.warn_throttled(f'{name}.undecodable', f"'{name}' input refused: {err}")
 
     def _apply_held(self, index: int, item) -> None:
         self._apply(index, item[0], item[1])
@@ -320,6 +357,7 @@ class EstimatorNode(Node):
             if self._reorder is not None:
                 self._reorder.flush()
             self._reorder = None
+            self._arm_flush(False)
             return
         restart = float(self.estimator.params['max_time_jump'])
         if self._reorder is None:
@@ -332,13 +370,29 @@ class EstimatorNode(Node):
             self._reorder_timer = self.create_timer(
                 REORDER_FLUSH_PERIOD, self.reorder_flush_callback,
                 clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self._flush_armed = True
+        self._arm_flush(len(self._reorder) > 0)   # it runs only while something is held
+
+    def _arm_flush(self, on: bool) -> None:
+        timer = self._reorder_timer
+        if timer is None or on == self._flush_armed:
+            return
+        if on:
+            timer.reset()
+        else:
+            timer.cancel()
+        self._flush_armed = on
 
     def reorder_flush_callback(self) -> None:
-        """Nothing arrived for a window of wall time: what is held goes on."""
+        """Nothing arrived for a window of wall time: what is held goes on; with
+        nothing held the timer stops (an arrival that is held starts it again)."""
         buffer = self._reorder
-        if buffer is not None and len(buffer) and (
-                time.monotonic() - self._last_arrival > buffer.window_ns * 1e-9):
+        if buffer is None or not len(buffer):
+            self._arm_flush(False)
+            return
+        if time.monotonic() - self._last_arrival > buffer.window_ns * 1e-9:
             buffer.flush()
+            self._arm_flush(False)
 
     def warn_throttled(self, key: str, message: str, error: bool = False) -> None:
         """Log at most once per ``WARN_THROTTLE`` seconds for each ``key``."""
@@ -546,11 +600,15 @@ def spin(node, executor=None) -> None:
         else:
             # the EventsExecutor (a C++ class): its spin() and its spin_once()
             # without a timeout run no callback at all (rclpy 7.1.6, seen here);
-            # with a timeout it does, and the loop sees the shutdown
+            # spin_until_future_complete with a timeout runs every event of the
+            # slice in C++ (half the cost per event of one spin_once each), and
+            # the loop sees the shutdown
             executor.add_node(node)
+            never = rclpy.task.Future()
+            ok = node.context.ok
             try:
-                while node.context.ok():
-                    executor.spin_once(timeout_sec=EVENTS_SPIN_TIMEOUT)
+                while ok():
+                    executor.spin_until_future_complete(never, EVENTS_SPIN_TIMEOUT)
             finally:
                 executor.remove_node(node)
     except (KeyboardInterrupt, ExternalShutdownException):
