@@ -23,7 +23,7 @@ with the straight CDR decoders of :mod:`reckf_ros.offline.cdr` (the ones
 ``estimate`` uses; rclpy's own conversion built seven Python message objects
 per IMU message, a third of the node's time), and each output goes out as
 pre-encoded CDR bytes (:func:`raw_publisher`). The reorder window's flush
-timer runs only while it holds something. No parameter is looked up per
+timer stops while no input arrives. No parameter is looked up per
 message.
 
 Time: every estimate is stamped by the messages' ``header.stamp`` (inside
@@ -296,8 +296,8 @@ class EstimatorNode(Node):
                 return
             if not buffer.push(index, sec * 1_000_000_000 + nsec, (msg, t)):
                 self._late(name)
-            if not self._flush_armed and len(buffer):
-                self._arm_flush(True)              # something held: watch for a quiet input
+            if not self._flush_armed:
+                self._arm_flush(True)              # inputs flow: watch for a quiet spell
         arrival_callback.__name__ = f'{name}_arrival_callback'
         return arrival_callback
 
@@ -371,7 +371,6 @@ class EstimatorNode(Node):
                 REORDER_FLUSH_PERIOD, self.reorder_flush_callback,
                 clock=Clock(clock_type=ClockType.STEADY_TIME))
             self._flush_armed = True
-        self._arm_flush(len(self._reorder) > 0)   # it runs only while something is held
 
     def _arm_flush(self, on: bool) -> None:
         timer = self._reorder_timer
@@ -384,14 +383,12 @@ class EstimatorNode(Node):
         self._flush_armed = on
 
     def reorder_flush_callback(self) -> None:
-        """Nothing arrived for a window of wall time: what is held goes on; with
-        nothing held the timer stops (an arrival that is held starts it again)."""
+        """Nothing arrived for a window of wall time: what is held goes on, and the
+        timer stops until the next input arrives (an idle node has no timer)."""
         buffer = self._reorder
-        if buffer is None or not len(buffer):
-            self._arm_flush(False)
-            return
-        if time.monotonic() - self._last_arrival > buffer.window_ns * 1e-9:
-            buffer.flush()
+        if buffer is None or time.monotonic() - self._last_arrival > buffer.window_ns * 1e-9:
+            if buffer is not None:
+                buffer.flush()
             self._arm_flush(False)
 
     def warn_throttled(self, key: str, message: str, error: bool = False) -> None:
