@@ -63,6 +63,7 @@ T_START = 1_700_000_000.0          # stamp time of the first sample, s
 VELOCITY_RATE = 100.0              # Hz (at most the IMU rate)
 NODES = ('mass_node', 'cg_node')
 CLK_TCK = os.sysconf('SC_CLK_TCK')
+SPIN_NS = 100_000                  # the publisher busy-waits only the last 0.1 ms of a period
 
 
 def executable(name: str) -> str:
@@ -233,8 +234,11 @@ def measure(rate: float, seconds: float, executor: str, warmup: int) -> dict:
                     now = time.perf_counter_ns()
                     if now >= due:
                         break
-                    if due - now > 2_000_000:
-                        time.sleep((due - now - 1_000_000) / 1e9)
+                    # sleep to within SPIN_NS of the due time: a busy wait took a
+                    # core of two, and held the GIL from the listener thread
+                    # (up to the 5 ms switch interval: latency the nodes did not cause)
+                    if due - now > SPIN_NS:
+                        time.sleep((due - now - SPIN_NS) / 1e9)
                 if now - due > period_ns:
                     late += 1
                 if now >= next_rss:
