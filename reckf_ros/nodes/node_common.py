@@ -50,9 +50,6 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-import rclpy.executors
-import rclpy.task
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
@@ -62,6 +59,7 @@ from .. import parameters
 from ..offline import cdr
 from . import reorder
 from .conversions import InputError, MessageFeeder
+from .spinning import make_executor, spin
 
 #: inputs: best effort matches reliable and best-effort publishers alike
 #: (depth: 1 s of a 1 kHz input, so a pause of the node - a reset, a GC - loses nothing)
@@ -75,7 +73,6 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 
 DIAGNOSTICS_PERIOD = 1.0          # s (node clock)
 WARN_THROTTLE = 5.0               # s (wall) between two warnings of one kind
-EVENTS_SPIN_TIMEOUT = 0.1         # s: one EventsExecutor spin slice (see spin)
 REORDER_FLUSH_PERIOD = 0.02       # s (wall): how often held inputs are checked for a quiet input
 
 _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
@@ -566,56 +563,6 @@ def run(node_class, name: str, args=None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
-
-
-def make_executor(kind: str, context=None):
-    """``'events'``: rclpy's EventsExecutor (rclpy >= 7.1.4), else (or when it is
-    missing) the SingleThreadedExecutor."""
-    if kind == 'events':
-        try:
-            from rclpy.experimental import EventsExecutor
-        except ImportError:
-            pass
-        else:
-            return EventsExecutor(context=context)
-    return SingleThreadedExecutor(context=context)
-
-
-def spin(node, executor=None) -> None:
-    """``rclpy.spin(node)`` until shutdown; a shutdown in the middle of an executor
-    step is a shutdown too, not a crash.
-
-    rclpy's SIGINT handler shuts the context down from its own thread: an
-    executor step already past its ``ok()`` check then fails making its wait
-    set (``RCLError: ... the given context is not valid``), and Ctrl-C printed
-    a traceback and exited 1 (seen in CI on a loaded machine). Raised again
-    while the context is still valid.
-    """
-    try:
-        if executor is None or isinstance(executor, rclpy.executors.Executor):
-            rclpy.spin(node, executor)
-        else:
-            # the EventsExecutor (a C++ class): its spin() and its spin_once()
-            # without a timeout run no callback at all (rclpy 7.1.6, seen here);
-            # spin_until_future_complete with a timeout runs every event of the
-            # slice in C++ (half the cost per event of one spin_once each), and
-            # the loop sees the shutdown
-            executor.add_node(node)
-            never = rclpy.task.Future()
-            ok = node.context.ok
-            try:
-                while ok():
-                    executor.spin_until_future_complete(never, EVENTS_SPIN_TIMEOUT)
-            finally:
-                executor.remove_node(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (RCLError, RuntimeError):
-        # RuntimeError: Ctrl-C under load, with either executor: a message taken
-        # as the context shuts down fails its conversion ("Unable to convert
-        # call argument '0' to Python object"); a shutdown, not a crash
-        if node.context.ok():
-            raise
 
 
 # ------------------------------------------------------------- config files
