@@ -248,6 +248,20 @@ def test_unexpected_exception_is_logged_counted_not_raised(ros, accel, monkeypat
     assert values['callback_errors'] == '1'
 
 
+def test_bytes_that_are_not_the_type_are_refused_and_counted(ros, accel):
+    """Inputs are taken raw and decoded once (offline/cdr.py): a truncated
+    message is refused and counted, not raised into the executor."""
+    path, messages = accel
+    node, driver = mass_node(ros, path)
+    driver.play(segment(messages, 0.0, 0.3))
+    updates = node.estimator.updates
+    driver.send('wheel_torque', b'\x00\x01\x00\x00\x07')
+    assert node.estimator.rejected['wheel_torque_undecodable'] == 1
+    assert node.callback_errors == 0
+    driver.play(segment(messages, 0.3, 0.6))
+    assert node.estimator.updates > updates
+
+
 def test_joint_states_remap(ros, accel):
     """Both JointState inputs remapped onto one /joint_states carrying velocity and effort."""
     from rclpy.node import Node
