@@ -21,7 +21,7 @@ Parameters come from the one table, :mod:`reckf_ros.parameters`:
 Per message: each input is taken serialized (``raw=True``) and decoded once
 with the straight CDR decoders of :mod:`reckf_ros.offline.cdr` (the ones
 ``estimate`` uses; rclpy's own conversion built seven Python message objects
-per IMU message, a third of the node's time), and each output goes out as
+per IMU message, about a quarter of the node's CPU), and each output goes out as
 pre-encoded CDR bytes (:func:`raw_publisher`). The reorder window's flush
 timer stops while no input arrives. No parameter is looked up per
 message.
