@@ -79,6 +79,8 @@ mass_node:
     standstill_mass_change: 50.0
     # mass filter: initial stddev of the accelerometer offset d (bias, f_roll and drag errors); 0 pins it [m/s^2]; default 0.02
     offset_stddev: 0.02
+    # mass: the physical range (1 sigma) of the accelerometer offset d: a car IMU's bias after mounting (~5 mg) and a 30 % error of f_roll; where the data do not separate d from the mass (one force level), the part of it beyond offset_stddev goes into the published mass stddev, not the value (consider term, Eq. S2); 0 or <= offset_stddev adds nothing [m/s^2]; default 0.05
+    offset_consider_stddev: 0.05
     # mass filter: below min_tyre_force, update (the offset d) only above this speed (coasting at speed); .inf: never [m/s]; default 5.0
     coast_min_speed: 5.0
     # random-walk intensity of d [m/s^2/sqrt(s)]; default 0.002

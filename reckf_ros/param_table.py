@@ -210,6 +210,12 @@ _TABLE = [
     _p('offset_stddev', 0.02, 'm/s^2',
        'mass filter: initial stddev of the accelerometer offset d (bias, f_roll and '
        'drag errors); 0 pins it', 0.0, 100.0, nodes=(MASS,), low_open=True),
+    _p('offset_consider_stddev', 0.05, 'm/s^2',
+       'mass: the physical range (1 sigma) of the accelerometer offset d: a car IMU\'s bias '
+       'after mounting (~5 mg) and a 30 % error of f_roll; where the data do not separate d '
+       'from the mass (one force level), the part of it beyond offset_stddev goes into the '
+       'published mass stddev, not the value (consider term, Eq. S2); 0 or <= offset_stddev '
+       'adds nothing', 0.0, 100.0, nodes=(MASS,)),
     _p('coast_min_speed', 5.0, 'm/s',
        'mass filter: below min_tyre_force, update (the offset d) only above this '
        'speed (coasting at speed); .inf: never', 0.0, math.inf, nodes=(MASS,)),

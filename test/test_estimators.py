@@ -16,9 +16,10 @@ def test_mass_converges_from_800_kg(algorithm):
     est = MassEstimator({**PROTOCOL_M, 'algorithm': algorithm})
     last, _ = feed(mass_est=est, seconds=8.0)
     assert abs(last.value - TRUTH['m']) < 0.01 * TRUTH['m']
-    # one constant force: the mass is known only up to the offset's prior,
-    # m sigma_d / a = 1270 x 0.02 / 1.4 = 18 kg, and the stddev says so
-    expected = TRUTH['m'] * est.params['offset_stddev'] / 1.4
+    # one constant force: the mass is known only up to the offset's physical range
+    # (the consider term, Eq. S2), m sigma_c / a = 1270 x 0.05 / 1.4 = 45 kg, and the
+    # stddev says so
+    expected = TRUTH['m'] * est.params['offset_consider_stddev'] / 1.4
     assert 0.8 * expected < last.stddev < 1.2 * expected
     assert est.converged
     assert est.updates > 700

@@ -219,6 +219,34 @@ class MassEstimator(_Estimator):
     def estimate(self) -> float:
         return self._m_ref / self.filter.x_floats[0]
 
+    @property
+    def stddev(self) -> float:
+        """The published stddev: the filter's, the standstill's growth
+        (:meth:`_standstill_variances`) and the offset's consider term
+        (:meth:`_offset_consider_variance`)."""
+        return self._stddev_of(self._variance(0) + self._offset_consider_variance())
+
+    def _offset_consider_variance(self) -> float:
+        r"""What the offset's physical range adds to the variance of mu where the
+        data do not separate it (Eq. S2, a Schmidt consider term):
+
+        .. math::
+            \Delta_\mu = \Big(\frac{P_{\mu d}}{\sigma_{d0}^2}\Big)^2
+                \max(0,\ \sigma_c^2 - \sigma_{d0}^2)
+
+        :math:`P_{\mu d}/\sigma_{d0}^2` is the sensitivity of the estimate to the
+        offset's prior mean (:math:`\partial\hat x/\partial x_0 = P P_0^{-1}`):
+        about :math:`-\partial\mu/\partial d` on one force level, where the data
+        leave the split to the prior, and 0 once changes of excitation have
+        separated d. The filter keeps its prior ``offset_stddev`` (the value stays
+        near the no-offset solution); :math:`\sigma_c` is
+        ``offset_consider_stddev``."""
+        s0, sc = self.cfg.offset_stddev, self.cfg.offset_consider_stddev
+        if not sc > s0 > 0.0:
+            return 0.0
+        sensitivity = self.filter.P_floats[0][1] / (s0 * s0)
+        return sensitivity * sensitivity * (sc * sc - s0 * s0)
+
     def _stddev_of(self, variance: float) -> float:
         # sigma_m = m_ref sigma_mu / mu^2
         mu = self.filter.x_floats[0]
