@@ -65,6 +65,7 @@ PAPER_IGNORED = {
     'gate_scale_rate': 'no innovation gate in the paper\'s update',
     'offset_stddev': 'no offset state (x = [m])',
     'offset_process_noise': 'no offset state (x = [m])',
+    'offset_consider_stddev': 'no offset state (x = [m])',
     'cg_height_stddev': 'h fixed at cg_height (x = [a])',
     'cg_height_process_noise': 'h fixed at cg_height (x = [a])',
     'height_min_accel': 'h fixed at cg_height (x = [a])',
