@@ -9,6 +9,8 @@ import math
 from collections import deque
 from operator import mul
 
+from .filters import LinearKF
+
 #: SpikeFilter: the robust scale s (mean absolute prediction error) times this is sigma
 #: for Gaussian noise (sqrt(pi/2) = 1.2533, rounded): a unit of ``threshold``, not a tuning
 SPIKE_SIGMA_PER_SCALE = 1.25
@@ -94,6 +96,11 @@ class SpeedObserver:
     (``speed_noise_stddev``). The slips of
     Eq. (7) need the speed to a centimetre per second: fused, the speed's
     error is several times smaller than the raw topic's.
+
+    The filter is :class:`~reckf_ros.filters.LinearKF` (``filter``), given
+    :math:`F = [[1, -\Delta t], [0, 1]]`, Q and the predicted state (with the
+    input :math:`a_x \Delta t`) at each step; ``v`` (None until the first
+    speed sample), ``b`` and ``P`` read (and write) its state.
     """
 
     def __init__(self, speed_noise: float, accel_noise: float, bias_drift: float,
@@ -120,34 +127,67 @@ class SpeedObserver:
         self.bias_stddev = c.speed_observer_bias_stddev
 
     def reset(self) -> None:
-        self.v: float | None = None
-        self.b = 0.0
-        self.P = [[0.0, 0.0], [0.0, 0.0]]
+        # zeros (semi-definite) until the first speed sample starts the filter
+        self.filter = LinearKF([0.0, 0.0], [[0.0, 0.0], [0.0, 0.0]], None,
+                               [[self.speed_noise ** 2]], semidefinite=True)
+        self._started = False
         self._t: float | None = None
         self._a_x = 0.0
 
     @property
+    def v(self) -> float | None:
+        """The fused speed, m/s (None before the first speed sample)."""
+        return self.filter.x_floats[0] if self._started else None
+
+    @v.setter
+    def v(self, value: float | None) -> None:
+        if value is None:
+            self.reset()
+            return
+        if not self._started:
+            self._start(value)
+        self.filter.x = [value, self.filter.x_floats[1]]
+
+    @property
+    def b(self) -> float:
+        """The accelerometer offset, m/s^2."""
+        return self.filter.x_floats[1]
+
+    @property
+    def P(self) -> list:
+        """The covariance of [v, b], rows of floats (zeros before the first sample)."""
+        return [list(row) for row in self.filter.P_floats]
+
+    @P.setter
+    def P(self, value) -> None:
+        self.filter.P = value
+
+    @property
     def speed_stddev(self) -> float:
-        return math.sqrt(max(self.P[0][0], 0.0)) if self.v is not None else math.inf
+        return math.sqrt(max(self.filter.P_floats[0][0], 0.0)) if self._started else math.inf
+
+    def _start(self, v: float) -> None:
+        """The first speed sample: the state [v, 0] with its prior variances."""
+        self.filter.x = [v, 0.0]
+        self.filter.P = [[self.speed_noise ** 2, 0.0], [0.0, self.bias_stddev ** 2]]
+        self._started = True
 
     def propagate(self, t: float, a_x: float) -> None:
         """Advance to ``t`` with the specific force ``a_x`` held since the last step."""
         self._a_x = a_x
-        v = self.v
-        if v is None:
+        if not self._started:
             self._t = t
             return
         dt = t - self._t if self._t is not None else 0.0
         self._t = t
         if not dt > 0.0:
             return
-        self.v = v + (a_x - self.b) * dt
-        (p00, p01), (p10, p11) = self.P
-        # F = [[1, -dt], [0, 1]]; Q = diag((sigma_a dt)^2, sigma_b^2 dt (+ a subclass's term))
-        n00 = p00 - dt * (p10 + p01) + dt * dt * p11 + (self.accel_noise * dt) ** 2
-        n01 = p01 - dt * p11
-        n11 = p11 + self.bias_drift ** 2 * dt + self._extra_offset_noise(v, dt)
-        self.P = [[n00, n01], [n01, n11]]
+        v, b = self.filter.x_floats
+        # Q = diag((sigma_a dt)^2, sigma_b^2 dt (+ a subclass's term))
+        q_b = self.bias_drift ** 2 * dt + self._extra_offset_noise(v, dt)
+        self.filter.predict(F=[[1.0, -dt], [0.0, 1.0]],
+                            Q=[[(self.accel_noise * dt) ** 2, 0.0], [0.0, q_b]],
+                            x=(v + (a_x - b) * dt, b), check=False)
 
     def _extra_offset_noise(self, v: float, dt: float) -> float:
         """A term added to the offset's process noise of a step of ``dt`` from the
@@ -156,25 +196,22 @@ class SpeedObserver:
         return 0.0
 
     def correct(self, t: float, v: float) -> None:
-        """Fuse a ground-speed measurement stamped ``t``.
+        r"""Fuse a ground-speed measurement stamped ``t``.
 
         The observer sits at the last IMU stamp; the measurement is compared
         with the speed extrapolated to its own stamp, so a few milliseconds
-        between the two topics do not show up as a speed error.
+        between the two topics do not show up as a speed error: that
+        extrapolation is the measurement's c, :math:`(a_x - \hat b)` times the
+        lead, with H = [1, 0].
         """
-        if self.v is None:
-            self.v, self.b, self._t = v, 0.0, t
-            self.P = [[self.speed_noise ** 2, 0.0], [0.0, self.bias_stddev ** 2]]
+        if not self._started:
+            self._start(v)
+            self._t = t
             return
-        (p00, p01), (_, p11) = self.P
-        s = p00 + self.speed_noise ** 2
-        k0, k1 = p00 / s, p01 / s
         lead = t - self._t if self._t is not None else 0.0
-        y = v - (self.v + (self._a_x - self.b) * lead)
-        self.v += k0 * y
-        self.b += k1 * y
-        self.P = [[(1 - k0) * p00, (1 - k0) * p01],
-                  [(1 - k0) * p01, p11 - k1 * p01]]
+        b = self.filter.x_floats[1]
+        self.filter.update([v], H=[[1.0, 0.0]], c=[(self._a_x - b) * lead],
+                           R=[[self.speed_noise ** 2]], check=False)
 
 
 class StandstillDetector:

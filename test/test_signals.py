@@ -101,3 +101,48 @@ def test_spike_filter_takes_a_step_on_several_channels_at_once():
     assert feed(0, [0, 1, 2, 3])[20:23].all()            # rule off: held 3 samples
     single = feed(2, [2])
     assert single[20:23, 2].all() and not single[20:, [0, 1, 3]].any()
+
+
+def _hand_written_speed_observer(steps, sn, sa, sb, sb0):
+    """The 2x2 algebra SpeedObserver had before it ran on LinearKF (a reference)."""
+    v = t = None
+    b, a_x, P, out = 0.0, 0.0, None, []
+    for kind, tk, value in steps:
+        if kind == 'imu':
+            a_x = value
+            if v is None:
+                t = tk
+                continue
+            dt, t = tk - t, tk
+            v += (a_x - b) * dt
+            (p00, p01), (p10, p11) = P
+            n00 = p00 - dt * (p10 + p01) + dt * dt * p11 + (sa * dt) ** 2
+            P = [[n00, p01 - dt * p11], [p01 - dt * p11, p11 + sb ** 2 * dt]]
+        elif v is None:
+            v, t, P = value, tk, [[sn ** 2, 0.0], [0.0, sb0 ** 2]]
+        else:
+            (p00, p01), (_, p11) = P
+            s = p00 + sn ** 2
+            k0, k1 = p00 / s, p01 / s
+            y = value - (v + (a_x - b) * (tk - t))
+            v, b = v + k0 * y, b + k1 * y
+            P = [[(1 - k0) * p00, (1 - k0) * p01], [(1 - k0) * p01, p11 - k1 * p01]]
+        out.append((v, b, *P[0], P[1][1]))
+    return out
+
+
+def test_speed_observer_on_linear_kf_equals_the_hand_written_algebra():
+    rng = np.random.default_rng(8)
+    steps = []
+    for k in range(2000):
+        steps.append(('imu', k * 0.01, 0.5 + 0.2 * np.sin(k * 0.01) + rng.normal() * 0.1))
+        if k % 5 == 2:
+            steps.append(('speed', k * 0.01 + 0.004, 5.0 + 0.005 * k + rng.normal() * 0.02))
+    obs = SpeedObserver(speed_noise=0.02, accel_noise=0.15, bias_drift=0.01, bias_stddev=0.05)
+    got = []
+    for kind, t, value in steps:
+        (obs.propagate if kind == 'imu' else obs.correct)(t, value)
+        if obs.v is not None:
+            got.append((obs.v, obs.b, *obs.P[0], obs.P[1][1]))
+    ref = _hand_written_speed_observer(steps, 0.02, 0.15, 0.01, 0.05)
+    assert np.allclose(got, ref, rtol=1e-12, atol=1e-15)

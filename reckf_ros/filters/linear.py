@@ -223,6 +223,12 @@ class LinearKF(RobustTerm, GateTerm):
     model) or the robust bound of Eq. (27) (``math.inf``: information form
     without the robust term, the RECKF's); ``inflation_cap`` as RECKF's.
 
+    ``semidefinite=True``: ``P`` may be positive semi-definite, a state of zero
+    variance being a known constant (a small filter whose tunables may pin a
+    state, or that holds zeros until its first measurement); the covariance-form
+    posterior only (``r`` None), whose result's diagonal is then checked
+    non-negative rather than positive.
+
     ``x``, ``P``, ``Q``, ``R``, ``y``, ``S``, ``K`` read as new numpy arrays
     (write through the setters); ``x_floats``, ``P_floats``, ``y_floats`` as
     tuples of floats. ``nis`` and the counters ``innovation_rejections``,
@@ -233,7 +239,10 @@ class LinearKF(RobustTerm, GateTerm):
 
     def __init__(self, x0, P0, Q, R, F=None, h: Optional[Callable] = None,
                  gate: Optional[float] = None, r: Optional[float] = None,
-                 inflation_cap: Optional[float] = None):
+                 inflation_cap: Optional[float] = None, semidefinite: bool = False):
+        if semidefinite and r is not None:
+            raise ValueError('a semi-definite P needs the covariance-form posterior (r None)')
+        self._definite = not semidefinite
         x0 = np.asarray(x0, dtype=float)
         n = x0.size if x0.ndim <= 1 else -1
         if n < 1:
@@ -272,7 +281,7 @@ class LinearKF(RobustTerm, GateTerm):
 
     @P.setter
     def P(self, value):
-        self._P = _matrix('P', value, self.n, definite=True).tolist()
+        self._P = _matrix('P', value, self.n, definite=self._definite).tolist()
 
     @property
     def F(self) -> Optional[np.ndarray]:
@@ -323,15 +332,23 @@ class LinearKF(RobustTerm, GateTerm):
     y_floats = property(lambda f: f._y, doc='y as a tuple of floats')
 
     # -- the two steps
-    def predict(self, *, F=None, Q=None, x=None) -> None:
+    def predict(self, *, F=None, Q=None, x=None, check: bool = True) -> None:
         r""":math:`x^- = F x`, :math:`P^- = F P F^T + Q` (symmetrised); F None and no
         ``F`` given: the random walk, :math:`P^- = P + Q` exactly.
 
         ``F`` and ``Q`` given here hold for this step only; ``x`` is the predicted
-        state when the caller's model computes it (with inputs), else F x.
+        state when the caller's model computes it (with inputs), else F x. With
+        ``check=False`` the three are taken as given, lists (rows) of floats
+        without the validation: for a caller that builds them so at every step.
         """
-        Q = self._Q if Q is None else _rows(_matrix('Q', Q, self.n, definite=False))
-        F = self._F if F is None else self._checked_F(F)
+        if Q is None:
+            Q = self._Q
+        elif check:
+            Q = _rows(_matrix('Q', Q, self.n, definite=False))
+        if F is None:
+            F = self._F
+        elif check:
+            F = self._checked_F(F)
         if F is None:
             P = _add(self._P, Q)
             x_new = self._x
@@ -339,14 +356,16 @@ class LinearKF(RobustTerm, GateTerm):
             P = _add(_symmetric(_mul_nt(_mul(F, self._P), F)), Q)
             x_new = tuple([_dot(row, self._x) for row in F])
         if x is not None:
-            x_new = tuple(_vector_floats('x', x, self.n))
+            x_new = tuple(_vector_floats('x', x, self.n) if check else x)
         self._x, self._P = x_new, P
 
-    def update(self, z, u=None, H=None, c=None) -> bool:
+    def update(self, z, u=None, H=None, c=None, R=None, check: bool = True) -> bool:
         r"""Measurement update with :math:`z = H x + c`: ``H``, ``c`` given, else
-        ``h(u)``. Returns False (x, P, K kept; ``innovation_rejections`` counted)
-        when the gate refuses; raises ``ValueError`` and changes nothing on a bad
-        ``z``, ``u``, ``H`` or ``c``, or a non-finite or non-positive result."""
+        ``h(u)``; ``R`` given holds for this update only (with ``check=False`` taken
+        as given, rows of floats). Returns False (x, P, K kept;
+        ``innovation_rejections`` counted) when the gate refuses; raises
+        ``ValueError`` and changes nothing on a bad ``z``, ``u``, ``H``, ``c`` or
+        ``R``, or a non-finite or non-positive result."""
         n, m = self.n, self.m
         z = _vector_floats('z', z, m)
         if H is None:
@@ -354,13 +373,17 @@ class LinearKF(RobustTerm, GateTerm):
                 raise ValueError('update needs H (no h given)')
             H, c = self.h(_inputs(u))
         H, c = self._measurement(H, c)
+        if R is None:
+            R = self._R
+        elif check:
+            R = _rows(_matrix('R', R, m, definite=True))
         x, P = self._x, self._P
         # y = z - zhat, zhat = H x + c (z is finite: y is iff zhat is)
         y = tuple([zi - (Hx[0] + ci) for zi, Hx, ci in zip(z, _mul_nt(H, (x,)), c)])
         if not math.isfinite(sum(y)):
             raise ValueError('H or c is not finite')
         Pxz = _mul_nt(P, H)                                          # P H^T (n, m)
-        S = _add(_symmetric(_mul(H, Pxz)), self._R)                  # H P H^T + R
+        S = _add(_symmetric(_mul(H, Pxz)), R)                        # H P H^T + R
         if m == 1:                                                   # 1x1: divisions
             s = S[0][0]
             K = [[row[0] / s] for row in Pxz]
@@ -375,7 +398,6 @@ class LinearKF(RobustTerm, GateTerm):
         if _refused(self._gate, nis):
             self.innovation_rejections += 1
             return False
-        R = self._R
         if self._r is not None and self.huber_k < math.inf:
             # Huber's weight on the innovation, normalised by the noise seen
             e = math.sqrt(nis / (m * max(self.noise_scale, 1.0)))
@@ -396,7 +418,7 @@ class LinearKF(RobustTerm, GateTerm):
                                                           self._cap)
         bad = not math.isfinite(sum(x_new) + sum(map(sum, P_new)))
         for i in range(n):
-            bad = bad or not P_new[i][i] > 0.0
+            bad = bad or not (P_new[i][i] > 0.0 or P_new[i][i] == 0.0 and not self._definite)
         if bad:
             raise ValueError('update produced a non-finite or non-positive state; state kept')
         self._x, self._P, self._K = x_new, P_new, K
