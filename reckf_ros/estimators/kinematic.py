@@ -41,6 +41,7 @@ the mass filter a pitch-free specific force, :math:`f - \kappa p`.
 """
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -49,7 +50,16 @@ from ..filters import LinearKF
 
 
 class KinematicObserver:
-    """Linear KF on [v, c, kappa] (speed, grade + bias offset, pitch gain)."""
+    r"""Linear KF on [v, c, kappa] (speed, grade + bias offset, pitch gain).
+
+    The filter is :class:`~reckf_ros.filters.LinearKF` (``filter``, semi-definite:
+    ``pitch_gain_stddev`` = 0 pins kappa, and the speed's and offset's variances
+    are 0 until the first speed sample), given at each step
+    :math:`F = I - \Delta t\,e_0 [0, 1, p]`, Q (its offset term from
+    :math:`|v|`) and the predicted state (with the input :math:`f\Delta t`);
+    ``v`` (None until the first speed sample), ``c``, ``kappa`` and ``P`` read
+    its state.
+    """
 
     def __init__(self, speed_noise: float, accel_noise: float, offset_stddev: float,
                  grade_change: float, pitch_stddev: float, pitch_drift: float,
@@ -62,30 +72,61 @@ class KinematicObserver:
         self.pitch_drift = pitch_drift      # random walk of kappa, 1/sqrt(s)
         self.pitch_lag = pitch_lag          # tau of the pitch regressor, s
         self.updates = 0
+        self.filter = None
         self.reset()
 
     def reset(self, keep_gain: bool = True) -> None:
-        kappa = getattr(self, 'kappa', 0.0) if keep_gain else 0.0
-        pk = getattr(self, 'P', None)
-        self.v: float | None = None
-        self.c = 0.0
-        self.kappa = kappa
+        old = self.filter
+        keep = keep_gain and old is not None
+        kappa = old.x_floats[2] if keep else 0.0
+        s = old.P_floats[2][2] if keep else self.pitch_stddev ** 2
+        self.filter = LinearKF([0.0, 0.0, kappa], [[0.0] * 3, [0.0] * 3, [0.0, 0.0, s]],
+                               None, [[self.speed_noise ** 2]], semidefinite=True)
+        self._started = False
         self.p = 0.0                          # pitch regressor (lagged ground force / m_ref), m/s^2
         self._t: float | None = None
         self._f = 0.0
-        s = self.pitch_stddev ** 2 if pk is None or not keep_gain else pk[2][2]
-        self.P = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, s]]
 
     def take_state(self, old: 'KinematicObserver') -> None:
         """Continue from ``old``'s running state (a parameter change: this observer has
         the new tunables): speed, offset, gain, regressor, covariance, clock, count."""
-        self.v, self.c, self.kappa, self.p, self.P = old.v, old.c, old.kappa, old.p, old.P
+        self.filter = copy.deepcopy(old.filter)
+        self._started, self.p = old._started, old.p
         self._t, self._f, self.updates = old._t, old._f, old.updates
+
+    @property
+    def v(self) -> float | None:
+        """The speed, m/s (None before the first speed sample)."""
+        return self.filter.x_floats[0] if self._started else None
+
+    @property
+    def c(self) -> float:
+        """The offset g sin(grade) + bias, m/s^2 (settable: a shift seen at a stop)."""
+        return self.filter.x_floats[1]
+
+    @c.setter
+    def c(self, value: float) -> None:
+        v, _, kappa = self.filter.x_floats
+        self.filter.x = [v, value, kappa]
+
+    @property
+    def kappa(self) -> float:
+        return self.filter.x_floats[2]
+
+    @property
+    def P(self) -> list:
+        """The covariance of [v, c, kappa], rows of floats."""
+        return [list(row) for row in self.filter.P_floats]
 
     @property
     def pitch_gain(self) -> float:
         """kappa = g k: the accelerometer reads kappa p of the body's pitch."""
-        return self.kappa
+        return self.filter.x_floats[2]
+
+    @property
+    def pitch_gain_variance(self) -> float:
+        """kappa's variance (``P[2][2]``, without the copy of P)."""
+        return self.filter.P_floats[2][2]
 
     @property
     def applied_gain(self) -> float:
@@ -96,7 +137,7 @@ class KinematicObserver:
         deceleration fixture (no pitch) the raw gain, -0.0046 +- 0.0039,
         costs 7.6 kg, shrunk 2 kg; a real 0.026 +- 0.004 keeps 98 %.
         """
-        k, var = self.kappa, self.P[2][2]
+        k, var = self.filter.x_floats[2], self.filter.P_floats[2][2]
         if k * k <= var:
             return 0.0
         return k * (1.0 - var / (k * k))
@@ -119,41 +160,34 @@ class KinematicObserver:
         a = dt / (self.pitch_lag + dt)            # first-order lag, backward Euler
         self.p += a * (pitch_force - self.p)
         self._f = f
-        if self.v is None:
+        if not self._started:
             return
         p = self.p
-        self.v += (f - self.c - self.kappa * p) * dt
-        # P <- F P F^T + Q, F = I + e_0 [0, -dt, -p dt] (only row 0 of F differs)
-        P = self.P
-        b, cc = -dt, -p * dt
-        r0 = [P[0][j] + b * P[1][j] + cc * P[2][j] for j in range(3)]
-        n00 = r0[0] + b * r0[1] + cc * r0[2]
-        n01, n02 = r0[1], r0[2]
-        n11, n12, n22 = P[1][1], P[1][2], P[2][2]
-        self.P = [[n00 + (self.accel_noise * dt) ** 2, n01, n02],
-                  [n01, n11 + self.grade_change ** 2 * abs(self.v) * dt, n12],
-                  [n02, n12, n22 + self.pitch_drift ** 2 * dt]]
+        v, c, kappa = self.filter.x_floats
+        v += (f - c - kappa * p) * dt
+        # F = I + e_0 [0, -dt, -p dt]; the offset's noise from the predicted |v|
+        self.filter.predict(F=[[1.0, -dt, -p * dt], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                            Q=[[(self.accel_noise * dt) ** 2, 0.0, 0.0],
+                               [0.0, self.grade_change ** 2 * abs(v) * dt, 0.0],
+                               [0.0, 0.0, self.pitch_drift ** 2 * dt]],
+                            x=(v, c, kappa), check=False)
 
     def correct(self, t: float, v: float) -> None:
-        """Fuse a ground-speed sample stamped ``t`` (compared with the speed
-        extrapolated to its own stamp)."""
-        if self.v is None:
-            self.v = v
-            s = self.P[2][2]
-            self.P = [[self.speed_noise ** 2, 0.0, 0.0],
-                      [0.0, self.offset_stddev ** 2, 0.0], [0.0, 0.0, s]]
+        r"""Fuse a ground-speed sample stamped ``t``, compared with the speed
+        extrapolated to its own stamp: that extrapolation is the measurement's
+        c, :math:`(f - \hat c - \hat\kappa p)` times the lead, with H = [1, 0, 0]."""
+        if not self._started:
+            _, c, kappa = self.filter.x_floats
+            s = self.filter.P_floats[2][2]
+            self.filter.x = [v, c, kappa]
+            self.filter.P = [[self.speed_noise ** 2, 0.0, 0.0],
+                             [0.0, self.offset_stddev ** 2, 0.0], [0.0, 0.0, s]]
+            self._started = True
             return
-        P = self.P
         lead = t - self._t if self._t is not None else 0.0
-        y = v - (self.v + (self._f - self.c - self.kappa * self.p) * lead)
-        s = P[0][0] + self.speed_noise ** 2
-        k0, k1, k2 = P[0][0] / s, P[1][0] / s, P[2][0] / s
-        self.v += k0 * y
-        self.c += k1 * y
-        self.kappa += k2 * y
-        row = P[0]
-        k = (k0, k1, k2)
-        self.P = [[P[i][j] - k[i] * row[j] for j in range(3)] for i in range(3)]
+        _, c, kappa = self.filter.x_floats
+        self.filter.update([v], H=[[1.0, 0.0, 0.0]], c=[(self._f - c - kappa * self.p) * lead],
+                           R=[[self.speed_noise ** 2]], check=False)
         self.updates += 1
 
 

@@ -121,7 +121,7 @@ class MassEstimator(_Estimator):
         if path == 'gyro':
             k, var, reg = self.gyro.gain, self.gyro.gain_variance, self.gyro.regressor
         elif path == 'velocity':
-            k, var, reg = kin.kappa, kin.P[2][2], kin.p
+            k, var, reg = kin.kappa, kin.pitch_gain_variance, kin.p
         else:
             return 0.0, 0.0, kin.p
         applied = 0.0 if k * k <= var else k * (1.0 - var / (k * k))

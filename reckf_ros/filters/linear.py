@@ -36,6 +36,7 @@ their 1x1 and 2x2 cases written out, the same sums in the same order
 from __future__ import annotations
 
 import math
+from operator import add, itemgetter
 from typing import Callable, Optional
 
 import numpy as np
@@ -57,7 +58,7 @@ def _dot(a, b) -> float:
 
 
 def _mul_nt(A, B) -> list:
-    """A B^T: each row of A dotted with each row of B (1 and 2 columns written out)."""
+    """A B^T: each row of A dotted with each row of B (1, 2 and 3 columns written out)."""
     q, p, r = len(B[0]), len(A), len(B)
     if q == 2 and p <= 2 and r <= 2:
         (e, f) = B[0]
@@ -85,6 +86,10 @@ def _mul_nt(A, B) -> list:
         if p == 2:
             return [[a * e], [A[1][0] * e]]
         return [[a * e]]
+    if q == 1:
+        return [[a[0] * b[0] for b in B] for a in A]
+    if q == 3:                                   # the 3-state filters: the sum of _dot
+        return [[a0 * b0 + a1 * b1 + a2 * b2 for b0, b1, b2 in B] for a0, a1, a2 in A]
     return [[_dot(a, b) for b in B] for a in A]
 
 
@@ -122,6 +127,12 @@ def _add(A, B) -> list:
 
 
 def _sub(A, B) -> list:
+    if len(A) == 1 and len(A[0]) == 1:
+        return [[A[0][0] - B[0][0]]]
+    if len(A) == 2 and len(A[0]) == 2:
+        (a, b), (c, d) = A
+        (e, f), (g, h) = B
+        return [[a - e, b - f], [c - g, d - h]]
     return [[a - b for a, b in zip(ra, rb)] for ra, rb in zip(A, B)]
 
 
@@ -353,7 +364,8 @@ class LinearKF(RobustTerm, GateTerm):
             P = _add(self._P, Q)
             x_new = self._x
         else:
-            P = _add(_symmetric(_mul_nt(_mul(F, self._P), F)), Q)
+            # F P as F P^T: P is kept exactly symmetric (every step symmetrises it)
+            P = _add(_symmetric(_mul_nt(_mul_nt(F, self._P), F)), Q)
             x_new = tuple([_dot(row, self._x) for row in F])
         if x is not None:
             x_new = tuple(_vector_floats('x', x, self.n) if check else x)
@@ -379,16 +391,21 @@ class LinearKF(RobustTerm, GateTerm):
             R = _rows(_matrix('R', R, m, definite=True))
         x, P = self._x, self._P
         # y = z - zhat, zhat = H x + c (z is finite: y is iff zhat is)
-        y = tuple([zi - (Hx[0] + ci) for zi, Hx, ci in zip(z, _mul_nt(H, (x,)), c)])
+        Hx = _mul_nt(H, (x,))
+        if m == 1:
+            y = (z[0] - (Hx[0][0] + c[0]),)
+        else:
+            y = tuple([zi - (Hxi[0] + ci) for zi, Hxi, ci in zip(z, Hx, c)])
         if not math.isfinite(sum(y)):
             raise ValueError('H or c is not finite')
         Pxz = _mul_nt(P, H)                                          # P H^T (n, m)
-        S = _add(_symmetric(_mul(H, Pxz)), R)                        # H P H^T + R
         if m == 1:                                                   # 1x1: divisions
-            s = S[0][0]
+            s = _dot(H[0], [row[0] for row in Pxz]) + R[0][0]        # H P H^T + R
+            S = [[s]]
             K = [[row[0] / s] for row in Pxz]
             nis = y[0] * y[0] / s
         else:
+            S = _add(_symmetric(_mul(H, Pxz)), R)                    # H P H^T + R
             Si = _inv(S)
             if Si is None:
                 raise ValueError('P_zz is not positive definite; state kept')
@@ -410,7 +427,7 @@ class LinearKF(RobustTerm, GateTerm):
                     raise ValueError('P_zz is not positive definite; state kept')
                 K = _mul(Pxz, Si)
                 self.downweighted += 1
-        x_new = tuple([xi + Ky[0] for xi, Ky in zip(x, _mul_nt(K, (y,)))])
+        x_new = tuple(map(add, x, map(itemgetter(0), _mul_nt(K, (y,)))))     # x + K y
         if self._r is None:
             P_new, capped, not_pd = _symmetric(_sub(P, _mul_nt(K, Pxz))), False, False
         else:
