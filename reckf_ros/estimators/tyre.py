@@ -78,6 +78,8 @@ from __future__ import annotations
 
 import math
 
+from ..filters import LinearKF
+
 
 def free_slip(slip_force_ratio: float, stiffness: float) -> float:
     r"""Slip of a tyre transmitting :math:`F_x / F_z` = ``slip_force_ratio``, linear tyre.
@@ -117,11 +119,14 @@ class _ScalarRandomWalk:
     """A scalar random walk learned by a linear Kalman step with a chi-square gate:
     what the calibrators share.
 
+    The filter is :class:`~reckf_ros.filters.LinearKF` (``filter``: the random
+    walk, Q = q dt per step, H, c and R given per sample, its gate ``gate`` on the
+    NIS; semi-definite, so a zero prior stddev is a value not learned).
     ``in_band`` and ``used`` are read several times per IMU sample and change
     only with ``value``: its setter evaluates them (:meth:`_in_band`,
-    :meth:`_fallback`). What they depend on besides (``band``, the nominal or
-    prior value) is fixed at construction; a parameter change makes new
-    calibrators.
+    :meth:`_fallback`), as does every applied step. What they depend on besides
+    (``band``, the nominal or prior value) is fixed at construction; a parameter
+    change makes new calibrators.
     """
 
     def __init__(self, value: float, stddev: float, process_noise: float, band: float,
@@ -129,8 +134,9 @@ class _ScalarRandomWalk:
         self.band = band
         self.gate = gate
         self.q = process_noise ** 2
-        self.value = float(value)
-        self.P = stddev ** 2
+        self.filter = LinearKF([float(value)], [[stddev ** 2]], None, [[1.0]], gate=gate,
+                               semidefinite=True)
+        self._keep(float(value))
         self.updates = 0
         self.rejections = 0
 
@@ -141,6 +147,11 @@ class _ScalarRandomWalk:
 
     @value.setter
     def value(self, value: float) -> None:
+        self.filter.x = [value]
+        self._keep(value)
+
+    def _keep(self, value: float) -> None:
+        """The value read, and what depends on it."""
         self._value = value
         self._in = self._in_band(value)
         self._used = value if self._in else self._fallback()
@@ -163,22 +174,33 @@ class _ScalarRandomWalk:
         return self._used
 
     @property
+    def P(self) -> float:
+        """The value's variance."""
+        return self.filter.P_floats[0][0]
+
+    @P.setter
+    def P(self, value: float) -> None:
+        self.filter.P = [[value]]
+
+    @property
     def stddev(self) -> float:
-        return math.sqrt(self.P)
+        return math.sqrt(self.filter.P_floats[0][0])
 
     def predict(self, dt: float) -> None:
-        if self.P > 0.0:
-            self.P += self.q * dt
+        if self.filter.P_floats[0][0] > 0.0:
+            self.filter.predict(Q=[[self.q * dt]], check=False)
 
-    def _correct(self, y: float, H: float, R: float) -> bool:
-        """x += K y with S = H P H + R, unless y^2 > gate S (counted); True when applied."""
-        S = H * H * self.P + R
-        if y * y > self.gate * S:
+    def _correct(self, z: float, H: float, R: float, c: float = 0.0) -> bool:
+        """The Kalman step on z = H value + c (S = H P H + R), unless the gate
+        refuses y^2 > gate S (counted) or the step fails; True when applied."""
+        try:
+            applied = self.filter.update([z], H=[[H]], c=[c], R=[[R]], check=False)
+        except ValueError:
+            return False
+        if not applied:
             self.rejections += 1
             return False
-        K = self.P * H / S
-        self.value += K * y
-        self.P *= 1.0 - K * H
+        self._keep(self.filter.x_floats[0])
         self.updates += 1
         return True
 
@@ -205,7 +227,7 @@ class RollingRadius(_ScalarRandomWalk):
         if not self.P > 0.0:
             return False
         H = omega * speed_factor(slip)
-        return self._correct(v - H * self.value, H, speed_var)
+        return self._correct(v, H, speed_var)
 
 
 class SlipStiffnessScale(_ScalarRandomWalk):
@@ -243,7 +265,7 @@ class SlipStiffnessScale(_ScalarRandomWalk):
             den = c * C * s + f
             dF_ds = F * c * C / (den * den)
             R += dF_ds * dF_ds * s_var
-        return self._correct(c - self.value, 1.0, R / (H * H))
+        return self._correct(c, 1.0, R / (H * H))
 
 
 class TyreFriction(_ScalarRandomWalk):
@@ -314,7 +336,7 @@ class TyreFriction(_ScalarRandomWalk):
             R += dF_ds * dF_ds * s_var
         if not H > 0.0:
             return False
-        return self._correct(weight - h, H, R)
+        return self._correct(weight, H, R, c=h - H * u)   # h linearised at u
 
 
 #: :func:`solve_scale`'s numerics, not tunings (the root is found far more precisely
