@@ -86,10 +86,26 @@ def _mul_nt(A, B) -> list:
         if p == 2:
             return [[a * e], [A[1][0] * e]]
         return [[a * e]]
-    if q == 1:
-        return [[a[0] * b[0] for b in B] for a in A]
-    if q == 3:                                   # the 3-state filters: the sum of _dot
-        return [[a0 * b0 + a1 * b1 + a2 * b2 for b0, b1, b2 in B] for a0, a1, a2 in A]
+    if q == 1 and r <= 3:
+        e = B[0][0]
+        if r == 1:
+            return [[a * e] for (a,) in A]
+        f = B[1][0]
+        if r == 2:
+            return [[a * e, a * f] for (a,) in A]
+        g = B[2][0]
+        return [[a * e, a * f, a * g] for (a,) in A]
+    if q == 3 and r <= 3:                        # the 3-state filters: the sums of _dot
+        (e0, e1, e2) = B[0]
+        if r == 1:
+            return [[a0 * e0 + a1 * e1 + a2 * e2] for a0, a1, a2 in A]
+        (f0, f1, f2) = B[1]
+        if r == 2:
+            return [[a0 * e0 + a1 * e1 + a2 * e2, a0 * f0 + a1 * f1 + a2 * f2]
+                    for a0, a1, a2 in A]
+        (g0, g1, g2) = B[2]
+        return [[a0 * e0 + a1 * e1 + a2 * e2, a0 * f0 + a1 * f1 + a2 * f2,
+                 a0 * g0 + a1 * g1 + a2 * g2] for a0, a1, a2 in A]
     return [[_dot(a, b) for b in B] for a in A]
 
 
@@ -112,6 +128,10 @@ def _symmetric(A) -> list:
         (a, b), (c, d) = A
         off = 0.5 * (b + c)
         return [[a, off], [off, d]]
+    if n == 3:
+        (a, b, c), (d, e, f), (g, h, i) = A
+        ab, ac, bc = 0.5 * (b + d), 0.5 * (c + g), 0.5 * (f + h)
+        return [[a, ab, ac], [ab, e, bc], [ac, bc, i]]
     return [[0.5 * (A[i][j] + A[j][i]) if i != j else A[i][i] for j in range(n)]
             for i in range(n)]
 
@@ -133,6 +153,8 @@ def _sub(A, B) -> list:
         (a, b), (c, d) = A
         (e, f), (g, h) = B
         return [[a - e, b - f], [c - g, d - h]]
+    if len(A) == 3 and len(A[0]) == 3:
+        return [[a - e, b - f, c - g] for (a, b, c), (e, f, g) in zip(A, B)]
     return [[a - b for a, b in zip(ra, rb)] for ra, rb in zip(A, B)]
 
 
