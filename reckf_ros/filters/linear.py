@@ -395,18 +395,22 @@ class LinearKF(RobustTerm, GateTerm):
 
     def update(self, z, u=None, H=None, c=None, R=None, check: bool = True) -> bool:
         r"""Measurement update with :math:`z = H x + c`: ``H``, ``c`` given, else
-        ``h(u)``; ``R`` given holds for this update only (with ``check=False`` taken
-        as given, rows of floats). Returns False (x, P, K kept;
+        ``h(u)``; ``R`` given holds for this update only. With ``check=False``,
+        ``z``, ``H``, ``c`` (given) and ``R`` are taken as given, lists (rows) of
+        floats without the validation. Returns False (x, P, K kept;
         ``innovation_rejections`` counted) when the gate refuses; raises
         ``ValueError`` and changes nothing on a bad ``z``, ``u``, ``H``, ``c`` or
         ``R``, or a non-finite or non-positive result."""
         n, m = self.n, self.m
-        z = _vector_floats('z', z, m)
-        if H is None:
-            if self.h is None:
-                raise ValueError('update needs H (no h given)')
-            H, c = self.h(_inputs(u))
-        H, c = self._measurement(H, c)
+        if check or H is None:
+            z = _vector_floats('z', z, m)
+            if H is None:
+                if self.h is None:
+                    raise ValueError('update needs H (no h given)')
+                H, c = self.h(_inputs(u))
+            H, c = self._measurement(H, c)
+        elif c is None:
+            c = (0.0,) * m
         if R is None:
             R = self._R
         elif check:
