@@ -95,15 +95,11 @@ def _mul_nt(A, B) -> list:
             return [[a * e, a * f] for (a,) in A]
         g = B[2][0]
         return [[a * e, a * f, a * g] for (a,) in A]
-    if q == 3 and r <= 3:                        # the 3-state filters: the sums of _dot
+    if q == 3 and r in (1, 3):                   # the 3-state filters: the sums of _dot
         (e0, e1, e2) = B[0]
         if r == 1:
             return [[a0 * e0 + a1 * e1 + a2 * e2] for a0, a1, a2 in A]
-        (f0, f1, f2) = B[1]
-        if r == 2:
-            return [[a0 * e0 + a1 * e1 + a2 * e2, a0 * f0 + a1 * f1 + a2 * f2]
-                    for a0, a1, a2 in A]
-        (g0, g1, g2) = B[2]
+        (f0, f1, f2), (g0, g1, g2) = B[1], B[2]
         return [[a0 * e0 + a1 * e1 + a2 * e2, a0 * f0 + a1 * f1 + a2 * f2,
                  a0 * g0 + a1 * g1 + a2 * g2] for a0, a1, a2 in A]
     return [[_dot(a, b) for b in B] for a in A]
@@ -415,6 +411,8 @@ class LinearKF(RobustTerm, GateTerm):
             R = self._R
         elif check:
             R = _rows(_matrix('R', R, m, definite=True))
+        if m == 1 and n <= 2 and self._r is None:
+            return self._update_row(z[0], H[0], c[0], R[0][0])
         x, P = self._x, self._P
         # y = z - zhat, zhat = H x + c (z is finite: y is iff zhat is)
         Hx = _mul_nt(H, (x,))
@@ -459,15 +457,50 @@ class LinearKF(RobustTerm, GateTerm):
         else:
             P_new, capped, not_pd = information_posterior(P, Pxz, R, self._theta,
                                                           self._cap)
+        self._accept(x_new, P_new, K)
+        self.robust_capped += capped
+        self.robust_not_pd += not_pd
+        return True
+
+    def _update_row(self, z: float, h, c: float, r: float) -> bool:
+        """:meth:`update` for one row on one or two states, covariance form: its sums
+        in its order, written out (the small filters' steps, several per IMU sample)."""
+        x, P = self._x, self._P
+        if self.n == 1:
+            (x0,), ((p,),), (h0,) = x, P, h
+            y = z - (h0 * x0 + c)
+            pxz = p * h0                                             # P h
+            s = h0 * pxz + r                                         # h P h + R
+            k = pxz / s
+            x_new, P_new, K = (x0 + k * y,), [[p - k * pxz]], [[k]]
+        else:
+            (x0, x1), ((p00, p01), (p10, p11)), (h0, h1) = x, P, h
+            y = z - (h0 * x0 + h1 * x1 + c)
+            pxz0, pxz1 = p00 * h0 + p01 * h1, p10 * h0 + p11 * h1    # P h
+            s = h0 * pxz0 + h1 * pxz1 + r                            # h P h + R
+            k0, k1 = pxz0 / s, pxz1 / s
+            off = 0.5 * ((p01 - k0 * pxz1) + (p10 - k1 * pxz0))      # (P - K Pxz^T) symmetrised
+            x_new, K = (x0 + k0 * y, x1 + k1 * y), [[k0], [k1]]
+            P_new = [[p00 - k0 * pxz0, off], [off, p11 - k1 * pxz1]]
+        if not math.isfinite(y):
+            raise ValueError('H or c is not finite')
+        nis = y * y / s
+        self._y, self._S, self.nis = (y,), [[s]], nis
+        if _refused(self._gate, nis):
+            self.innovation_rejections += 1
+            return False
+        self._accept(x_new, P_new, K)
+        return True
+
+    def _accept(self, x_new, P_new, K) -> None:
+        """The new state; ValueError (state kept) when not finite or a variance is
+        not positive (negative, semi-definite)."""
         bad = not math.isfinite(sum(x_new) + sum(map(sum, P_new)))
-        for i in range(n):
+        for i in range(self.n):
             bad = bad or not (P_new[i][i] > 0.0 or P_new[i][i] == 0.0 and not self._definite)
         if bad:
             raise ValueError('update produced a non-finite or non-positive state; state kept')
         self._x, self._P, self._K = x_new, P_new, K
-        self.robust_capped += capped
-        self.robust_not_pd += not_pd
-        return True
 
     def _measurement(self, H, c) -> tuple:
         """H and c as rows of floats, their shapes checked."""
