@@ -38,7 +38,7 @@ so they run as numpy arrays over the bank.
 
 Why not :class:`~reckf_ros.filters.LinearKF`, which the package's other linear
 filters run on: its float path steps one filter at a time (on 3 states about
-20 µs a predict and 30 µs an update of Python, measured on the shared 2-core
+20 µs a predict and 26 µs an update of Python, measured on the shared 2-core
 machine), and the bank steps 16 at once; as 16 LinearKF objects a gyro sample
 would cost 16 predicts and 16 updates, where the arrays cost one of each,
 vectorised across the filters.
