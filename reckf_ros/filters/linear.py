@@ -36,6 +36,7 @@ their 1x1 and 2x2 cases written out, the same sums in the same order
 from __future__ import annotations
 
 import math
+from operator import add, itemgetter
 from typing import Callable, Optional
 
 import numpy as np
@@ -57,7 +58,7 @@ def _dot(a, b) -> float:
 
 
 def _mul_nt(A, B) -> list:
-    """A B^T: each row of A dotted with each row of B (1 and 2 columns written out)."""
+    """A B^T: each row of A dotted with each row of B (1, 2 and 3 columns written out)."""
     q, p, r = len(B[0]), len(A), len(B)
     if q == 2 and p <= 2 and r <= 2:
         (e, f) = B[0]
@@ -85,6 +86,22 @@ def _mul_nt(A, B) -> list:
         if p == 2:
             return [[a * e], [A[1][0] * e]]
         return [[a * e]]
+    if q == 1 and r <= 3:
+        e = B[0][0]
+        if r == 1:
+            return [[a * e] for (a,) in A]
+        f = B[1][0]
+        if r == 2:
+            return [[a * e, a * f] for (a,) in A]
+        g = B[2][0]
+        return [[a * e, a * f, a * g] for (a,) in A]
+    if q == 3 and r in (1, 3):                   # the 3-state filters: the sums of _dot
+        (e0, e1, e2) = B[0]
+        if r == 1:
+            return [[a0 * e0 + a1 * e1 + a2 * e2] for a0, a1, a2 in A]
+        (f0, f1, f2), (g0, g1, g2) = B[1], B[2]
+        return [[a0 * e0 + a1 * e1 + a2 * e2, a0 * f0 + a1 * f1 + a2 * f2,
+                 a0 * g0 + a1 * g1 + a2 * g2] for a0, a1, a2 in A]
     return [[_dot(a, b) for b in B] for a in A]
 
 
@@ -107,6 +124,10 @@ def _symmetric(A) -> list:
         (a, b), (c, d) = A
         off = 0.5 * (b + c)
         return [[a, off], [off, d]]
+    if n == 3:
+        (a, b, c), (d, e, f), (g, h, i) = A
+        ab, ac, bc = 0.5 * (b + d), 0.5 * (c + g), 0.5 * (f + h)
+        return [[a, ab, ac], [ab, e, bc], [ac, bc, i]]
     return [[0.5 * (A[i][j] + A[j][i]) if i != j else A[i][i] for j in range(n)]
             for i in range(n)]
 
@@ -122,6 +143,14 @@ def _add(A, B) -> list:
 
 
 def _sub(A, B) -> list:
+    if len(A) == 1 and len(A[0]) == 1:
+        return [[A[0][0] - B[0][0]]]
+    if len(A) == 2 and len(A[0]) == 2:
+        (a, b), (c, d) = A
+        (e, f), (g, h) = B
+        return [[a - e, b - f], [c - g, d - h]]
+    if len(A) == 3 and len(A[0]) == 3:
+        return [[a - e, b - f, c - g] for (a, b, c), (e, f, g) in zip(A, B)]
     return [[a - b for a, b in zip(ra, rb)] for ra, rb in zip(A, B)]
 
 
@@ -223,6 +252,12 @@ class LinearKF(RobustTerm, GateTerm):
     model) or the robust bound of Eq. (27) (``math.inf``: information form
     without the robust term, the RECKF's); ``inflation_cap`` as RECKF's.
 
+    ``semidefinite=True``: ``P`` may be positive semi-definite, a state of zero
+    variance being a known constant (a small filter whose tunables may pin a
+    state, or that holds zeros until its first measurement); the covariance-form
+    posterior only (``r`` None), whose result's diagonal is then checked
+    non-negative rather than positive.
+
     ``x``, ``P``, ``Q``, ``R``, ``y``, ``S``, ``K`` read as new numpy arrays
     (write through the setters); ``x_floats``, ``P_floats``, ``y_floats`` as
     tuples of floats. ``nis`` and the counters ``innovation_rejections``,
@@ -233,7 +268,10 @@ class LinearKF(RobustTerm, GateTerm):
 
     def __init__(self, x0, P0, Q, R, F=None, h: Optional[Callable] = None,
                  gate: Optional[float] = None, r: Optional[float] = None,
-                 inflation_cap: Optional[float] = None):
+                 inflation_cap: Optional[float] = None, semidefinite: bool = False):
+        if semidefinite and r is not None:
+            raise ValueError('a semi-definite P needs the covariance-form posterior (r None)')
+        self._definite = not semidefinite
         x0 = np.asarray(x0, dtype=float)
         n = x0.size if x0.ndim <= 1 else -1
         if n < 1:
@@ -272,7 +310,7 @@ class LinearKF(RobustTerm, GateTerm):
 
     @P.setter
     def P(self, value):
-        self._P = _matrix('P', value, self.n, definite=True).tolist()
+        self._P = _matrix('P', value, self.n, definite=self._definite).tolist()
 
     @property
     def F(self) -> Optional[np.ndarray]:
@@ -323,49 +361,75 @@ class LinearKF(RobustTerm, GateTerm):
     y_floats = property(lambda f: f._y, doc='y as a tuple of floats')
 
     # -- the two steps
-    def predict(self, *, F=None, Q=None, x=None) -> None:
+    def predict(self, *, F=None, Q=None, x=None, check: bool = True) -> None:
         r""":math:`x^- = F x`, :math:`P^- = F P F^T + Q` (symmetrised); F None and no
         ``F`` given: the random walk, :math:`P^- = P + Q` exactly.
 
         ``F`` and ``Q`` given here hold for this step only; ``x`` is the predicted
-        state when the caller's model computes it (with inputs), else F x.
+        state when the caller's model computes it (with inputs), else F x. With
+        ``check=False`` the three are taken as given, lists (rows) of floats
+        without the validation: for a caller that builds them so at every step.
         """
-        Q = self._Q if Q is None else _rows(_matrix('Q', Q, self.n, definite=False))
-        F = self._F if F is None else self._checked_F(F)
+        if Q is None:
+            Q = self._Q
+        elif check:
+            Q = _rows(_matrix('Q', Q, self.n, definite=False))
+        if F is None:
+            F = self._F
+        elif check:
+            F = self._checked_F(F)
         if F is None:
             P = _add(self._P, Q)
             x_new = self._x
         else:
-            P = _add(_symmetric(_mul_nt(_mul(F, self._P), F)), Q)
+            # F P as F P^T: P is kept exactly symmetric (every step symmetrises it)
+            P = _add(_symmetric(_mul_nt(_mul_nt(F, self._P), F)), Q)
             x_new = tuple([_dot(row, self._x) for row in F])
         if x is not None:
-            x_new = tuple(_vector_floats('x', x, self.n))
+            x_new = tuple(_vector_floats('x', x, self.n) if check else x)
         self._x, self._P = x_new, P
 
-    def update(self, z, u=None, H=None, c=None) -> bool:
+    def update(self, z, u=None, H=None, c=None, R=None, check: bool = True) -> bool:
         r"""Measurement update with :math:`z = H x + c`: ``H``, ``c`` given, else
-        ``h(u)``. Returns False (x, P, K kept; ``innovation_rejections`` counted)
-        when the gate refuses; raises ``ValueError`` and changes nothing on a bad
-        ``z``, ``u``, ``H`` or ``c``, or a non-finite or non-positive result."""
+        ``h(u)``; ``R`` given holds for this update only. With ``check=False``,
+        ``z``, ``H``, ``c`` (given) and ``R`` are taken as given, lists (rows) of
+        floats without the validation. Returns False (x, P, K kept;
+        ``innovation_rejections`` counted) when the gate refuses; raises
+        ``ValueError`` and changes nothing on a bad ``z``, ``u``, ``H``, ``c`` or
+        ``R``, or a non-finite or non-positive result."""
         n, m = self.n, self.m
-        z = _vector_floats('z', z, m)
-        if H is None:
-            if self.h is None:
-                raise ValueError('update needs H (no h given)')
-            H, c = self.h(_inputs(u))
-        H, c = self._measurement(H, c)
+        if check or H is None:
+            z = _vector_floats('z', z, m)
+            if H is None:
+                if self.h is None:
+                    raise ValueError('update needs H (no h given)')
+                H, c = self.h(_inputs(u))
+            H, c = self._measurement(H, c)
+        elif c is None:
+            c = (0.0,) * m
+        if R is None:
+            R = self._R
+        elif check:
+            R = _rows(_matrix('R', R, m, definite=True))
+        if m == 1 and n <= 2 and self._r is None:
+            return self._update_row(z[0], H[0], c[0], R[0][0])
         x, P = self._x, self._P
         # y = z - zhat, zhat = H x + c (z is finite: y is iff zhat is)
-        y = tuple([zi - (Hx[0] + ci) for zi, Hx, ci in zip(z, _mul_nt(H, (x,)), c)])
+        Hx = _mul_nt(H, (x,))
+        if m == 1:
+            y = (z[0] - (Hx[0][0] + c[0]),)
+        else:
+            y = tuple([zi - (Hxi[0] + ci) for zi, Hxi, ci in zip(z, Hx, c)])
         if not math.isfinite(sum(y)):
             raise ValueError('H or c is not finite')
         Pxz = _mul_nt(P, H)                                          # P H^T (n, m)
-        S = _add(_symmetric(_mul(H, Pxz)), self._R)                  # H P H^T + R
         if m == 1:                                                   # 1x1: divisions
-            s = S[0][0]
+            s = _dot(H[0], [row[0] for row in Pxz]) + R[0][0]        # H P H^T + R
+            S = [[s]]
             K = [[row[0] / s] for row in Pxz]
             nis = y[0] * y[0] / s
         else:
+            S = _add(_symmetric(_mul(H, Pxz)), R)                    # H P H^T + R
             Si = _inv(S)
             if Si is None:
                 raise ValueError('P_zz is not positive definite; state kept')
@@ -375,7 +439,6 @@ class LinearKF(RobustTerm, GateTerm):
         if _refused(self._gate, nis):
             self.innovation_rejections += 1
             return False
-        R = self._R
         if self._r is not None and self.huber_k < math.inf:
             # Huber's weight on the innovation, normalised by the noise seen
             e = math.sqrt(nis / (m * max(self.noise_scale, 1.0)))
@@ -388,21 +451,56 @@ class LinearKF(RobustTerm, GateTerm):
                     raise ValueError('P_zz is not positive definite; state kept')
                 K = _mul(Pxz, Si)
                 self.downweighted += 1
-        x_new = tuple([xi + Ky[0] for xi, Ky in zip(x, _mul_nt(K, (y,)))])
+        x_new = tuple(map(add, x, map(itemgetter(0), _mul_nt(K, (y,)))))     # x + K y
         if self._r is None:
             P_new, capped, not_pd = _symmetric(_sub(P, _mul_nt(K, Pxz))), False, False
         else:
             P_new, capped, not_pd = information_posterior(P, Pxz, R, self._theta,
                                                           self._cap)
-        bad = not math.isfinite(sum(x_new) + sum(map(sum, P_new)))
-        for i in range(n):
-            bad = bad or not P_new[i][i] > 0.0
-        if bad:
-            raise ValueError('update produced a non-finite or non-positive state; state kept')
-        self._x, self._P, self._K = x_new, P_new, K
+        self._accept(x_new, P_new, K)
         self.robust_capped += capped
         self.robust_not_pd += not_pd
         return True
+
+    def _update_row(self, z: float, h, c: float, r: float) -> bool:
+        """:meth:`update` for one row on one or two states, covariance form: its sums
+        in its order, written out (the small filters' steps, several per IMU sample)."""
+        x, P = self._x, self._P
+        if self.n == 1:
+            (x0,), ((p,),), (h0,) = x, P, h
+            y = z - (h0 * x0 + c)
+            pxz = p * h0                                             # P h
+            s = h0 * pxz + r                                         # h P h + R
+            k = pxz / s
+            x_new, P_new, K = (x0 + k * y,), [[p - k * pxz]], [[k]]
+        else:
+            (x0, x1), ((p00, p01), (p10, p11)), (h0, h1) = x, P, h
+            y = z - (h0 * x0 + h1 * x1 + c)
+            pxz0, pxz1 = p00 * h0 + p01 * h1, p10 * h0 + p11 * h1    # P h
+            s = h0 * pxz0 + h1 * pxz1 + r                            # h P h + R
+            k0, k1 = pxz0 / s, pxz1 / s
+            off = 0.5 * ((p01 - k0 * pxz1) + (p10 - k1 * pxz0))      # (P - K Pxz^T) symmetrised
+            x_new, K = (x0 + k0 * y, x1 + k1 * y), [[k0], [k1]]
+            P_new = [[p00 - k0 * pxz0, off], [off, p11 - k1 * pxz1]]
+        if not math.isfinite(y):
+            raise ValueError('H or c is not finite')
+        nis = y * y / s
+        self._y, self._S, self.nis = (y,), [[s]], nis
+        if _refused(self._gate, nis):
+            self.innovation_rejections += 1
+            return False
+        self._accept(x_new, P_new, K)
+        return True
+
+    def _accept(self, x_new, P_new, K) -> None:
+        """The new state; ValueError (state kept) when not finite or a variance is
+        not positive (negative, semi-definite)."""
+        bad = not math.isfinite(sum(x_new) + sum(map(sum, P_new)))
+        for i in range(self.n):
+            bad = bad or not (P_new[i][i] > 0.0 or P_new[i][i] == 0.0 and not self._definite)
+        if bad:
+            raise ValueError('update produced a non-finite or non-positive state; state kept')
+        self._x, self._P, self._K = x_new, P_new, K
 
     def _measurement(self, H, c) -> tuple:
         """H and c as rows of floats, their shapes checked."""
