@@ -37,6 +37,7 @@ their exit codes and any traceback on stderr are reported. Asserts nothing.
 from __future__ import annotations
 
 import argparse
+import bisect
 import json
 import os
 import random
@@ -301,7 +302,10 @@ def node_figures(received, want, sent, warmup: int, by_value: bool) -> dict:
             k = next((i for i in where.get(value, ()) if i > last_k), None)
             if k is None:
                 unmatched += 1
-                k = last_k + 1                     # an answer that differs: next in order
+                # an answer that differs: the next IMU message that is answered (with
+                # filter_rate one per period, not the next IMU message)
+                j = bisect.bisect_right(answering, last_k)
+                k = answering[j] if j < len(answering) else last_k + 1
             index.append(min(k, n - 1))
             last_k = k
         kind = 'value' if unmatched == 0 else f'value, {unmatched} by order'
