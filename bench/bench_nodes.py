@@ -54,9 +54,15 @@ TOP = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(TOP))
 sys.path.insert(0, str(TOP / 'bench'))
 
-os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(0, 232))
-os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-os.environ.pop('ROS_STATIC_PEERS', None)
+
+
+def private_domain() -> None:
+    """This run's own random ROS domain, on this machine only (at the start of
+    :func:`main`: importing the module, as its test does, leaves the environment
+    alone)."""
+    os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(0, 232))
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.pop('ROS_STATIC_PEERS', None)
 
 import numpy as np  # noqa: E402
 
@@ -344,6 +350,7 @@ def report(r: dict) -> None:
 
 
 def main(argv=None) -> int:
+    private_domain()
     from bench_core import machine
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--rates', type=float, nargs='+', default=[100.0, 1000.0])

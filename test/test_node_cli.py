@@ -147,3 +147,20 @@ def test_ctrl_c_from_ros2_launch_twice_exits_0(node, again, executor):
     rc, out = _start_and_stop(_argv('module', node) + ['--ros-args', '-p', f'executor:={executor}'],
                               expect='joints [', again=again)
     assert rc == 0 and 'Traceback' not in out, out
+
+
+def test_ctrl_c_while_the_executor_is_made_ends_quietly(monkeypatch):
+    """A Ctrl-C between the node's first log line and its executor (seen in CI:
+    the KeyboardInterrupt raised inside the EventsExecutor's import, a traceback
+    and exit -2) ends the node with 0 and its entities destroyed."""
+    from reckf_ros.nodes import mass_node, node_common
+
+    def interrupted(*_args):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(node_common, 'make_executor', interrupted)
+    destroyed = []
+    original = mass_node.MassNode.destroy_node
+    monkeypatch.setattr(mass_node.MassNode, 'destroy_node',
+                        lambda self: destroyed.append(1) or original(self))
+    assert mass_node.main(['mass_node']) == 0
+    assert destroyed == [1]

@@ -497,20 +497,26 @@ def run(node_class, name: str, args=None) -> int:
     except RCLError as err:
         print(f'{name}: cannot start: {cli.rcl_reason(err)}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        rclpy.try_shutdown()
+        return 0
+    node = executor = None
     try:
         node = node_class()
+        executor = make_executor(node.executor_name, node.context)
+        spin(node, executor)
     except StartupError as err:
         rclpy.logging.get_logger(name).fatal(str(err))
-        rclpy.try_shutdown()
         return 1
-    executor = make_executor(node.executor_name, node.context)
-    try:
-        spin(node, executor)
+    except KeyboardInterrupt:
+        pass                   # Ctrl-C while starting (before the executor spins)
     finally:
         # the executor lets go of the node's entities before they are destroyed
         # (rclpy #1644: destroying entities an EventsExecutor still holds crashes)
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
     return 0
 
