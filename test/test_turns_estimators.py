@@ -276,3 +276,15 @@ def test_the_gyro_bias_is_learned_from_the_ground_speed():
     assert est.diagnostics()[2]['gyro_bias'].endswith('rad/s')
     _, est0 = _pitch_error(0.0)
     assert abs(est0.gyro_bias.bias) < 0.1 * bias
+
+
+def test_the_gyro_bias_comparison_resumes_after_time_goes_back():
+    """A bag replayed in a loop: after its stamps restart the once-a-second
+    comparison goes on at once (it waited for the old clock before)."""
+    from reckf_ros.estimators.kinematic import GyroBiasObserver
+    obs = GyroBiasObserver(9.81)
+    for k in range(20):
+        obs.step(100.0 + 0.5 * k, 0.01, 0.0, 100.0)
+    n = obs.updates
+    obs.step(1.0, 0.01, 0.0, 1.0)
+    assert obs.updates == n + 1

@@ -242,8 +242,8 @@ class GyroBiasObserver:
     def step(self, t: float, kinematic_offset: float, psi: float, t_angle0: float) -> None:
         """Compare at ``t`` the kinematic offset c + kappa p with the gyro angle psi
         (relative to ``t_angle0``)."""
-        if t < self._next:
-            return
+        if self._next - GYRO_BIAS_PERIOD <= t < self._next:
+            return                           # (a stamp before the last one: time restarted)
         self._next = t + GYRO_BIAS_PERIOD
         if t_angle0 != self.t0:              # a new angle: a new intercept, the bias kept
             self.t0 = t_angle0
