@@ -34,6 +34,7 @@ def same(ours, ref, path='msg'):
     assert ours == ref, f'{path}: {ours!r} != {ref!r}'
 
 
+@pytest.mark.sim
 @pytest.mark.parametrize('bag', FIXTURES, ids=lambda p: p.name)
 def test_every_fixture_message_decodes_as_rosbags_does(bag):
     ts = typestore()

@@ -99,9 +99,12 @@ def _filters(fx, hx, mod):
 
 
 NM = list(itertools.product((1, 2, 3), (1, 2, 3)))
+#: the three-state cases (1-3 s each) run in the full tier only
+NM_CASES = [pytest.param(n, m, id=f'n{n}m{m}', marks=[pytest.mark.slow] if n == 3 else [])
+            for n, m in NM]
 
 
-@pytest.mark.parametrize('n,m', NM, ids=[f'n{n}m{m}' for n, m in NM])
+@pytest.mark.parametrize('n,m', NM_CASES)
 def test_equals_textbook_kalman_300_random_steps(n, m):
     _, mod = make_model(n, m, seed=100 * n + m)
     fx, hx = model_functions(mod)

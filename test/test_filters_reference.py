@@ -25,6 +25,7 @@ linear measurement (n = 1, m = 2); (b) x = [m (t), theta] (mass in
 tonnes and road grade), f = identity, z = [a_x, g cos theta]; (c) a damped pendulum
 x = [theta, omega] with nonlinear f and h.
 """
+import functools
 import itertools
 import math
 
@@ -293,7 +294,14 @@ def reckf_r_values(sc):
 
 SCENARIOS = {'mass': mass_scenario(1), 'mass2': mass2_scenario(4), 'grade': grade_scenario(2),
              'pendulum': pend_scenario(3)}
-R_VALUES = {name: reckf_r_values(sc) for name, sc in SCENARIOS.items()}
+
+
+@functools.cache
+def r_values(scen: str) -> list:
+    """reckf_r_values of a scenario, computed on first use (not at collection)."""
+    return reckf_r_values(SCENARIOS[scen])
+
+
 SCEN_IDS = list(SCENARIOS)
 
 
@@ -303,7 +311,7 @@ SCEN_IDS = list(SCENARIOS)
 def test_reckf_matches_literal_reference(scen, rho):
     sc = SCENARIOS[scen]
     n = len(sc['x0'])
-    for r in R_VALUES[scen]:
+    for r in r_values(scen):
         rf = RefFilter(*args_of(sc), rule=ref_embedded_rule(n, rho), sqrt=sqrt_svd,
                        robust=True, r=r)
         ref = run(rf, sc)
@@ -315,7 +323,7 @@ def test_reckf_matches_literal_reference(scen, rho):
         fb_r = [h[2] for h in ref]
         assert fb_f == fb_r, f'{scen} rho={rho} r={r:g}: fallbacks {fb_f[-1]} vs ref {fb_r[-1]}'
         # guard on the set-up: r = inf and the moderate r never fall back, the tiny r always
-        assert fb_r[-1] == (N_STEPS if r == R_VALUES[scen][2] else 0), (scen, rho, r, fb_r[-1])
+        assert fb_r[-1] == (N_STEPS if r == r_values(scen)[2] else 0), (scen, rho, r, fb_r[-1])
 
 
 @pytest.mark.parametrize('scen', SCEN_IDS)
@@ -370,7 +378,7 @@ def test_reference_is_self_consistent():
 
     for scen, sc in SCENARIOS.items():
         n = len(sc['x0'])
-        for r in R_VALUES[scen]:
+        for r in r_values(scen):
             xi, w = ref_embedded_rule(n, 1.5)
             perm = np.random.default_rng(0).permutation(len(w))
             a = run(RefFilter(*args_of(sc), rule=(xi, w), sqrt=sqrt_svd, robust=True, r=r), sc)

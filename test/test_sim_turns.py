@@ -35,6 +35,7 @@ def curve():
                           duration=3.4)
 
 
+@pytest.mark.sim
 def test_steady_cornering_gives_ay_equal_v_r(curve):
     k = -1
     assert curve.ay_target[k] == 3.5
@@ -73,6 +74,7 @@ def test_load_moves_outward_axle_sums_conserved(curve):
     assert moment == pytest.approx(expect, rel=0.01)
 
 
+@pytest.mark.sim
 def test_straight_turning_model_matches_the_drive_model():
     """No steering: the two-track model is the straight drive model."""
     plan = DrivePlan(phases=(Phase('throttle', 0.8, 0.3), Phase('brake', 0.8, 1200.0)))
@@ -179,6 +181,7 @@ def test_only_turns_steers():
         assert (sc.plan is not None and has_steering(sc.plan)) == (name == 'turns')
 
 
+@pytest.mark.sim
 def test_simulate_turns_writes_steering_joints_and_imu_fields(tmp_path):
     out = tmp_path / 'turns'
     assert main(['--scenario', 'turns', '--out', str(out), '--duration', '1.0']) == 0

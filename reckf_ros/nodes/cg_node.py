@@ -63,15 +63,6 @@ class CGNode(EstimatorNode):
     def mass_callback(self, msg, t=math.nan):
         self.feeder.mass(msg)
 
-    def velocity_callback(self, msg, t=None):
-        self.feeder.velocity(msg, t)
-
-    def wheel_torque_callback(self, msg, t=None):
-        self.feeder.wheel_torque(msg, t)
-
-    def wheel_speed_callback(self, msg, t=None):
-        self.feeder.wheel_speed(msg, t)
-
     def imu_callback(self, msg, t=None):
         estimate = self.feeder.imu(msg, t)
         if estimate is None:          # no mass yet, or inside a filter_rate period

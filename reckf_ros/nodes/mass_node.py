@@ -45,15 +45,6 @@ class MassNode(EstimatorNode):
             f'estimating mass with {self.estimator.algorithm}, starting from '
             f'{self.estimator.estimate:.1f} kg; joints {self.estimator.params["wheel_joints"]}')
 
-    def wheel_torque_callback(self, msg, t=None):
-        self.feeder.wheel_torque(msg, t)
-
-    def wheel_speed_callback(self, msg, t=None):
-        self.feeder.wheel_speed(msg, t)
-
-    def velocity_callback(self, msg, t=None):
-        self.feeder.velocity(msg, t)
-
     def imu_callback(self, msg, t=None):
         estimate = self.feeder.imu(msg, t)
         if estimate is None:          # inside a filter_rate period

@@ -267,6 +267,16 @@ class EstimatorNode(Node):
             msg_type, topic, self._arrival(topic, index, stamped, cdr_decoder(msg_type)),
             INPUT_QOS, raw=True)
 
+    # the wheel and speed inputs of both nodes: straight to the feeder
+    def wheel_torque_callback(self, msg, t=None):
+        self.feeder.wheel_torque(msg, t)
+
+    def wheel_speed_callback(self, msg, t=None):
+        self.feeder.wheel_speed(msg, t)
+
+    def velocity_callback(self, msg, t=None):
+        self.feeder.velocity(msg, t)
+
     def _arrival(self, name: str, index: int, stamped: bool, decode: Callable) -> Callable:
         received = self.received
         monotonic = time.monotonic
