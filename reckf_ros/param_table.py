@@ -132,6 +132,11 @@ _TABLE = [
        "RECKF, mass: an innovation beyond this many sigma of the noise seen (the NIS "
        "median's scale) is weighed down by Huber's weight k/|e| (its R raised by |e|/k); "
        ".inf: none", 0.0, math.inf, nodes=(MASS,), low_open=True),
+    _p('variance_factor_cap', 100.0, '',
+       "RECKF: the published variances are the filter's times the noise scale seen, "
+       "max(1, NIS median / its chi-square median), at most this (Eq. S3): a noise or a "
+       "model error heavier than told widens the band; 1: the filter's own (the CKF's)",
+       1.0, 1.0e6),
     _p('initial_mass_stddev', 250.0, 'kg', 'sqrt(P0) of the mass filter',
        0.0, 1.0e5, nodes=(MASS,), low_open=True),
     _p('mass_process_noise', 0.5, 'kg/sqrt(s)',
@@ -255,7 +260,8 @@ _TABLE = [
        'after this many gate refusals in a row the next update is applied ungated',
        1, 1000000, nodes=(MASS,)),
     _p('gate_scale_rate', 0.01, '',
-       'step of the running NIS-median tracker of the gate', 0.0, 1.0, nodes=(MASS,)),
+       'step of the running NIS-median tracker (the mass\'s gate; both estimators\' '
+       'variance_factor_cap)', 0.0, 1.0),
     _p('standstill_settle_time', 1.0, 's',
        'mass: the accelerometer offset at a stop is averaged from this long after '
        'stopping (body settled)', 0.0, 60.0, nodes=(MASS,)),

@@ -107,7 +107,8 @@ def test_set_params_refuses_nonsense_and_keeps_everything():
 
 
 def test_algorithm_switch_reseeds_from_current_estimate():
-    est = MassEstimator(PROTOCOL_M)
+    # the filter's own variance compared (the CKF publishes no variance factor)
+    est = MassEstimator({**PROTOCOL_M, 'variance_factor_cap': 1.0})
     feed(mass_est=est, seconds=2.0)
     x, sd = est.estimate, est.stddev
     est.set_params({'algorithm': 'ckf'})

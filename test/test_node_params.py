@@ -102,7 +102,9 @@ def test_cg_refuses_a_outside_wheelbase(ros, cg_setup):
 def test_algorithm_switch_keeps_estimate(ros, mass_setup):
     node, driver, messages = mass_setup
     driver.play(segment(messages, 0.0, 0.5))
-    estimate, stddev = node.estimator.estimate, node.estimator.stddev
+    # the filter's own variance is kept (the published one differs by RECKF's
+    # variance factor, which the CKF does not apply)
+    estimate, variance = node.estimator.estimate, node.estimator.filter.P_floats[0][0]
     assert estimate != 800.0
     for algorithm, filter_name in (('ckf', 'CKF'), ('reckf', 'RECKF')):
         [result] = set_params(ros, driver.client, 'mass_node', algorithm=algorithm)
@@ -111,12 +113,12 @@ def test_algorithm_switch_keeps_estimate(ros, mass_setup):
         # h is linear: LinearKF with the CKF's posterior (r None) or the RECKF's
         assert (node.estimator.filter.r is None) == (filter_name == 'CKF')
         assert node.estimator.estimate == estimate
-        assert node.estimator.stddev == pytest.approx(stddev, rel=1e-12)
+        assert node.estimator.filter.P_floats[0][0] == pytest.approx(variance, rel=1e-12)
         updates = node.estimator.updates
         driver.play(segment(messages, 0.5, 0.6) if algorithm == 'ckf'
                     else segment(messages, 0.6, 0.7))
         assert node.estimator.updates > updates
-        estimate, stddev = node.estimator.estimate, node.estimator.stddev
+        estimate, variance = node.estimator.estimate, node.estimator.filter.P_floats[0][0]
     _status, values = driver.diagnostic_status()
     assert values['algorithm'] == 'reckf'
 

@@ -51,6 +51,8 @@ mass_node:
     robust_inflation_cap: 0.5
     # RECKF, mass: an innovation beyond this many sigma of the noise seen (the NIS median's scale) is weighed down by Huber's weight k/|e| (its R raised by |e|/k); .inf: none; default 2.0
     robust_huber_k: 2.0
+    # RECKF: the published variances are the filter's times the noise scale seen, max(1, NIS median / its chi-square median), at most this (Eq. S3): a noise or a model error heavier than told widens the band; 1: the filter's own (the CKF's); default 100.0
+    variance_factor_cap: 100.0
     # sqrt(P0) of the mass filter [kg]; default 250.0
     initial_mass_stddev: 250.0
     # random-walk intensity of the mass (Q = q^2 dt) [kg/sqrt(s)]; default 0.5
@@ -107,7 +109,7 @@ mass_node:
     innovation_gate: 16.0
     # after this many gate refusals in a row the next update is applied ungated [updates]; default 25
     gate_max_refusals: 25
-    # step of the running NIS-median tracker of the gate; default 0.01
+    # step of the running NIS-median tracker (the mass's gate; both estimators' variance_factor_cap); default 0.01
     gate_scale_rate: 0.01
     # mass: the accelerometer offset at a stop is averaged from this long after stopping (body settled) [s]; default 1.0
     standstill_settle_time: 1.0
@@ -183,6 +185,8 @@ cg_node:
     cubature_rho: 1.5
     # RECKF: the robust term removes at most this fraction of the information an update brings (so weak excitation cannot inflate P); 1 allows all; default 0.5
     robust_inflation_cap: 0.5
+    # RECKF: the published variances are the filter's times the noise scale seen, max(1, NIS median / its chi-square median), at most this (Eq. S3): a noise or a model error heavier than told widens the band; 1: the filter's own (the CKF's); default 100.0
+    variance_factor_cap: 100.0
     # r of Eq. (27) for the CG filter; .inf disables [m]; default 1.0
     cg_robust_bound: 1.0
     # sqrt(P0) of the CG filter [m]; default 0.5
@@ -225,6 +229,8 @@ cg_node:
     standstill_min_duration: 2.0
     # while standing the published variances of a and h grow as a random walk of this intensity (cargo moves the CG), up to their initial stddevs; 0.05: 10 s 0.16 m (250 kg put 2 m behind the CG of a 1500 kg car moves a 0.29 m), h at its 0.1 m prior after 4 s; 0: none [m/sqrt(s)]; default 0.05
     standstill_cg_change: 0.05
+    # step of the running NIS-median tracker (the mass's gate; both estimators' variance_factor_cap); default 0.01
+    gate_scale_rate: 0.01
     # raw torque, wheel-speed and IMU samples further than this from their local linear prediction are spikes and replaced by it [robust sigmas]; default 8.0
     spike_threshold: 8.0
     # weight of the newest sample in the spike check's running slope and scale; default 0.2

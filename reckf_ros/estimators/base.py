@@ -181,10 +181,18 @@ class _Estimator(UpdateGuards):
         what a load change may have added (:meth:`_standstill_variances`)."""
         return self._stddev_of(self._variance(0))
 
-    def _variance(self, i: int, standstill: bool = True) -> float:
-        """State i's variance P_ii; plus (``standstill``) the standstill's growth."""
+    def _variance(self, i: int, published: bool = True) -> float:
+        """State i's variance P_ii; ``published``: times the noise scale seen
+        (:meth:`_variance_factor`) but not beyond the prior's (what the data
+        taught, not the prior, is what a heavier noise makes less certain), plus
+        the standstill's growth."""
         v = self.filter.P_floats[i][i]
-        grown = self._standstill_variances() if standstill else ()
+        if not published:
+            return v
+        factor = self._variance_factor()
+        if factor > 1.0:
+            v = min(factor * v, max(v, self._released_variances()[i]))
+        grown = self._standstill_variances()
         return v + grown[i] if i < len(grown) else v
 
     def _stddev_of(self, variance: float) -> float:
@@ -531,6 +539,7 @@ class _Estimator(UpdateGuards):
             'standstill': str(self.standstill.standing),
             'standstill_releases': str(self.standstill_releases),
             f'{self.state_name}_variance': self._variance_state(),
+            'variance_factor': f'{self._variance_factor():.4g}',
             'gate_reopened': str(self.gate_reopened),
             'constrained': str(self.constrained),
         }

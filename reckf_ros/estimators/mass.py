@@ -143,9 +143,9 @@ class MassEstimator(_Estimator):
 
     def _released_variances(self):
         # initial_mass_stddev (kg) about the current estimate, in mu units
-        mu = float(self.filter.x[0])
+        mu = self.filter.x_floats[0]
         sd_mu = mu * self.cfg.initial_mass_stddev / self.estimate
-        return np.array([sd_mu ** 2, self.cfg.offset_stddev ** 2])
+        return (sd_mu ** 2, self.cfg.offset_stddev ** 2)
 
     def _watch_attitude(self, t: float, f: float) -> None:
         r"""While standing, the accelerometer reads its offset alone,
@@ -221,7 +221,8 @@ class MassEstimator(_Estimator):
 
     @property
     def stddev(self) -> float:
-        """The published stddev: the filter's, the standstill's growth
+        """The published stddev: the filter's times the noise scale seen
+        (:meth:`_variance_factor`), the standstill's growth
         (:meth:`_standstill_variances`) and the offset's consider term
         (:meth:`_offset_consider_variance`)."""
         return self._stddev_of(self._variance(0) + self._offset_consider_variance())

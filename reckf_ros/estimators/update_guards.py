@@ -27,6 +27,9 @@ from ..filters import LinearKF
 #: the median of chi-square with one degree of freedom: the NIS's median when the
 #: told R is the true one (the gate's unit, not a tuning)
 CHI2_1_MEDIAN = 0.455
+#: the medians of chi-square with 1 and 2 degrees of freedom (the NIS of one- and
+#: two-row updates)
+CHI2_MEDIAN = {1: CHI2_1_MEDIAN, 2: 1.386}
 
 
 class UpdateGuards:
@@ -39,7 +42,7 @@ class UpdateGuards:
         self._refusals = 0                   # innovation-gate refusals in a row
         self.gate_reopened = 0               # updates applied past the gate after refusals
         self.constrained = 0                 # updates projected back into the physical range
-        self._nis_median = CHI2_1_MEDIAN     # running median of the NIS
+        self._nis_median = None              # running median of the NIS (None: no update yet)
 
     def _raise_variance(self, target=None) -> None:
         """P <- P + diag(max(0, target - P_ii)) for the released states
@@ -96,6 +99,7 @@ class UpdateGuards:
         except (ValueError, np.linalg.LinAlgError, OverflowError):
             self._hard_reset('filter_failure')
             return False
+        self._track_nis(self.filter.nis)
         self._keep_physical()
         self.updates += 1
         return True
@@ -119,6 +123,34 @@ class UpdateGuards:
             self._raise_variance(self._prior_variances())
             self.constrained += 1
 
+    def _track_nis(self, nis: float) -> None:
+        """The running NIS median (a quantile tracker, step ``gate_scale_rate``),
+        starting from chi-square's."""
+        if self._nis_median is None:
+            self._nis_median = CHI2_MEDIAN[len(self.filter.y_floats)]
+        if math.isfinite(nis):
+            eta = self.cfg.gate_scale_rate
+            self._nis_median *= math.exp(eta if nis > self._nis_median else -eta)
+
+    def _variance_factor(self) -> float:
+        r"""RECKF: the factor on the filter's variance in the published one,
+
+        .. math::
+            f = \min\big(c,\ \max(1,\ \hat s)\big), \qquad
+            \hat s = \widehat{\mathrm{med}}(\mathrm{NIS}) / 0.455        (S3)
+
+        the a-posteriori variance factor of least squares: :math:`\hat s` is
+        the gate's running NIS-median scale, how much larger the innovations
+        are than the filter's R and P say (a noise heavier than told, or a model
+        error), and :math:`c` is ``variance_factor_cap``. The estimate is
+        untouched; smaller innovations than told (:math:`\hat s < 1`) never
+        narrow the band. The CKF (the baseline) publishes its own variance."""
+        cap = self.cfg.variance_factor_cap
+        if cap <= 1.0 or self.cfg.algorithm != 'reckf' or self._nis_median is None:
+            return 1.0
+        unit = CHI2_MEDIAN[len(self.filter.y_floats)]
+        return min(cap, max(1.0, self._nis_median / unit))
+
     def _gated_update(self, z, u) -> Optional[str]:
         r"""One measurement update behind the filter's innovation gate.
 
@@ -136,6 +168,8 @@ class UpdateGuards:
         """
         c = self.cfg
         gate = c.innovation_gate
+        if self._nis_median is None:
+            self._nis_median = CHI2_1_MEDIAN
         open_ = (not math.isfinite(gate)) or self._refusals >= c.gate_max_refusals
         if open_ and math.isfinite(gate):
             self._raise_variance()           # a genuine change: let the estimate move
@@ -148,10 +182,7 @@ class UpdateGuards:
         except (ValueError, np.linalg.LinAlgError, OverflowError):
             self._hard_reset('filter_failure')
             return 'filter_failure'
-        nis = self.filter.nis
-        if math.isfinite(nis):
-            eta = c.gate_scale_rate
-            self._nis_median *= math.exp(eta if nis > self._nis_median else -eta)
+        self._track_nis(self.filter.nis)
         if not applied:
             self._refusals += 1
             self._rejected['innovation_gate'] += 1

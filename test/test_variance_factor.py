@@ -1,0 +1,83 @@
+"""RECKF's variance factor (Eq. S3): with a noise heavier than the filter is
+told, the published stddev widens by the noise scale the innovations show (the
+mass and the CG); the estimate stays what it was, and the CKF publishes its
+filter's own variance."""
+import numpy as np
+import pytest
+
+from cg_drive import MIXED, PROTOCOL, drive as cg_drive, run as cg_run
+from mass_drive import drive
+from reckf_ros.estimators import CGEstimator, MassEstimator
+from synthetic import segments
+
+NOISE = 0.5          # m/s^2 on the accelerometer, where 0.10 is told
+
+
+def _force(t):
+    return (2500.0, 0.0, 1500.0, 0.0)[int(t // 4) % 4]
+
+
+def _run(noise, **params):
+    """(t, mass, true mass, published stddev, estimator) of a 24 s drive."""
+    est = MassEstimator({'initial_mass': 800.0, **params})
+    out = []
+    for tk, torques, omegas, vm, a_x, m_true, _ in drive(_force, 24.0, seed=5, v0=10.0,
+                                                          accel_noise=noise):
+        est.add_wheel_torque(tk, torques)
+        est.add_wheel_speed(tk, omegas)
+        if vm is not None:
+            est.add_velocity(tk, vm)
+        e = est.add_imu(tk, a_x)
+        out.append((tk, e.value, m_true, e.stddev))
+    return (*(np.array(col) for col in zip(*out)), est)
+
+
+def _coverage(t, m, truth, sd):
+    late = t > 5.0
+    return np.mean(np.abs(m[late] - truth[late]) < 2.0 * sd[late])
+
+
+def test_a_noise_five_times_the_told_one_widens_the_band_not_the_estimate():
+    t, m, truth, sd, est = _run(NOISE)
+    _, m1, _, sd1, est1 = _run(NOISE, variance_factor_cap=1.0)
+    assert np.array_equal(m, m1)
+    factor = float(est.diagnostics()[2]['variance_factor'])
+    assert 10.0 < factor < 50.0               # ~ (0.5 / 0.1)^2 = 25 at the end
+    assert est1.diagnostics()[2]['variance_factor'] == '1'
+    assert sd[-1] > 3.0 * sd1[-1]
+    # the NIS median needs ~400 updates to rise 25-fold (gate_scale_rate 0.01): the
+    # errors of the first seconds stay partly uncovered
+    assert _coverage(t, m, truth, sd) > 0.5 > 0.05 > _coverage(t, m1, truth, sd1)
+    assert abs(m[-1] - truth[-1]) < 2.0 * sd[-1]
+
+
+def test_the_noise_as_told_leaves_the_band_nearly_the_filters_own():
+    _, m, _, sd, est = _run(0.1)
+    _, _, _, sd1, _ = _run(0.1, variance_factor_cap=1.0)
+    assert float(est.diagnostics()[2]['variance_factor']) < 1.5
+    assert sd[-1] < 1.25 * sd1[-1]
+
+
+def test_the_ckf_publishes_its_filters_own_variance():
+    _, m, _, sd, est = _run(NOISE, algorithm='ckf')
+    _, m1, _, sd1, _ = _run(NOISE, algorithm='ckf', variance_factor_cap=1.0)
+    assert np.array_equal(sd, sd1) and np.array_equal(m, m1)
+    assert est.diagnostics()[2]['variance_factor'] == '1'
+
+
+def _cg_run(**params):
+    force, seconds = segments(*MIXED)
+    est = CGEstimator({**PROTOCOL, **params})
+    cg_run(est, list(cg_drive(force, seconds, accel_noise=0.5)))
+    return est
+
+
+def test_the_cg_band_widens_by_its_own_noise_scale():
+    """The CG's two-row NIS against chi-square(2)'s median: an accelerometer ten
+    times noisier than in the CG tests (the load transfer's a_x) widens a's
+    published stddev, not its value."""
+    est, est1 = _cg_run(), _cg_run(variance_factor_cap=1.0)
+    assert est.estimate == est1.estimate
+    factor = float(est.diagnostics()[2]['variance_factor'])
+    assert factor > 1.5
+    assert est.stddev == pytest.approx(est1.stddev * factor ** 0.5, rel=1e-3)
