@@ -37,7 +37,7 @@ cg_node:
     imu_pitch_gradient: 0.0
     # 'reckf' (robust embedded CKF) or 'ckf' (baseline); default 'reckf'
     algorithm: 'reckf'
-    # a the estimate starts from (must lie inside the wheelbase) [m]; default 1.455
+    # a the estimate starts from (must lie inside the wheelbase); mass_node: the a of the front tyres' cornering drag m a_y (b/L) sin(delta) (Eq. 15.4, with steering_joints) [m]; default 1.455
     initial_front_axle_distance: 1.455
     # embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian fourth moment); default 1.5
     cubature_rho: 1.5

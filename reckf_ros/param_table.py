@@ -112,8 +112,9 @@ _TABLE = [
     _p('mass_max', 10000.0, 'kg', 'largest mass the estimate may take (its physical range)',
        0.0, 1.0e6, nodes=(MASS,), low_open=True),
     _p('initial_front_axle_distance', 1.455, 'm',
-       'a the estimate starts from (must lie inside the wheelbase)',
-       0.0, 20.0, nodes=(CG,), low_open=True),
+       'a the estimate starts from (must lie inside the wheelbase); mass_node: the a of '
+       'the front tyres\' cornering drag m a_y (b/L) sin(delta) (Eq. 15.4, with '
+       'steering_joints)', 0.0, 20.0, low_open=True),
     # --- filter tuning (the project's own) --------------------------------
     _p('cubature_rho', 1.5, '',
        'embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian '

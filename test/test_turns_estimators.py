@@ -11,6 +11,7 @@ import pytest
 
 from reckf_ros import parameters
 from reckf_ros.estimators import CGEstimator, MassEstimator
+from reckf_ros.estimators import cg as cg_mod
 from reckf_ros.estimators.lateral import LateralInputs
 from reckf_ros.nodes.conversions import MessageFeeder
 from mass_drive import drive, run
@@ -133,21 +134,30 @@ CURVE = (8.0, 14.0)
 CORNERING_DRAG = 150.0      # N along -x from the front tyres' lateral force, not in the torques
 
 
-def _gate_run(**params):
+#: the steer angle whose front lateral force m a_y (b/L) sin(delta) is that drag at
+#: 3.5 m/s^2 (b/L = 0.5 of initial_front_axle_distance)
+CURVE_STEER = math.asin(CORNERING_DRAG / (1270.0 * 3.5 * 0.5))
+
+
+def _gate_run(steer=False, **params):
     """The curve's cornering drag is a force the wheel torques do not contain: the
     car decelerates harder than they say (their force is 150 N too weak a brake:
-    2.2 kN of front lateral force at 0.07 rad of steer)."""
+    2.2 kN of front lateral force at 0.07 rad of steer). ``steer``: the steering
+    angle comes with the wheel speeds (steering joints)."""
     est = MassEstimator({'initial_mass': 800.0, **params})
     out = []
     for k, (t, tq, om, vm, a_x, m, q) in enumerate(drive(FORCE, SECONDS, v0=20.0,
                                                          accel_noise=0.15)):
-        if CURVE[0] <= t < CURVE[1]:
+        curve = CURVE[0] <= t < CURVE[1]
+        if curve:
             tq = tq + CORNERING_DRAG / 4 * 0.31          # the torques claim the drag's share
             est.add_lateral_accel(t, 3.5)
             est.add_yaw_rate(t, 3.5 / 20.0)
         else:
             est.add_lateral_accel(t, 0.0)
             est.add_yaw_rate(t, 0.0)
+        if steer:
+            est.add_steering(t, (CURVE_STEER, CURVE_STEER) if curve else (0.0, 0.0))
         est.add_wheel_torque(t, tq)
         est.add_wheel_speed(t, om)
         if vm is not None:
@@ -168,6 +178,37 @@ def test_lateral_gate_keeps_the_cornering_drag_out_of_the_mass():
     est_open, out_open = _gate_run(max_lateral_accel=math.inf)
     assert est_open.skipped['turning'] == 0
     assert abs((out_open[-1].value - 1270.0) / 1270.0) > abs(err) + 0.01
+
+
+def test_steering_angle_takes_the_cornering_drag_into_the_model():
+    """Eq. (15.4): with the steering angle the front tyres' lateral force along
+    -x is in the model, so the curve can be used ungated: the final mass holds
+    within 0.5 % where without the angle it is more than 1 % off."""
+    est, out = _gate_run(steer=True, max_lateral_accel=math.inf)
+    assert est.skipped['turning'] == 0
+    assert abs((out[-1].value - 1270.0) / 1270.0) < 0.005
+    _, out_blind = _gate_run(max_lateral_accel=math.inf)
+    assert abs((out_blind[-1].value - 1270.0) / 1270.0) > 0.01
+
+
+def test_the_cg_load_transfer_loses_the_cornering_drag():
+    """The CG's load transfer driver (ground force per unit mass) along the body
+    with the steering angle: front forces times cos(delta), less a_y (b/L) sin(delta)."""
+    est = CGEstimator({'steering_joints': STEER})
+    est.add_mass(0.0, 1270.0)
+    est.add_yaw_rate(1.0, 0.175)
+    est.add_steering(1.0, (0.06, 0.04))
+    forces = [500.0, 500.0, 400.0, 400.0]
+    sample = cg_mod.AxleSample(20.0, 0.01, 0.0, 0.0, 1000.0, 800.0, 0.01, 0.01)
+    b_over_l = 1.0 - est.estimate / est.cfg.wheelbase
+    expected = ((500.0 * math.cos(0.06) + 500.0 * math.cos(0.04) + 800.0) / 1270.0
+                - 0.175 * 20.0 * b_over_l * math.sin(0.05)
+                - est.cfg.rolling_resistance * est.cfg.gravity)
+    assert est._transfer_accel(1.0, sample, forces) == pytest.approx(expected, rel=1e-12)
+    plain = CGEstimator()
+    plain.add_mass(0.0, 1270.0)
+    assert plain._transfer_accel(1.0, sample, forces) == pytest.approx(
+        1800.0 / 1270.0 - est.cfg.rolling_resistance * est.cfg.gravity, rel=1e-12)
 
 
 def test_lateral_gate_ignores_lateral_noise():

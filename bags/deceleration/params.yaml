@@ -43,6 +43,8 @@ mass_node:
     mass_min: 200.0
     # largest mass the estimate may take (its physical range) [kg]; default 10000.0
     mass_max: 10000.0
+    # a the estimate starts from (must lie inside the wheelbase); mass_node: the a of the front tyres' cornering drag m a_y (b/L) sin(delta) (Eq. 15.4, with steering_joints) [m]; default 1.455
+    initial_front_axle_distance: 1.455
     # embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian fourth moment); default 1.5
     cubature_rho: 1.5
     # r of Eq. (27) for the mass (in the directions the measurement informs); .inf: none (the default: measured, r = 150 kg costs the mass on a pitching body and on outliers more than it gains, docs/validation.md); RECKF keeps Huber's weight [kg]; default .inf
@@ -179,7 +181,7 @@ cg_node:
     imu_pitch_gradient: 0.0
     # 'reckf' (robust embedded CKF) or 'ckf' (baseline); default 'reckf'
     algorithm: 'reckf'
-    # a the estimate starts from (must lie inside the wheelbase) [m]; default 1.455
+    # a the estimate starts from (must lie inside the wheelbase); mass_node: the a of the front tyres' cornering drag m a_y (b/L) sin(delta) (Eq. 15.4, with steering_joints) [m]; default 1.455
     initial_front_axle_distance: 1.455
     # embedded rule free parameter rho (>= 0.5; 1.5 matches the Gaussian fourth moment); default 1.5
     cubature_rho: 1.5

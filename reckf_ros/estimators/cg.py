@@ -353,7 +353,7 @@ class CGEstimator(_Estimator):
         sample = self._axle_sample(t, forces)
         if sample is None:
             return self._emit(t, False, 'low_speed')
-        transfer = self._transfer_accel(sample)
+        transfer = self._transfer_accel(t, sample, forces)
         tyres = self.tyres
         turning = self.lateral.turning(t, sample.v)
         if not turning:
@@ -470,9 +470,11 @@ class CGEstimator(_Estimator):
         return AxleSample(v, self.speed.speed_stddev, w_f, w_r, f_fl + f_fr, f_rl + f_rr,
                           s_f, s_r)
 
-    def _transfer_accel(self, s: AxleSample) -> float:
+    def _transfer_accel(self, t: float, s: AxleSample, forces) -> float:
         r"""The load transfer's driver per unit mass: the ground force,
-        :math:`(F_{xf} + F_{xr})/m - f_{roll}\,g`.
+        :math:`(F_{xf} + F_{xr})/m - f_{roll}\,g`, along the body's x axis
+        with the steering angle (Eq. 15.4: the front forces turned, the cornering
+        drag taken off; :meth:`.LateralInputs.body_forces`).
 
         Moments about the contact patches: the axle loads move by
         :math:`h \sum F_{x,ground} / L`, the ground force being what the tyres
@@ -484,7 +486,11 @@ class CGEstimator(_Estimator):
         its bias, the cargo's settling at a stop and 0.15 m/s^2 of noise.
         """
         c = self.cfg
-        return (s.force_f + s.force_r) / self.mass - c.rolling_resistance * c.gravity
+        if self.wheels.steering is None:
+            return (s.force_f + s.force_r) / self.mass - c.rolling_resistance * c.gravity
+        front, rear, drag = self.lateral.body_forces(t, s.v, self.wheels.steering, forces,
+                                                     1.0 - self.estimate / c.wheelbase)
+        return (front + rear) / self.mass - drag - c.rolling_resistance * c.gravity
 
     def _gate(self, s: AxleSample) -> Optional[str]:
         """Step 6: the reason this sample carries no load information, or ``None``."""

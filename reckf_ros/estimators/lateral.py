@@ -10,17 +10,31 @@ wheel's own heading (road-wheel angle :math:`\delta`, the rear ones 0),
     v_{RL,RR} = v_x \mp r T_r/2 \qquad (15.1)
 
 with :math:`v_y + r a \approx r L`, the front axle's lateral speed when the
-rear axle has no lateral slip (exact in the kinematic, low-speed limit; at
-speed :math:`\delta` is small and the rear slip angle's share of it,
-:math:`v\alpha_r\sin\delta`, is below 1e-4 v). Without the steering angle
+rear axle has no lateral slip (exact in the kinematic, low-speed limit; the
+rear slip angle's share, :math:`v\alpha_r\sin\delta`, is below 1e-4 v
+within the lateral gate, :math:`a_y` = 1 m/s^2 at 15 m/s: :math:`\alpha_r`
+~ 0.006, :math:`\delta` ~ 0.013 rad; at 3.5 m/s^2 it reaches ~1e-3 v, a
+0.1 % slip error, one reason the CG keeps the gate). Without the steering angle
 the :math:`\cos\delta` correction is dropped (:math:`\delta = 0`).
 
 The wheels' tyre forces along the body's x axis lose the front tyres'
-lateral force (cornering drag, :math:`-F_{yf}\sin\delta`) and the load moves
-from the inner to the outer wheels, which the axle-mean slip of the linear
-tyre inverts with a bias (:math:`\overline{1/F_z} > 1/\overline{F_z}`).
-Neither is modelled: the updates of the mass and the CG are gated by the
-lateral excitation
+lateral force (cornering drag). With the steering angle (``steering_joints``)
+the front forces are turned onto the body's x axis,
+
+.. math::
+    \sum F_X = F_{FL}\cos\delta_l + F_{FR}\cos\delta_r + F_{RL} + F_{RR}
+        - m\,a_y\,\frac{b}{L}\sin\bar\delta, \qquad
+    a_y = r\,v_x \qquad (15.4)
+
+the front axle's share of the lateral force, :math:`F_{yf} = m a_y b/L`
+(the yaw acceleration's :math:`I_z\dot r/L` left out), from the yaw rate
+and the speed (the IMU's a_y low-passed without a yaw rate; a body-mounted
+IMU's a_y carries the roll's :math:`g\sin\varphi`). Its term is a specific
+force, :meth:`LateralInputs.body_forces`. The load also moves from the inner
+to the outer wheels, which the axle-mean slip of the linear tyre inverts
+with a bias (:math:`\overline{1/F_z} > 1/\overline{F_z}`), and a wheel that
+corners has less longitudinal grip. These are not modelled: the updates of
+the mass and the CG are gated by the lateral excitation
 
 .. math::
     e = \max(|\bar a_y|, |r\,v_x|) \qquad (15.2)
@@ -117,6 +131,27 @@ class LateralInputs:
         # false roll in every steering ramp (0.8 m/s^2 at 4 m/s^3 and 0.2 s)
         s = max(-0.5, min(0.5, (self.accel_raw[1] - r * v) / g))
         return w_y * math.sqrt(1.0 - s * s) - r * s
+
+    def body_forces(self, t: float, v: Optional[float], steer: Optional[tuple], forces,
+                    b_over_L: float) -> tuple:
+        r"""Eq. (15.4): (front axle's force along the body's x, rear axle's, the
+        cornering drag per unit mass :math:`a_y (b/L)\sin\bar\delta`) of the four
+        wheel forces; the axle sums and 0 without a fresh steering angle or
+        lateral acceleration."""
+        f_fl, f_fr, f_rl, f_rr = forces
+        steer = self.steering(t, steer)
+        if steer is None:
+            return f_fl + f_fr, f_rl + f_rr, 0.0
+        d_l, d_r = steer
+        front = f_fl * math.cos(d_l) + f_fr * math.cos(d_r)
+        r = self.yaw_rate(t)
+        if r is not None and v is not None and math.isfinite(v):
+            a_y = r * v
+        elif self._fresh(self.accel, t):
+            a_y = self.accel[1]
+        else:
+            a_y = 0.0
+        return front, f_rl + f_rr, a_y * b_over_L * math.sin(0.5 * (d_l + d_r))
 
     def turning(self, t: float, v: Optional[float]) -> bool:
         """True when the lateral gate refuses the update at ``t``."""

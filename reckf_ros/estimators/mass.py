@@ -378,11 +378,13 @@ class MassEstimator(_Estimator):
                 self._pitch_force = 0.0
                 self._watch_attitude(t, clean)
             return self._emit(t, False, why)
-        f_fl, f_fr, f_rl, f_rr = forces
-        axles = dict(force_front=f_fl + f_fr, force_rear=f_rl + f_rr)
-        total = axles['force_front'] + axles['force_rear']
-        self._pitch_force = self.pitch_force(total)
         v = self._speed(t)
+        front, rear, drag = self.lateral.body_forces(t, v, self.wheels.steering, forces,
+                                                     1.0 - c.initial_front_axle_distance
+                                                     / c.wheelbase)
+        axles = dict(force_front=front, force_rear=rear)
+        total = front + rear
+        self._pitch_force = self.pitch_force(total)
         if abs(total) < c.min_tyre_force and not abs(v) >= c.coast_min_speed:
             return self._emit(t, False, 'low_excitation', force=total, **axles)
         if self.lateral.turning(t, v):       # cornering drag: not in the model (Eq. 15.2)
@@ -395,7 +397,7 @@ class MassEstimator(_Estimator):
             # only on a noticeable change; a positive finite r needs no validation
             self.filter.set_noise(R=np.array([[r]]), check=not (0.0 < r < math.inf))
             self._r_set = r
-        why = self._gated_update([a_x - pitch], [total, v])
+        why = self._gated_update([a_x - pitch + drag], [total, v])
         return self._emit(t, why is None, why, force=total, speed=v, pitch=pitch,
                           offset=self.offset, **axles)
 
