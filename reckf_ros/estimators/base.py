@@ -183,9 +183,9 @@ class _Estimator(UpdateGuards):
 
     def _variance(self, i: int, published: bool = True) -> float:
         """State i's variance P_ii; ``published``: times the noise scale seen
-        (:meth:`_variance_factor`) but not beyond the prior's (what the data
-        taught, not the prior, is what a heavier noise makes less certain), plus
-        the standstill's growth."""
+        (:meth:`_variance_factor`) but not beyond the prior's (the variance a
+        standstill release raises to: what the data taught, not the prior, is
+        what a heavier noise makes less certain), plus the standstill's growth."""
         v = self.filter.P_floats[i][i]
         if not published:
             return v

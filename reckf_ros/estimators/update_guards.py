@@ -137,10 +137,11 @@ class UpdateGuards:
 
         .. math::
             f = \min\big(c,\ \max(1,\ \hat s)\big), \qquad
-            \hat s = \widehat{\mathrm{med}}(\mathrm{NIS}) / 0.455        (S3)
+            \hat s = \widehat{\mathrm{med}}(\mathrm{NIS}) / \mathrm{med}(\chi^2_m)   (S3)
 
         the a-posteriori variance factor of least squares: :math:`\hat s` is
-        the gate's running NIS-median scale, how much larger the innovations
+        the running NIS-median scale (the mass's gate's; chi-square's median
+        0.455 for one row, 1.386 for the CG's two), how much larger the innovations
         are than the filter's R and P say (a noise heavier than told, or a model
         error), and :math:`c` is ``variance_factor_cap``. The estimate is
         untouched; smaller innovations than told (:math:`\hat s < 1`) never
