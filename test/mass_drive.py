@@ -85,3 +85,17 @@ def run(est, samples, spikes=None, gyro=False):
         out_m.append(e.value)
         out_true.append(m)
     return np.array(out_t), np.array(out_m), np.array(out_true)
+
+
+def trace(est, samples):
+    """Feed an estimator (no gyro); returns arrays t, estimate, true mass, published
+    stddev."""
+    out = []
+    for t, torques, omegas, vm, a_x, m, _ in samples:
+        est.add_wheel_torque(t, torques)
+        est.add_wheel_speed(t, omegas)
+        if vm is not None:
+            est.add_velocity(t, vm)
+        e = est.add_imu(t, a_x)
+        out.append((t, e.value, m, e.stddev))
+    return tuple(np.array(col) for col in zip(*out))

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from reckf_ros.estimators import MassEstimator
-from mass_drive import drive, run
+from mass_drive import drive, run, trace
 
 BIAS = 0.05          # m/s^2: 2.5 sigma of offset_stddev, 1 sigma of offset_consider_stddev
 
@@ -14,16 +14,7 @@ BIAS = 0.05          # m/s^2: 2.5 sigma of offset_stddev, 1 sigma of offset_cons
 def _run(**params):
     """(t, mass, true mass, published stddev) of a 12 s constant push."""
     est = MassEstimator({'initial_mass': 800.0, **params})
-    out = []
-    for tk, torques, omegas, vm, a_x, m_true, _ in drive(lambda t: 2000.0, 12.0, bias=BIAS,
-                                                          seed=4, v0=1.0):
-        est.add_wheel_torque(tk, torques)
-        est.add_wheel_speed(tk, omegas)
-        if vm is not None:
-            est.add_velocity(tk, vm)
-        e = est.add_imu(tk, a_x)
-        out.append((tk, e.value, m_true, e.stddev))
-    return tuple(np.array(col) for col in zip(*out))
+    return trace(est, drive(lambda t: 2000.0, 12.0, bias=BIAS, seed=4, v0=1.0))
 
 
 def test_a_constant_force_bias_is_covered_by_the_consider_term_not_moved_into_the_value():

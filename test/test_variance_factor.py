@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cg_drive import MIXED, PROTOCOL, drive as cg_drive, run as cg_run
-from mass_drive import drive
+from mass_drive import drive, trace
 from reckf_ros.estimators import CGEstimator, MassEstimator
 from synthetic import segments
 
@@ -20,16 +20,7 @@ def _force(t):
 def _run(noise, **params):
     """(t, mass, true mass, published stddev, estimator) of a 24 s drive."""
     est = MassEstimator({'initial_mass': 800.0, **params})
-    out = []
-    for tk, torques, omegas, vm, a_x, m_true, _ in drive(_force, 24.0, seed=5, v0=10.0,
-                                                          accel_noise=noise):
-        est.add_wheel_torque(tk, torques)
-        est.add_wheel_speed(tk, omegas)
-        if vm is not None:
-            est.add_velocity(tk, vm)
-        e = est.add_imu(tk, a_x)
-        out.append((tk, e.value, m_true, e.stddev))
-    return (*(np.array(col) for col in zip(*out)), est)
+    return (*trace(est, drive(_force, 24.0, seed=5, v0=10.0, accel_noise=noise)), est)
 
 
 def _coverage(t, m, truth, sd):
