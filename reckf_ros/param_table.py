@@ -44,6 +44,7 @@ class Rebuild(enum.Flag):
 
     NONE = 0
     #: the estimator's filter, re-seeded with the current estimate and covariance
+    #: (its measurement model holds the vehicle values it reads)
     FILTER = enum.auto()
     #: the wheel conditioning (:class:`~reckf_ros.estimators.wheels.WheelInputs`)
     #: reads it: it is configured again, and two estimators share one only when
@@ -89,13 +90,15 @@ _TABLE = [
        rebuild=WHEELS | TYRE),
     _p('wheel_inertia', 1.2, 'kg m^2', 'J: one wheel with its motor', 0.0, 100.0, low_open=True,
        rebuild=WHEELS),
-    _p('drag_coefficient', 0.30, '', 'C_D', 0.0, 3.0),
-    _p('frontal_area', 2.2, 'm^2', 'A (Table 3)', 0.0, 50.0),
-    _p('air_density', 1.206, 'kg/m^3', 'rho_air', 0.0, 5.0, low_open=True),
-    _p('rolling_resistance', 0.012, '', 'f_roll', 0.0, 0.5),
-    _p('gravity', 9.81, 'm/s^2', 'g', 1.0, 30.0, low_open=True),
-    _p('wheelbase', 2.91, 'm', 'L = a + b (Table 3)', 0.0, 20.0, low_open=True),
-    _p('cg_height', 0.55, 'm', 'h: CG height above ground', 0.0, 5.0, low_open=True),
+    _p('drag_coefficient', 0.30, '', 'C_D', 0.0, 3.0, rebuild=FILTER),
+    _p('frontal_area', 2.2, 'm^2', 'A (Table 3)', 0.0, 50.0, rebuild=FILTER),
+    _p('air_density', 1.206, 'kg/m^3', 'rho_air', 0.0, 5.0, low_open=True, rebuild=FILTER),
+    _p('rolling_resistance', 0.012, '', 'f_roll', 0.0, 0.5, rebuild=FILTER),
+    _p('gravity', 9.81, 'm/s^2', 'g', 1.0, 30.0, low_open=True, rebuild=FILTER),
+    _p('wheelbase', 2.91, 'm', 'L = a + b (Table 3)', 0.0, 20.0, low_open=True,
+       rebuild=FILTER),
+    _p('cg_height', 0.55, 'm', 'h: CG height above ground', 0.0, 5.0, low_open=True,
+       rebuild=FILTER),
     _p('slip_stiffness_front', 28.0, '1/slip',
        'C_xf in F_x = C_x s F_z (Table 3)', 0.0, 500.0, low_open=True),
     _p('slip_stiffness_rear', 28.0, '1/slip', 'C_xr', 0.0, 500.0, low_open=True),

@@ -18,9 +18,13 @@ Nonsense is refused with a reason and the running estimate is kept: a
 negative vehicle value, or a zero one other than `drag_coefficient`,
 `frontal_area` and `rolling_resistance` (which may be 0 for a model or a rig
 without them), a non-finite number, an unknown algorithm, an initial a
-outside the wheelbase. Switching `algorithm` re-seeds the new filter from
-the current estimate and its variance. An integer given for a double
-parameter is taken as that double. `config/mass_node.yaml` and
+outside the wheelbase. Switching `algorithm`, `cubature_rho` or a vehicle
+value the filters' models hold (drag, rolling resistance, gravity,
+wheelbase, `cg_height`) builds the filter anew, seeded from the current
+estimate and its variance; a change of the tyre learning's tunables (or of
+`wheel_radius`) restarts that learning from its priors; every other change
+acts from the next sample on. An integer given for a double parameter is
+taken as that double. `config/mass_node.yaml` and
 `config/cg_node.yaml` carry the same defaults, each key commented.
 The offline tools take a params file (`--params`), and `evaluate` any of
 these with `--set name=value`.

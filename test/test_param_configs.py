@@ -9,6 +9,7 @@ from reckf_ros import parameters as P
 from reckf_ros.estimators import CGEstimator, MassEstimator
 from reckf_ros.estimators.wheels import WheelInputs
 from reckf_ros.offline.protocol import parse_sets
+from synthetic import feed
 
 TOP = pathlib.Path(__file__).resolve().parents[1]
 
@@ -29,7 +30,11 @@ def test_config_has_every_parameter_of_the_node_typed_and_frozen(node):
 def test_the_rebuild_flags_are_the_hand_lists_they_replace():
     flagged = {flag: {p.name for p in P.PARAMS.values() if p.rebuild & flag}
                for flag in (P.FILTER, P.WHEELS, P.TYRE)}
-    assert flagged[P.FILTER] == {'algorithm', 'cubature_rho'}
+    assert flagged[P.FILTER] == {
+        'algorithm', 'cubature_rho',
+        # added since: the filters' measurement models hold them (Eq. 3, Eq. 4-5)
+        'drag_coefficient', 'frontal_area', 'air_density', 'rolling_resistance', 'gravity',
+        'wheelbase', 'cg_height'}
     assert flagged[P.WHEELS] == {
         'wheel_accel_window', 'spike_threshold', 'spike_smoothing', 'spike_max_run',
         'spike_common_channels', 'torque_spike_floor', 'wheel_speed_spike_floor',
@@ -109,3 +114,23 @@ def test_the_constants_moved_into_the_table_keep_their_values():
         'free_slip_uncertainty': 0.3, 'standstill_offset_gap': 1.0}
     with pytest.raises(ValueError):
         P.coerce('free_slip_uncertainty', -1.0)
+
+
+@pytest.mark.parametrize('cls, change', [
+    (MassEstimator, {'drag_coefficient': 0.6}),
+    (MassEstimator, {'rolling_resistance': 0.02}),
+    (MassEstimator, {'gravity': 9.7}),
+    (CGEstimator, {'wheelbase': 3.0}),
+    (CGEstimator, {'cg_height': 0.6, 'cg_height_stddev': 0.0}),
+])
+def test_a_vehicle_parameter_set_live_reaches_the_filters_model(cls, change):
+    # built with the value, or set to it before the first sample: the same trace
+    built = cls(change)
+    changed = cls({})
+    changed.set_params(change)
+    traces = []
+    for est in (built, changed):
+        kw = dict(mass_est=est) if cls is MassEstimator else dict(cg_est=est)
+        feed(seconds=3.0, **kw)
+        traces.append((est.estimate, est.stddev))
+    assert traces[0] == traces[1]

@@ -328,6 +328,7 @@ class MassEstimator(_Estimator):
         gyro = self._gyro_observer()
         gyro.take_state(self.gyro)
         self.gyro = gyro
+        self.gyro_bias.gravity = self.cfg.gravity
 
     def _restart_time(self, keep_imu=False):
         super()._restart_time(keep_imu)
