@@ -55,6 +55,10 @@ mass_node:
     robust_huber_k: 2.0
     # RECKF: the published variances are the filter's times the noise scale seen, max(1, NIS median / its chi-square median), at most this (Eq. S3): a noise or a model error heavier than told widens the band; 1: the filter's own (the CKF's); default 100.0
     variance_factor_cap: 100.0
+    # RECKF: the noise scale seen is also read from the innovations' means over this many updates in a row (Eq. S4): a model error that keeps them on one side for seconds widens the band by the factor the filter's variance is too small by; 0 or 1: per update only [updates]; default 100
+    variance_factor_batch: 100
+    # RECKF: step of the batch means' running median (Eq. S4), per batch (log scale); default 0.1
+    variance_factor_batch_rate: 0.1
     # sqrt(P0) of the mass filter [kg]; default 250.0
     initial_mass_stddev: 250.0
     # random-walk intensity of the mass (Q = q^2 dt) [kg/sqrt(s)]; default 0.5

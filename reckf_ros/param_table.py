@@ -141,6 +141,14 @@ _TABLE = [
        "max(1, NIS median / its chi-square median), at most this (Eq. S3): a noise or a "
        "model error heavier than told widens the band; 1: the filter's own (the CKF's)",
        1.0, 1.0e6),
+    _p('variance_factor_batch', 100, 'updates',
+       "RECKF: the noise scale seen is also read from the innovations' means over this "
+       "many updates in a row (Eq. S4): a model error that keeps them on one side for "
+       "seconds widens the band by the factor the filter's variance is too small by; "
+       "0 or 1: per update only", 0, 1000000),
+    _p('variance_factor_batch_rate', 0.1, '',
+       "RECKF: step of the batch means' running median (Eq. S4), per batch (log scale)",
+       0.0, 1.0, low_open=True),
     _p('initial_mass_stddev', 250.0, 'kg', 'sqrt(P0) of the mass filter',
        0.0, 1.0e5, nodes=(MASS,), low_open=True),
     _p('mass_process_noise', 0.5, 'kg/sqrt(s)',

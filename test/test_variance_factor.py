@@ -72,3 +72,47 @@ def test_the_cg_band_widens_by_its_own_noise_scale():
     factor = float(est.diagnostics()[2]['variance_factor'])
     assert factor > 1.5
     assert est.stddev == pytest.approx(est1.stddev * factor ** 0.5, rel=1e-3)
+
+
+def test_a_model_error_the_state_does_not_hold_widens_the_band_by_the_batch_means():
+    """Eq. S4: a drag coefficient told twice the true one is a speed-dependent
+    force error the offset follows only in part. One update's NIS stays at its
+    chi-square median (the per-update factor ~1), but the innovations stay on one
+    side for seconds; their batch means' NIS widens the band."""
+    def run(batch):
+        est = MassEstimator({'initial_mass': 800.0, 'drag_coefficient': 0.6,
+                             'variance_factor_batch': batch})
+        return (*trace(est, drive(_force, 40.0, seed=5, v0=10.0)), est)
+
+    t, m, truth, sd, est = run(100)
+    _, m0, _, sd0, est0 = run(0)
+    assert np.array_equal(m, m0)
+    assert float(est0.diagnostics()[2]['variance_factor']) < 1.5
+    assert float(est.diagnostics()[2]['variance_factor']) > 5.0
+    assert _coverage(t, m, truth, sd) > 0.6 > 0.3 > _coverage(t, m0, truth, sd0)
+    assert abs(m[-1] - truth[-1]) < 2.0 * sd[-1]
+    assert abs(m0[-1] - truth[-1]) > 2.0 * sd0[-1]
+
+
+def test_white_noise_below_the_told_one_leaves_the_batch_factor_at_one():
+    est = MassEstimator({'initial_mass': 800.0})
+    trace(est, drive(_force, 40.0, seed=5, v0=10.0, accel_noise=0.05))
+    assert est.diagnostics()[2]['variance_factor'] == '1'
+
+
+def test_the_cg_band_widens_by_its_batch_means():
+    """The CG's loads from slips carry errors that persist (the tyre learning,
+    the speed observer): on the mixed drive its per-update NIS is below chi-square's
+    median, but its batch means are not; the band widens, the estimate stays."""
+    def run(**params):
+        force, seconds = segments(*MIXED)
+        est = CGEstimator({**PROTOCOL, **params})
+        cg_run(est, list(cg_drive(force, seconds)))
+        return est
+
+    est, est0 = run(), run(variance_factor_batch=0)
+    assert est.estimate == est0.estimate and est.height == est0.height
+    assert est0.diagnostics()[2]['variance_factor'] == '1'
+    factor = float(est.diagnostics()[2]['variance_factor'])
+    assert factor > 1.5
+    assert est.height_stddev == pytest.approx(est0.height_stddev * factor ** 0.5, rel=1e-3)

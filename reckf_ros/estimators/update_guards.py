@@ -32,6 +32,23 @@ CHI2_1_MEDIAN = 0.455
 CHI2_MEDIAN = {1: CHI2_1_MEDIAN, 2: 1.386}
 
 
+def _whitened(y, S) -> Optional[list]:
+    """L^-1 y with S = L L^T (one or two rows), or None when S is not positive."""
+    if len(y) == 1:
+        s = S[0][0]
+        return [y[0] / math.sqrt(s)] if s > 0.0 else None
+    l11 = S[0][0]
+    if not l11 > 0.0:
+        return None
+    l11 = math.sqrt(l11)
+    l21 = S[1][0] / l11
+    l22 = S[1][1] - l21 * l21
+    if not l22 > 0.0:
+        return None
+    w1 = y[0] / l11
+    return [w1, (y[1] - l21 * w1) / math.sqrt(l22)]
+
+
 class UpdateGuards:
     """The innovation gate, the physical range and the variance raise of an estimator."""
 
@@ -43,6 +60,8 @@ class UpdateGuards:
         self.gate_reopened = 0               # updates applied past the gate after refusals
         self.constrained = 0                 # updates projected back into the physical range
         self._nis_median = None              # running median of the NIS (None: no update yet)
+        self._batch = None                   # [count, sum of whitened innovations]
+        self._batch_median = None            # running median of the batch means' NIS
 
     def _raise_variance(self, target=None) -> None:
         """P <- P + diag(max(0, target - P_ii)) for the released states
@@ -100,6 +119,7 @@ class UpdateGuards:
             self._hard_reset('filter_failure')
             return False
         self._track_nis(self.filter.nis)
+        self._track_batches()
         self._keep_physical()
         self.updates += 1
         return True
@@ -132,6 +152,46 @@ class UpdateGuards:
             eta = self.cfg.gate_scale_rate
             self._nis_median *= math.exp(eta if nis > self._nis_median else -eta)
 
+    def _track_batches(self) -> None:
+        r"""The NIS of the innovations' batch means (Eq. S4):
+
+        .. math::
+            w_k = L_k^{-1} y_k \ (S_k = L_k L_k^T), \qquad
+            q = \frac{1}{N}\Big|\sum_{k=1}^{N} w_k\Big|^2
+
+        over ``variance_factor_batch`` updates in a row. The innovations of a
+        filter whose model and noise are right are white (Mehra 1970), and
+        then q is chi-square with m degrees of freedom, as one update's NIS is.
+        A model error that persists (a tyre curve, a suspension, a bias the
+        state does not hold) correlates them: one update's NIS barely moves,
+        but q grows with the correlation time, by the factor the filter's
+        variance is too small by (it counts N correlated updates as N
+        independent ones; the batch-means estimate of a correlated series'
+        variance). Its running median is tracked like the NIS's, one step of
+        ``variance_factor_batch_rate`` per batch. Applied updates only: a
+        refused outlier is not the model's error."""
+        size = self.cfg.variance_factor_batch
+        if size < 2:
+            return
+        w = _whitened(self.filter.y_floats, self.filter._S if self.filter.__class__ is LinearKF
+                      else self.filter.S.tolist())
+        if w is None:
+            return
+        if self._batch is None:
+            self._batch = [0, [0.0] * len(w)]
+        self._batch[0] += 1
+        total = self._batch[1]
+        for i, wi in enumerate(w):
+            total[i] += wi
+        if self._batch[0] < size:
+            return
+        q = sum(t * t for t in total) / self._batch[0]
+        self._batch = None
+        if self._batch_median is None:
+            self._batch_median = CHI2_MEDIAN[len(w)]
+        eta = self.cfg.variance_factor_batch_rate
+        self._batch_median *= math.exp(eta if q > self._batch_median else -eta)
+
     def _variance_factor(self) -> float:
         r"""RECKF: the factor on the filter's variance in the published one,
 
@@ -140,17 +200,20 @@ class UpdateGuards:
             \hat s = \widehat{\mathrm{med}}(\mathrm{NIS}) / \mathrm{med}(\chi^2_m)   (S3)
 
         the a-posteriori variance factor of least squares: :math:`\hat s` is
-        the running NIS-median scale (the mass's gate's; chi-square's median
-        0.455 for one row, 1.386 for the CG's two), how much larger the innovations
-        are than the filter's R and P say (a noise heavier than told, or a model
-        error), and :math:`c` is ``variance_factor_cap``. The estimate is
+        the larger of the running NIS-median scale (the mass's gate's;
+        chi-square's median 0.455 for one row, 1.386 for the CG's two) and the
+        batch means' (:meth:`_track_batches`, Eq. S4), how much larger the
+        innovations are than the filter's R and P say (a noise heavier than
+        told), or how much longer they stay on one side (a model error), and
+        :math:`c` is ``variance_factor_cap``. The estimate is
         untouched; smaller innovations than told (:math:`\hat s < 1`) never
         narrow the band. The CKF (the baseline) publishes its own variance."""
         cap = self.cfg.variance_factor_cap
         if cap <= 1.0 or self.cfg.algorithm != 'reckf' or self._nis_median is None:
             return 1.0
         unit = CHI2_MEDIAN[len(self.filter.y_floats)]
-        return min(cap, max(1.0, self._nis_median / unit))
+        scale = max(self._nis_median, self._batch_median or 0.0) / unit
+        return min(cap, max(1.0, scale))
 
     def _gated_update(self, z, u) -> Optional[str]:
         r"""One measurement update behind the filter's innovation gate.
@@ -191,6 +254,7 @@ class UpdateGuards:
         if open_ and math.isfinite(gate):
             self.gate_reopened += 1
         self._refusals = 0
+        self._track_batches()
         self._keep_physical()
         self.updates += 1
         return None
