@@ -64,6 +64,7 @@ def calls(bag: Path, algorithm: str):
             a = float(msg.linear_acceleration.x)
             est = mass.add_imu(t, a)
             out.append(('add_mass', t, est.value))
+            out.append(('add_mass_stddev', t, est.stddev))
             out.append(('add_imu', t, a))
     return cg_p, out
 

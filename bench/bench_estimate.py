@@ -149,6 +149,7 @@ def breakdown(bag: Path) -> dict:
                 ce.add_pitch_rate(t, rate)
             e = me.add_imu(t, a_x)
             ce.add_mass(t, e.value)
+            ce.add_mass_stddev(t, e.stddev)
             ce.add_imu(t, a_x)
         elif k == 1:
             me.add_wheel_torque(t, v)

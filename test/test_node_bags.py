@@ -78,13 +78,16 @@ def run_bag(ros, path, messages):
                     pass
         elif topic == 'imu':
             n_mass, n_cg_mass = len(out['mass']), cg_node.received['mass']
+            n_cg_sd = cg_node.received['mass/stddev']
             pubs['imu'].publish(raw)
             ros.wait(lambda: len(out['mass']) == len(out['mass/stddev']) == n_mass + 1
-                     and cg_node.received['mass'] == n_cg_mass + 1, what='mass output')
+                     and cg_node.received['mass'] == n_cg_mass + 1
+                     and cg_node.received['mass/stddev'] == n_cg_sd + 1, what='mass output')
             est = feeders[0].imu(msg)
             expected['mass'].append(est.value)
             expected['mass/stddev'].append(est.stddev)
             feeders[1].mass(SimpleNamespace(data=est.value))
+            feeders[1].mass_stddev(SimpleNamespace(data=est.stddev))
             n_imu, n_a = cg_node.received['imu_cg'], len(out['cg/front_axle_distance'])
             pubs['imu_cg'].publish(raw)
             cg_est = feeders[1].imu(msg)

@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import models, parameters
 from ..filters import identity
+from . import mass_consider
 from .base import Q_REFRESH, Estimate, _Estimator
 from .cg_speed import GradeSpeedObserver
 from .tyre import effective_slip_derivative
@@ -100,7 +101,10 @@ class CGEstimator(_Estimator):
         :math:`a_G` (the load transfer :math:`m h a_G / L`) carries h, which
         is why h moves only once the force has changed sign (accelerating
         and braking). ``cg_height`` is h's prior (``cg_height_stddev`` = 0
-        keeps it fixed: x = [a]).
+        keeps it fixed: x = [a]);
+    11. **mass sensitivity** (:meth:`_carry_mass_sensitivity`): how much a and h
+        follow the mass they are given, for the mass's share of their published
+        variances (:mod:`.mass_consider`, Eq. S5).
 
     After a standstill (:meth:`_Estimator._release_after_standstill`) the
     variances of a and h are raised to their initial values: a load change at
@@ -114,6 +118,8 @@ class CGEstimator(_Estimator):
 
     def __init__(self, params=None):
         self.mass: Optional[float] = None
+        self.mass_stddev: Optional[float] = None
+        self._mass_sensitivity = [0.0]       # d[a, h]/d(ln m) (:meth:`_carry_mass_sensitivity`)
         self._height_active = False
         self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
         self._withheld = 0.0                 # speed a replaced IMU run withheld, m/s
@@ -157,6 +163,7 @@ class CGEstimator(_Estimator):
         x = np.array([float(self.filter.x[0]), c.cg_height])
         P = np.diag([float(self.filter.P[0, 0]), c.cg_height_stddev ** 2])
         self._init_filter(x, P)
+        self._mass_sensitivity = [self._mass_sensitivity[0], 0.0]
 
     def _prior_variances(self):
         """a's (and h's) prior variance: what a release after a standstill raises
@@ -239,6 +246,7 @@ class CGEstimator(_Estimator):
         """Back to the initial a, h and variances; the tyre calibration starts again too."""
         self._height_active = False
         self._transfer_updates = [0, 0]
+        self._mass_sensitivity = [0.0]
         super().reset()
         if hasattr(self, 'tyres'):
             self.tyres = TyreCalibration(self.cfg)
@@ -304,6 +312,7 @@ class CGEstimator(_Estimator):
         if self._height_active and not self.cfg.cg_height_stddev > 0.0:
             self._height_active = False          # h fixed again at cg_height
             self._init_filter(self.filter.x[:1].copy(), self.filter.P[:1, :1].copy())
+            self._mass_sensitivity = self._mass_sensitivity[:1]
         self.tyres.configure(self.cfg)
 
     def _restart_time(self, keep_imu=False):
@@ -326,6 +335,15 @@ class CGEstimator(_Estimator):
             self._rejected['mass_invalid'] += 1
             return False
         self.mass = float(m)
+        return True
+
+    def add_mass_stddev(self, t: float, stddev: float) -> bool:
+        """mass_node's ``mass/stddev``, kg, for a's and h's published variances
+        (:meth:`_variance`); negative or non-finite is refused."""
+        if not (math.isfinite(stddev) and stddev >= 0.0):
+            self._rejected['mass_stddev_invalid'] += 1
+            return False
+        self.mass_stddev = float(stddev)
         return True
 
     def _use_velocity(self, t: float, v: float, jumped: bool) -> None:
@@ -367,6 +385,7 @@ class CGEstimator(_Estimator):
         self._adaptive_R(sample, loads, tyre)
         ok = self._safe_update(list(loads), [self.mass, transfer])
         if ok:
+            self._carry_mass_sensitivity(loads, tyre, transfer)
             self._count_transfer(transfer)
         return self._emit(t, ok, None if ok else 'filter_failure',
                           load_front=loads[0], load_rear=loads[1], slip_front=sample.slip_f,
@@ -532,6 +551,28 @@ class CGEstimator(_Estimator):
         self.filter.set_noise(R=self._R(extra_f, extra_r),
                               check=not math.isfinite(extra_f + extra_r))
 
+    def _carry_mass_sensitivity(self, loads, tyre, transfer: float) -> None:
+        """Step 11: how much a and h follow the mass they are given (Eq. S5,
+        :func:`.mass_consider.carry`), with this update's gain."""
+        K = getattr(self.filter, '_K', None)
+        if K is None:
+            return
+        c = self.cfg
+        H, _ = models.axle_loads_linear(self.mass, transfer, c.wheelbase, c.gravity,
+                                        None if self._height_active else c.cg_height)
+        self._mass_sensitivity = mass_consider.carry(
+            self._mass_sensitivity, K, H, loads, tyre, self.tyres.stiffness, self.mass,
+            self.estimate, c)
+
+    def _variance(self, i: int, published: bool = True) -> float:
+        r"""As the base's, plus (published) the mass's share :math:`(S_i\,\sigma_m/m)^2`
+        (:mod:`.mass_consider`, Eq. S5; :math:`\sigma_m` the latest ``mass/stddev``)."""
+        v = super()._variance(i, published)
+        if published and self.mass_stddev and self.mass:
+            s = self._mass_sensitivity[i] * self.mass_stddev / self.mass
+            v += s * s
+        return v
+
     # ------------------------------------------------------- diagnostics
     def _emit(self, t, updated, skipped, **extra):
         est = super()._emit(t, updated, skipped, **extra)
@@ -546,6 +587,7 @@ class CGEstimator(_Estimator):
         level, msg, values = super().diagnostics(now)
         values['rear_axle_distance'] = f'{self.rear_axle_distance:.6g}'
         values['mass_used'] = f'{self.mass:.6g}' if self.mass else 'none'
+        values['mass_stddev_used'] = 'none' if self.mass_stddev is None else f'{self.mass_stddev:.4g}'
         values['height'] = f'{self.height:.6g}'
         values['height_stddev'] = f'{self.height_stddev:.6g}'
         values.update(self.tyres.diagnostic_values())

@@ -235,6 +235,9 @@ class SlipStiffnessScale(_ScalarRandomWalk):
 
     def __init__(self, stddev: float, process_noise: float, band: float, gate: float):
         super().__init__(1.0, stddev, process_noise, band, gate)
+        #: dc/d(ln m): how the learned scale follows the mass it is given
+        #: (:meth:`update`; the CG's mass consider term)
+        self.mass_sensitivity = 0.0
 
     def _in_band(self, value: float) -> bool:
         return 1.0 / self.band <= value <= self.band
@@ -265,7 +268,14 @@ class SlipStiffnessScale(_ScalarRandomWalk):
             den = c * C * s + f
             dF_ds = F * c * C / (den * den)
             R += dF_ds * dF_ds * s_var
-        return self._correct(c, 1.0, R / (H * H))
+        P_prior = self.P
+        if not self._correct(c, 1.0, R / (H * H)):
+            return False
+        # the sensitivity to the mass through the weight, carried by the same step:
+        # dc/d(ln m) <- (1 - K) dc/d(ln m) + K dz/d(ln m), dz/d(ln m) = W / h'(c)
+        gain = 1.0 - self.P / P_prior
+        self.mass_sensitivity += gain * (weight / H - self.mass_sensitivity)
+        return True
 
 
 class TyreFriction(_ScalarRandomWalk):

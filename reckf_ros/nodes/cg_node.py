@@ -3,6 +3,8 @@
 Subscribes (best effort, relative names, remappable):
 
 * ``mass``         (std_msgs/Float64, kg) - from mass_node; nothing is published before it
+* ``mass/stddev``  (std_msgs/Float64, kg) - from mass_node, optional: a's and h's
+  published stddevs carry the mass's uncertainty (the latest one received)
 * ``velocity``     (geometry_msgs/TwistStamped, ``twist.linear.x``, m/s)
 * ``wheel_torque`` (sensor_msgs/JointState, ``effort``, N m)
 * ``wheel_speed``  (sensor_msgs/JointState, ``velocity``, rad/s)
@@ -52,6 +54,7 @@ class CGNode(EstimatorNode):
         self._no_mass_since = None
         self._no_mass_warned = False
         self.subscribe(Float64, 'mass', self.mass_callback)
+        self.subscribe(Float64, 'mass/stddev', self.mass_stddev_callback)
         self.subscribe(TwistStamped, 'velocity', self.velocity_callback)
         self.subscribe(JointState, 'wheel_torque', self.wheel_torque_callback)
         self.subscribe(JointState, 'wheel_speed', self.wheel_speed_callback)
@@ -62,6 +65,9 @@ class CGNode(EstimatorNode):
 
     def mass_callback(self, msg, t=math.nan):
         self.feeder.mass(msg)
+
+    def mass_stddev_callback(self, msg, t=math.nan):
+        self.feeder.mass_stddev(msg)
 
     def imu_callback(self, msg, t=None):
         estimate = self.feeder.imu(msg, t)

@@ -218,5 +218,12 @@ class MessageFeeder:
             raise InputError('mass_invalid', f'mass {msg.data} is not a positive finite number')
         return ok
 
+    def mass_stddev(self, msg, t: float = math.nan) -> bool:
+        ok = self.estimator.add_mass_stddev(t, float(msg.data))
+        if not ok:
+            raise InputError('mass_stddev_invalid',
+                             f'mass stddev {msg.data} is not a finite number >= 0')
+        return ok
+
 
 __all__ = ['InputError', 'MessageFeeder', 'joint_values', 'stamp_seconds']

@@ -300,6 +300,7 @@ class Replay:
             if self.keep_traces:
                 self.mass_trace.add(est, float(msg.linear_acceleration.x))
             self.cg_estimator.add_mass(est.t, est.value)
+            self.cg_estimator.add_mass_stddev(est.t, est.stddev)
         cg_out = _guarded(self.cg_feeder, 'imu', msg, self.failures)
         height = height_sd = math.nan
         if cg_out is not None:
