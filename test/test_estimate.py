@@ -11,6 +11,7 @@ import yaml
 
 from reckf_ros import parameters
 
+from reckf_ros.estimators import CGEstimator
 from reckf_ros.offline import estimate, evaluate, protocol
 from reckf_ros.offline.bag_io import read_decoded, read_messages, read_raw, topic_types, typestore
 from reckf_ros.offline.replay import TOPICS, replay
@@ -82,18 +83,24 @@ def test_estimate_equals_evaluate_exactly(tmp_path, fixture, storage):
     ref = evaluate.evaluate_bag(fixture, algorithms=['reckf'])['reckf']
     got = read_csv(out / fixture.name / 'estimates.csv')
     n = ref.imu_samples
-    assert got.shape == (n, 7) and len(ref.mass) == n and len(ref.cg) == n
-    for col, values in enumerate((ref.mass.t, ref.mass.value, ref.mass.stddev, ref.cg.value,
-                                  ref.cg.stddev, ref.cg.height, ref.cg.height_stddev)):
+    # the CG answers from the second sample on (its mass is the previous sample's):
+    # the CSV's first row carries its prior
+    assert got.shape == (n, 7) and len(ref.mass) == n and len(ref.cg) == n - 1
+    for col, values in enumerate((ref.mass.t, ref.mass.value, ref.mass.stddev)):
         np.testing.assert_array_equal(got[:, col], values, err_msg=estimate.CSV_COLUMNS[col])
+    for col, values in enumerate((ref.cg.value, ref.cg.stddev, ref.cg.height,
+                                  ref.cg.height_stddev), 3):
+        np.testing.assert_array_equal(got[1:, col], values, err_msg=estimate.CSV_COLUMNS[col])
+    cg0 = CGEstimator(ref.cg_estimator.params)
+    assert list(got[0, 3:]) == [cg0.estimate, cg0.stddev, cg0.height, cg0.height_stddev]
     # the bag of the estimates: same storage, one message per topic and IMU sample
     result = out / fixture.name
     meta = yaml.safe_load((result / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['storage_identifier'] == storage
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in meta['topics_with_message_count']}
-    assert counts['/mass'] == counts['/cg/height'] == n
-    assert counts['/mass/stddev'] == counts['/cg/height/stddev'] == n
+    assert counts['/mass'] == counts['/cg/height'] + 1 == n
+    assert counts['/mass/stddev'] == counts['/cg/height/stddev'] + 1 == n
     assert meta['message_count'] == sum(counts.values())
     assert meta['starting_time']['nanoseconds_since_epoch'] == min(
         t for _tp, _ty, t, _r in read_raw(fixture, ['/imu']))
@@ -105,7 +112,8 @@ def test_estimate_equals_evaluate_exactly(tmp_path, fixture, storage):
                           ('/cg/rear_axle_distance', ref.cg_estimator.params['wheelbase']
                            - ref.cg.value), ('/cg/height', ref.cg.height),
                           ('/cg/height/stddev', ref.cg.height_stddev)):
-        assert [t for t, _ in topics[topic]] == imu_ns, topic         # log time = IMU stamp
+        stamps = imu_ns if topic.startswith('/mass') else imu_ns[1:]
+        assert [t for t, _ in topics[topic]] == stamps, topic         # log time = IMU stamp
         np.testing.assert_array_equal([m.data for _, m in topics[topic]], values, topic)
     diag = topics['/diagnostics']
     assert len(diag) >= int(ref.t_end - ref.t0)                      # 1 Hz of bag time

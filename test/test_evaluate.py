@@ -59,14 +59,16 @@ PROTOCOL = ({'initial_mass': 800.0}, {'initial_front_axle_distance': 1.455})
 def test_replay_gives_one_estimate_per_imu_sample_from_the_first():
     res = replay(synthetic_stream(), *PROTOCOL, 'reckf')
     assert res.imu_samples == 400
-    assert len(res.mass) == 400 and len(res.cg) == 400     # cg has a mass from the 1st on
-    assert res.mass.value[0] == 800.0 and res.cg.value[0] == 1.455
+    # the CG gets the mass of the previous sample, as cg_node live: none at the first
+    assert len(res.mass) == 400 and len(res.cg) == 399
+    assert res.mass.value[0] == 800.0 and res.cg.t[0] == res.mass.t[1]
+    assert res.cg.updated[0] and abs(res.cg.value[0] - 1.455) < 0.05   # one step from a0
     assert res.mass.skipped[0] == 'time_restart' and not res.mass.updated[0]
     assert res.mass.updated.sum() == res.mass_estimator.updates > 300
     # innovation only where an update happened; extra carries the estimator's values
     assert np.all(np.isfinite(res.mass.innovation[res.mass.updated]))
     assert np.all(np.isnan(res.mass.innovation[~res.mass.updated]))
-    assert res.cg.innovation.shape == (400, 2)
+    assert res.cg.innovation.shape == (399, 2)
     assert {'load_front', 'load_rear', 'slip_front', 'slip_rear'} <= set(res.cg.extra)
     force = res.mass.extra['force']         # NaN where the estimator did not report it
     assert force.shape == (400,) and np.isnan(force[0]) and np.isfinite(force[-1])
@@ -87,8 +89,11 @@ def test_replay_equals_driving_the_estimators_by_hand():
         if topic == '/imu':
             e = fm.imu(msg)
             m_out.append(e.value)
+            a = fc.imu(msg)                      # cg_node first: the mass reaches it after
+            if a is not None:
+                a_out.append(a.value)
             cg.add_mass(e.t, e.value)
-            a_out.append(fc.imu(msg).value)
+            cg.add_mass_stddev(e.t, e.stddev)
         elif not topic.startswith('/ground_truth'):
             for f in (fm, fc):
                 getattr(f, topic[1:])(msg)
@@ -137,7 +142,7 @@ def test_replay_handles_estimator_exceptions_as_the_nodes_do():
     topic, ns, bad = msgs[imu_idx[50]]
     msgs[imu_idx[50]] = (topic, ns, NS(header=NS(stamp=None), linear_acceleration=NS(x='?')))
     res = replay(msgs, *PROTOCOL)
-    assert res.imu_samples == 100 and len(res.mass) == 99 and len(res.cg) == 99
+    assert res.imu_samples == 100 and len(res.mass) == 99 and len(res.cg) == 98
     assert res.mass_estimator.rejected['imu_exception'] == 1
     assert res.cg_estimator.rejected['imu_exception'] == 1
     assert [f[:2] for f in res.exceptions] == [('mass_node', 'imu'), ('cg_node', 'imu')]

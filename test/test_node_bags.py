@@ -77,6 +77,23 @@ def run_bag(ros, path, messages):
                 except InputError:
                     pass
         elif topic == 'imu':
+            # cg_node takes the IMU message first, then mass_node's answer to it
+            # (as live, and as the offline replay: replay.py)
+            n_imu, n_a = cg_node.received['imu'], len(out['cg/front_axle_distance'])
+            pubs['imu_cg'].publish(raw)
+            cg_est = feeders[1].imu(msg)
+            if cg_est is None:           # no mass yet: wait until cg_node has taken it
+                ros.wait(lambda: cg_node.received['imu'] == n_imu + 1
+                         and cg_node.estimator._last_imu_t == cg_ref._last_imu_t,
+                         what='imu taken by cg_node')
+            else:
+                expected['cg/front_axle_distance'].append(cg_est.value)
+                expected['cg/front_axle_distance/stddev'].append(cg_est.stddev)
+                expected['cg/rear_axle_distance'].append(cg_ref.rear_axle_distance)
+                expected['cg/height'].append(cg_ref.height)
+                expected['cg/height/stddev'].append(cg_ref.height_stddev)
+                ros.wait(lambda: all(len(out[k]) == n_a + 1 for k in out if k.startswith('cg/')),
+                         what='cg output')
             n_mass, n_cg_mass = len(out['mass']), cg_node.received['mass']
             n_cg_sd = cg_node.received['mass/stddev']
             pubs['imu'].publish(raw)
@@ -88,19 +105,6 @@ def run_bag(ros, path, messages):
             expected['mass/stddev'].append(est.stddev)
             feeders[1].mass(SimpleNamespace(data=est.value))
             feeders[1].mass_stddev(SimpleNamespace(data=est.stddev))
-            n_imu, n_a = cg_node.received['imu_cg'], len(out['cg/front_axle_distance'])
-            pubs['imu_cg'].publish(raw)
-            cg_est = feeders[1].imu(msg)
-            if cg_est is None:
-                ros.wait(lambda: cg_node.received['imu_cg'] == n_imu + 1, what='imu at cg_node')
-            else:
-                expected['cg/front_axle_distance'].append(cg_est.value)
-                expected['cg/front_axle_distance/stddev'].append(cg_est.stddev)
-                expected['cg/rear_axle_distance'].append(cg_ref.rear_axle_distance)
-                expected['cg/height'].append(cg_ref.height)
-                expected['cg/height/stddev'].append(cg_ref.height_stddev)
-                ros.wait(lambda: all(len(out[k]) == n_a + 1 for k in out if k.startswith('cg/')),
-                         what='cg output')
     return SimpleNamespace(messages=messages, mass_params=mass_params, cg_params=cg_params,
                            out=out, expected=expected, truth=truth, mass_node=mass_node,
                            cg_node=cg_node, mass_ref=mass_ref, cg_ref=cg_ref,
@@ -122,9 +126,10 @@ def bag_run(request):
 @pytest.mark.slow
 def test_node_output_equals_estimator_objects(bag_run):
     r = bag_run
-    # one mass per IMU message from the first on; a and b once a mass arrived
+    # one mass per IMU message from the first on; a and b once a mass arrived: from
+    # the second on (mass_node's answer to the first reaches cg_node after it)
     assert len(r.out['mass']) == r.n_imu
-    assert len(r.out['cg/front_axle_distance']) == r.n_imu
+    assert len(r.out['cg/front_axle_distance']) == r.n_imu - 1
     for topic, values in r.out.items():
         assert len(values) == len(r.expected[topic])
         worst = max(abs(a - b) for a, b in zip(values, r.expected[topic]))

@@ -522,8 +522,16 @@ def run(node_class, name: str, args=None) -> int:
         pass                   # Ctrl-C while starting (before the executor spins)
     finally:
         # the executor lets go of the node's entities before they are destroyed
-        # (rclpy #1644: destroying entities an EventsExecutor still holds crashes)
+        # (rclpy #1644: destroying entities an EventsExecutor still holds crashes;
+        # removing the node first unregisters their callbacks, so none is left
+        # queued when the executor goes: "Destroying callback manager with
+        # callbacks remaining", an abort, was seen with inputs still arriving)
         if executor is not None:
+            if node is not None:
+                try:
+                    executor.remove_node(node)
+                except Exception:    # noqa: BLE001 - shutting down: the rest still runs
+                    pass
             executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()

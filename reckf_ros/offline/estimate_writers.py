@@ -130,15 +130,15 @@ class Recorder:
         # plain floats only: holding the Estimate objects (dicts, arrays) until the
         # flush would age thousands of them into the GC's oldest generation
         nan = math.nan
+        if cg_est is not None:
+            cg = (cg_est.value, cg_est.stddev, height, height_stddev)
+        else:       # no mass yet (the first sample): the CG's prior in the CSV, no message
+            c = self.replay().cg_estimator
+            cg = (c.estimate, c.stddev, c.height, c.height_stddev)
         self.rows.append((t, t_ns,
                           nan if mass_est is None else mass_est.value,
                           nan if mass_est is None else mass_est.stddev,
-                          mass_est is not None,
-                          nan if cg_est is None else cg_est.value,
-                          nan if cg_est is None else cg_est.stddev,
-                          height if cg_est is not None else nan,
-                          height_stddev if cg_est is not None else nan,
-                          cg_est is not None))
+                          mass_est is not None, *cg, cg_est is not None))
         self.samples += 1
         if self.next_diag is None:
             self.next_diag = t + DIAGNOSTICS_PERIOD

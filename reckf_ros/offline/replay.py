@@ -13,9 +13,12 @@ feeds them ``(topic, t_ns, msg)`` tuples in log-time order:
   :class:`~reckf_ros.estimators.wheels.WheelInputs`, and a wheel message
   goes through the first feeder only (the same numbers, computed once; a
   refusal counts for both);
-- on each ``/imu`` the mass feeder runs first; its estimate goes to the CG
-  estimator (``add_mass``, as cg_node receives mass_node's output), then the
-  CG feeder runs;
+- on each ``/imu`` both feeders run, the mass's first; the mass estimate then
+  goes to the CG estimator (``add_mass``, ``add_mass_stddev``): the CG's
+  sample (period) k uses the mass of k − 1, as live, where both nodes take the
+  IMU message at once and mass_node's answer to it reaches cg_node after
+  cg_node has taken the message (with equal ``reorder_window`` s both nodes
+  release it at the same moment); the CG's first sample has no mass yet;
 - ``/ground_truth/mass``, ``/ground_truth/front_axle_distance`` and
   ``/ground_truth/cg_height`` are recorded, never shown to the estimators.
 
@@ -293,15 +296,16 @@ class Replay:
                      for kind in kinds)
 
     def _imu(self, msg) -> None:
-        # mass_node first; its estimate is what cg_node receives on 'mass'
+        # both nodes take the IMU message; mass_node's answer to it reaches cg_node
+        # after cg_node has taken the same message (module docstring)
         self.imu_count += 1
         est = _guarded(self.mass_feeder, 'imu', msg, self.failures)
+        if est is not None and self.keep_traces:
+            self.mass_trace.add(est, float(msg.linear_acceleration.x))
+        cg_out = _guarded(self.cg_feeder, 'imu', msg, self.failures)
         if est is not None:
-            if self.keep_traces:
-                self.mass_trace.add(est, float(msg.linear_acceleration.x))
             self.cg_estimator.add_mass(est.t, est.value)
             self.cg_estimator.add_mass_stddev(est.t, est.stddev)
-        cg_out = _guarded(self.cg_feeder, 'imu', msg, self.failures)
         height = height_sd = math.nan
         if cg_out is not None:
             height = self.cg_estimator.height
