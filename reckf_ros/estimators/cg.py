@@ -554,7 +554,7 @@ class CGEstimator(_Estimator):
     def _carry_mass_sensitivity(self, loads, tyre, transfer: float) -> None:
         """Step 11: how much a and h follow the mass they are given (Eq. S5,
         :func:`.mass_consider.carry`), with this update's gain."""
-        K = getattr(self.filter, '_K', None)
+        K = getattr(self.filter, 'K_floats', None)     # the linear filter's (not the paper's)
         if K is None:
             return
         c = self.cfg

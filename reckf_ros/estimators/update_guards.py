@@ -173,8 +173,7 @@ class UpdateGuards:
         size = self.cfg.variance_factor_batch
         if size < 2:
             return
-        w = _whitened(self.filter.y_floats, self.filter._S if self.filter.__class__ is LinearKF
-                      else self.filter.S.tolist())
+        w = _whitened(self.filter.y_floats, self.filter.S_floats)
         if w is None:
             return
         if self._batch is None:

@@ -152,6 +152,11 @@ class _CubatureFilter(GateTerm):
         return tuple(self.y.tolist())
 
     @property
+    def S_floats(self) -> list:
+        """``S`` as rows of Python floats."""
+        return self.S.tolist()
+
+    @property
     def Q(self) -> np.ndarray:
         return self._Q
 

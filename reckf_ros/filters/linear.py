@@ -258,10 +258,8 @@ class LinearKF(RobustTerm, GateTerm):
     posterior only (``r`` None), whose result's diagonal is then checked
     non-negative rather than positive.
 
-    ``x``, ``P``, ``Q``, ``R``, ``y``, ``S``, ``K`` read as new numpy arrays
-    (write through the setters); ``x_floats``, ``P_floats``, ``y_floats`` as
-    tuples of floats. ``nis`` and the counters ``innovation_rejections``,
-    ``robust_capped``, ``robust_not_pd`` as the cubature filters'.
+    ``x`` … ``K`` read as new numpy arrays (write through the setters), ``x_floats``
+    … ``K_floats`` as floats; ``nis`` and the counters as the cubature filters'.
     """
 
     _r_optional = True
@@ -359,6 +357,8 @@ class LinearKF(RobustTerm, GateTerm):
     x_floats = property(lambda f: f._x, doc='x as a tuple of floats')
     P_floats = property(lambda f: f._P, doc='P as a tuple of row tuples of floats')
     y_floats = property(lambda f: f._y, doc='y as a tuple of floats')
+    S_floats = property(lambda f: f._S, doc='S as rows of floats')
+    K_floats = property(lambda f: f._K, doc='K as rows of floats')
 
     # -- the two steps
     def predict(self, *, F=None, Q=None, x=None, check: bool = True) -> None:
