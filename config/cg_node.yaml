@@ -135,7 +135,7 @@ cg_node:
     free_slip_uncertainty: 0.5
     # plausible band of the learned radius, relative to wheel_radius; outside: WARN and wheel_radius is used; default 0.05
     radius_band: 0.05
-    # sqrt(P0) of the common slip-stiffness scale (slip_stiffness_front/rear are its prior); 0 disables the learning; default 0.3
+    # sqrt(P0) of the common slip-stiffness scale (slip_stiffness_front/rear are its prior); until the scale is learned, a's and h's published stddev carry it (Eq. S6); 0 disables the learning and takes the stiffnesses as exact; default 0.3
     stiffness_scale_stddev: 0.3
     # random-walk intensity of the slip-stiffness scale [1/sqrt(s)]; default 0.002
     stiffness_scale_process_noise: 0.002

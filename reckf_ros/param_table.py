@@ -354,7 +354,9 @@ _TABLE = [
        'WARN and wheel_radius is used', 0.0, 1.0, nodes=(CG,), low_open=True, rebuild=TYRE),
     _p('stiffness_scale_stddev', 0.3, '',
        'sqrt(P0) of the common slip-stiffness scale (slip_stiffness_front/rear are '
-       'its prior); 0 disables the learning', 0.0, 10.0, nodes=(CG,), rebuild=TYRE),
+       'its prior); until the scale is learned, a\'s and h\'s published stddev carry it '
+       '(Eq. S6); 0 disables the learning and takes the stiffnesses as exact', 0.0, 10.0,
+       nodes=(CG,), rebuild=TYRE),
     _p('stiffness_scale_process_noise', 0.002, '1/sqrt(s)',
        'random-walk intensity of the slip-stiffness scale', 0.0, 10.0, nodes=(CG,), rebuild=TYRE),
     _p('stiffness_max_slip_error', 0.1, '',

@@ -71,7 +71,10 @@ def test_the_cg_band_widens_by_its_own_noise_scale():
     assert est.estimate == est1.estimate
     factor = float(est.diagnostics()[2]['variance_factor'])
     assert factor > 1.5
-    assert est.stddev == pytest.approx(est1.stddev * factor ** 0.5, rel=1e-3)
+    # the stiffness scale's share (Eq. S6) is a bias, not scaled by the noise
+    T, T1 = est.consider.scale[0], est1.consider.scale[0]
+    assert est.stddev ** 2 - T * T == pytest.approx(factor * (est1.stddev ** 2 - T1 * T1),
+                                                    rel=2e-3)
 
 
 def test_a_model_error_the_state_does_not_hold_widens_the_band_by_the_batch_means():
@@ -115,4 +118,6 @@ def test_the_cg_band_widens_by_its_batch_means():
     assert est0.diagnostics()[2]['variance_factor'] == '1'
     factor = float(est.diagnostics()[2]['variance_factor'])
     assert factor > 1.5
-    assert est.height_stddev == pytest.approx(est0.height_stddev * factor ** 0.5, rel=1e-3)
+    T, T0 = est.consider.scale[1], est0.consider.scale[1]     # Eq. S6, not scaled
+    assert est.height_stddev ** 2 - T * T == pytest.approx(
+        factor * (est0.height_stddev ** 2 - T0 * T0), rel=2e-3)

@@ -8,7 +8,7 @@ import numpy as np
 
 from .. import models, parameters
 from ..filters import identity
-from . import mass_consider
+from .consider import ConsiderTerms
 from .base import Q_REFRESH, Estimate, _Estimator
 from .cg_speed import GradeSpeedObserver
 from .tyre import effective_slip_derivative
@@ -102,9 +102,10 @@ class CGEstimator(_Estimator):
         is why h moves only once the force has changed sign (accelerating
         and braking). ``cg_height`` is h's prior (``cg_height_stddev`` = 0
         keeps it fixed: x = [a]);
-    11. **mass sensitivity** (:meth:`_carry_mass_sensitivity`): how much a and h
-        follow the mass they are given, for the mass's share of their published
-        variances (:mod:`.mass_consider`, Eq. S5).
+    11. **consider terms** (:meth:`_carry_consider`): how much a and h follow
+        the mass they are given and the stiffness scale learned so far, for
+        those biases' shares of their published variances (:mod:`.consider`,
+        Eq. S5, S6).
 
     After a standstill (:meth:`_Estimator._release_after_standstill`) the
     variances of a and h are raised to their initial values: a load change at
@@ -119,7 +120,7 @@ class CGEstimator(_Estimator):
     def __init__(self, params=None):
         self.mass: Optional[float] = None
         self.mass_stddev: Optional[float] = None
-        self._mass_sensitivity = [0.0]       # d[a, h]/d(ln m) (:meth:`_carry_mass_sensitivity`)
+        self.consider = ConsiderTerms()      # the mass's and the scale's shares (step 11)
         self._height_active = False
         self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
         self._withheld = 0.0                 # speed a replaced IMU run withheld, m/s
@@ -163,7 +164,7 @@ class CGEstimator(_Estimator):
         x = np.array([float(self.filter.x[0]), c.cg_height])
         P = np.diag([float(self.filter.P[0, 0]), c.cg_height_stddev ** 2])
         self._init_filter(x, P)
-        self._mass_sensitivity = [self._mass_sensitivity[0], 0.0]
+        self.consider.resize(2)
 
     def _prior_variances(self):
         """a's (and h's) prior variance: what a release after a standstill raises
@@ -246,7 +247,7 @@ class CGEstimator(_Estimator):
         """Back to the initial a, h and variances; the tyre calibration starts again too."""
         self._height_active = False
         self._transfer_updates = [0, 0]
-        self._mass_sensitivity = [0.0]
+        self.consider.reset()
         super().reset()
         if hasattr(self, 'tyres'):
             self.tyres = TyreCalibration(self.cfg)
@@ -312,7 +313,7 @@ class CGEstimator(_Estimator):
         if self._height_active and not self.cfg.cg_height_stddev > 0.0:
             self._height_active = False          # h fixed again at cg_height
             self._init_filter(self.filter.x[:1].copy(), self.filter.P[:1, :1].copy())
-            self._mass_sensitivity = self._mass_sensitivity[:1]
+            self.consider.resize(1)
         self.tyres.configure(self.cfg)
 
     def _restart_time(self, keep_imu=False):
@@ -385,7 +386,7 @@ class CGEstimator(_Estimator):
         self._adaptive_R(sample, loads, tyre)
         ok = self._safe_update(list(loads), [self.mass, transfer])
         if ok:
-            self._carry_mass_sensitivity(loads, tyre, transfer)
+            self._carry_consider(loads, tyre, transfer)
             self._count_transfer(transfer)
         return self._emit(t, ok, None if ok else 'filter_failure',
                           load_front=loads[0], load_rear=loads[1], slip_front=sample.slip_f,
@@ -551,27 +552,25 @@ class CGEstimator(_Estimator):
         self.filter.set_noise(R=self._R(extra_f, extra_r),
                               check=not math.isfinite(extra_f + extra_r))
 
-    def _carry_mass_sensitivity(self, loads, tyre, transfer: float) -> None:
-        """Step 11: how much a and h follow the mass they are given (Eq. S5,
-        :func:`.mass_consider.carry`), with this update's gain."""
+    def _carry_consider(self, loads, tyre, transfer: float) -> None:
+        """Step 11: how much a and h follow the mass they are given and the
+        stiffness scale (Eq. S5, S6, :meth:`.ConsiderTerms.carry`), with this
+        update's gain."""
         K = getattr(self.filter, 'K_floats', None)     # the linear filter's (not the paper's)
         if K is None:
             return
         c = self.cfg
         H, _ = models.axle_loads_linear(self.mass, transfer, c.wheelbase, c.gravity,
                                         None if self._height_active else c.cg_height)
-        self._mass_sensitivity = mass_consider.carry(
-            self._mass_sensitivity, K, H, loads, tyre, self.tyres.stiffness, self.mass,
-            self.estimate, c)
+        self.consider.carry(K, H, loads, tyre, self.tyres.stiffness, self.mass,
+                            self.estimate, c)
 
     def _variance(self, i: int, published: bool = True) -> float:
-        r"""As the base's, plus (published) the mass's share :math:`(S_i\,\sigma_m/m)^2`
-        (:mod:`.mass_consider`, Eq. S5; :math:`\sigma_m` the latest ``mass/stddev``)."""
+        r"""As the base's, plus (published) the shares of the mass and of the
+        stiffness scale (:meth:`.ConsiderTerms.variance`, Eq. S5, S6;
+        :math:`\sigma_m` the latest ``mass/stddev``)."""
         v = super()._variance(i, published)
-        if published and self.mass_stddev and self.mass:
-            s = self._mass_sensitivity[i] * self.mass_stddev / self.mass
-            v += s * s
-        return v
+        return v + self.consider.variance(i, self.mass, self.mass_stddev) if published else v
 
     # ------------------------------------------------------- diagnostics
     def _emit(self, t, updated, skipped, **extra):
@@ -588,6 +587,7 @@ class CGEstimator(_Estimator):
         values['rear_axle_distance'] = f'{self.rear_axle_distance:.6g}'
         values['mass_used'] = f'{self.mass:.6g}' if self.mass else 'none'
         values['mass_stddev_used'] = 'none' if self.mass_stddev is None else f'{self.mass_stddev:.4g}'
+        values.update(self.consider.diagnostic_values())
         values['height'] = f'{self.height:.6g}'
         values['height_stddev'] = f'{self.height_stddev:.6g}'
         values.update(self.tyres.diagnostic_values())
