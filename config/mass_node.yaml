@@ -97,7 +97,7 @@ mass_node:
     kinematic_offset_stddev: 0.3
     # kinematic observer: random walk of that offset per metre driven (grade changes) [m/s^2/sqrt(m)]; default 0.001
     grade_change: 0.001
-    # kinematic observer: initial stddev of the pitch gain kappa = g k (1.5 deg/g: 0.026); default 0.05
+    # kinematic observer: initial stddev of the pitch gain kappa = g k (1.5 deg/g: 0.026); until the data separate the gain, the published mass stddev carries it (Eq. S7); default 0.05
     pitch_gain_stddev: 0.05
     # random walk of the pitch gain [1/sqrt(s)]; default 0.0
     pitch_gain_drift: 0.0

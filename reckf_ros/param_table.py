@@ -246,7 +246,8 @@ _TABLE = [
        0.0, 100.0, nodes=(MASS,)),
     _p('pitch_gain_stddev', 0.05, '',
        'kinematic observer: initial stddev of the pitch gain kappa = g k '
-       '(1.5 deg/g: 0.026)', 0.0, 10.0, nodes=(MASS,)),
+       '(1.5 deg/g: 0.026); until the data separate the gain, the published mass '
+       'stddev carries it (Eq. S7)', 0.0, 10.0, nodes=(MASS,)),
     _p('pitch_gain_drift', 0.0, '1/sqrt(s)', 'random walk of the pitch gain',
        0.0, 10.0, nodes=(MASS,)),
     _p('pitch_lag', 0.1, 's',

@@ -18,9 +18,11 @@ def test_mass_converges_from_800_kg(algorithm):
     assert abs(last.value - TRUTH['m']) < 0.01 * TRUTH['m']
     # one constant force: the mass is known only up to the offset's physical range
     # (the consider term, Eq. S2), m sigma_c / a = 1270 x 0.05 / 1.4 = 45 kg, and the
-    # stddev says so
+    # stddev says so, beside the pitch gain's share (Eq. S7: on one force level the
+    # ground speed cannot tell a body's pitch from the offset either)
     expected = TRUTH['m'] * est.params['offset_consider_stddev'] / 1.4
-    assert 0.8 * expected < last.stddev < 1.2 * expected
+    share = float(est.diagnostics()[2]['pitch_gain_share'])
+    assert 0.8 * expected < math.sqrt(last.stddev ** 2 - share ** 2) < 1.2 * expected
     assert est.converged
     assert est.updates > 700
 

@@ -13,7 +13,8 @@ BIAS = 0.05          # m/s^2: 2.5 sigma of offset_stddev, 1 sigma of offset_cons
 
 def _run(**params):
     """(t, mass, true mass, published stddev) of a 12 s constant push."""
-    est = MassEstimator({'initial_mass': 800.0, **params})
+    # a road-aligned IMU, said so: no pitch gain to consider (Eq. S7)
+    est = MassEstimator({'initial_mass': 800.0, 'pitch_source': 'none', **params})
     return trace(est, drive(lambda t: 2000.0, 12.0, bias=BIAS, seed=4, v0=1.0))
 
 

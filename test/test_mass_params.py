@@ -60,9 +60,11 @@ def test_speed_observer_tunables_come_from_the_table():
 
 
 def test_convergence_rule_is_a_parameter():
-    # the filter's own stddev (which the rule reads): without the offset's consider term
+    # the filter's own stddev (which the rule reads): without the offset's and the
+    # pitch gain's consider terms
     est = MassEstimator({'initial_mass': 800.0, 'converged_min_updates': 5000,
-                         'offset_consider_stddev': 0.0})
+                         'offset_consider_stddev': 0.0, 'pitch_source': 'none',
+                         'converged_mass_stddev': 30.0})
     feed(mass_est=est, seconds=8.0)
     assert est.stddev < est.params['converged_mass_stddev'] and not est.converged
     est.set_params({'converged_min_updates': 20})

@@ -54,7 +54,8 @@ def test_short_stop_does_not_release():
 
 def test_release_raises_variance_to_initial_and_keeps_estimate():
     # the filter's variance alone (no consider term): the release sets it
-    est, *_ = _run(standstill_min_duration=math.inf, offset_consider_stddev=0.0)
+    est, *_ = _run(standstill_min_duration=math.inf, offset_consider_stddev=0.0,
+                   pitch_source='none')
     x, sd = est.estimate, est.stddev
     assert sd < 50.0
     est._release_after_standstill()

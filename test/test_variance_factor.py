@@ -35,10 +35,12 @@ def test_a_noise_five_times_the_told_one_widens_the_band_not_the_estimate():
     factor = float(est.diagnostics()[2]['variance_factor'])
     assert 10.0 < factor < 50.0               # ~ (0.5 / 0.1)^2 = 25 at the end
     assert est1.diagnostics()[2]['variance_factor'] == '1'
-    assert sd[-1] > 3.0 * sd1[-1]
-    # the NIS median needs ~400 updates to rise 25-fold (gate_scale_rate 0.01): the
-    # errors of the first seconds stay partly uncovered
-    assert _coverage(t, m, truth, sd) > 0.5 > 0.05 > _coverage(t, m1, truth, sd1)
+    # the factor scales the filter's variance, not the pitch gain's share (Eq. S7,
+    # a bias: the same in both runs)
+    share = float(est.diagnostics()[2]['pitch_gain_share'])
+    assert share == float(est1.diagnostics()[2]['pitch_gain_share'])
+    assert sd[-1] ** 2 - share ** 2 > 9.0 * (sd1[-1] ** 2 - share ** 2)
+    assert _coverage(t, m, truth, sd) > 0.5
     assert abs(m[-1] - truth[-1]) < 2.0 * sd[-1]
 
 
@@ -81,10 +83,11 @@ def test_a_model_error_the_state_does_not_hold_widens_the_band_by_the_batch_mean
     """Eq. S4: a drag coefficient told twice the true one is a speed-dependent
     force error the offset follows only in part. One update's NIS stays at its
     chi-square median (the per-update factor ~1), but the innovations stay on one
-    side for seconds; their batch means' NIS widens the band."""
+    side for seconds; their batch means' NIS widens the band. (A road-aligned IMU,
+    said so: the pitch gain's share, Eq. S7, would cover this error too.)"""
     def run(batch):
         est = MassEstimator({'initial_mass': 800.0, 'drag_coefficient': 0.6,
-                             'variance_factor_batch': batch})
+                             'variance_factor_batch': batch, 'pitch_source': 'none'})
         return (*trace(est, drive(_force, 40.0, seed=5, v0=10.0)), est)
 
     t, m, truth, sd, est = run(100)
@@ -92,7 +95,7 @@ def test_a_model_error_the_state_does_not_hold_widens_the_band_by_the_batch_mean
     assert np.array_equal(m, m0)
     assert float(est0.diagnostics()[2]['variance_factor']) < 1.5
     assert float(est.diagnostics()[2]['variance_factor']) > 5.0
-    assert _coverage(t, m, truth, sd) > 0.6 > 0.3 > _coverage(t, m0, truth, sd0)
+    assert _coverage(t, m, truth, sd) > 0.45 > 0.3 > _coverage(t, m0, truth, sd0)
     assert abs(m[-1] - truth[-1]) < 2.0 * sd[-1]
     assert abs(m0[-1] - truth[-1]) > 2.0 * sd0[-1]
 

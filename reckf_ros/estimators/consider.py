@@ -1,18 +1,19 @@
-r"""Biases the CG takes as exact, in its published stddev (Eq. S5, S6; no ROS imports).
+r"""Biases an estimator takes as exact, in its published stddev (Eq. S5–S7; no ROS imports).
 
 The CG estimator takes mass_node's mass and the slip-stiffness scale it has
-learned so far as exact. The error of each is a bias for the CG, a Schmidt
-consider parameter: it moves every update the same way, so no measurement
-noise R could average it away. How much [a, h] follows each is carried through
-every applied measurement update with that update's own gain K and H (a random
-walk's predict leaves it):
+learned so far as exact, and the mass estimator the body's pitch gain. The
+error of each is a bias, a Schmidt consider parameter: it moves every update
+the same way, so no measurement noise R could average it away. How much the
+state follows each is carried through every applied measurement update with
+that update's own gain K and H (:func:`carry`; a random walk's predict leaves
+it):
 
 .. math::
     S \leftarrow S + K\,(d - H S), \qquad
     d = \frac{\partial z}{\partial p} - \frac{\partial h}{\partial p}
 
-with z the loads from slips, :math:`z_i = F_i / (c C_i s_{e,i} + f_{roll})`,
-and h the model's loads (Eq. 4-5).
+for the CG with z the loads from slips, :math:`z_i = F_i / (c C_i s_{e,i} +
+f_{roll})`, and h the model's loads (Eq. 4-5).
 
 **The mass, Eq. S5** (:math:`p = \mu = \ln m`).
 
@@ -50,13 +51,22 @@ prior ``stiffness_scale_stddev``: the configured stiffnesses are used then,
 no better known than before the learning. On the acceleration fixture (the
 scale never learned in its 12 s) a's T / 0.3 is +0.52 m per unit of ln c,
 against +0.50 m from runs told the stiffness 22.4 and 35 instead of 28.
+
+**The pitch gain, Eq. S7** (the mass estimator, x = [μ, d], z = f − κ p; see
+:class:`.MassEstimator`). The body's pitch gain κ comes from the gyro's bank
+or the ground speed with a variance that shrinks as it is learned, and its
+error shifts every update's measurement by :math:`\delta\kappa\,p` alike.
+Its variance already enters R (:math:`p^2\sigma_\kappa^2`, which weighs a
+pitched sample less); as a bias it is carried like the scale's,
+:math:`T \leftarrow T + K\,(\sigma_\kappa p - H T)`, and the published
+variance of μ adds :math:`T_\mu^2`.
 """
 from __future__ import annotations
 
 
-def _carry(S, K, H, dz, dh) -> list:
-    """:math:`S + K (d - H S)`, :math:`d = dz - dh`: ``S`` (n,), ``K`` (n x 2),
-    ``H`` (2 x n), ``dz`` and ``dh`` (2,)."""
+def carry(S, K, H, dz, dh) -> list:
+    """:math:`S + K (d - H S)`, :math:`d = dz - dh`: ``S`` (n,), ``K`` (n x m),
+    ``H`` (m x n), ``dz`` and ``dh`` (m,)."""
     d = [dz_i - dh_i - sum(Hij * Sj for Hij, Sj in zip(Hi, S))
          for dz_i, dh_i, Hi in zip(dz, dh, H)]
     return [Sj + sum(Kji * di for Kji, di in zip(Kj, d)) for Sj, Kj in zip(S, K)]
@@ -95,11 +105,11 @@ class ConsiderTerms:
         L, g, f_roll = cfg.wheelbase, cfg.gravity, cfg.rolling_resistance
         shares = _load_shares(loads, tyre, f_roll)
         dc = stiffness.mass_sensitivity / stiffness.used if stiffness.in_band else 0.0
-        self.mass = _carry(self.mass, K, H, [s * dc for s in shares],
+        self.mass = carry(self.mass, K, H, [s * dc for s in shares],
                            (mass * g * (L - a) / L, mass * g * a / L))
         sigma = (stiffness.stddev / stiffness.used if stiffness.in_band
                  else cfg.stiffness_scale_stddev)
-        self.scale = _carry(self.scale, K, H, [s * sigma for s in shares], (0.0, 0.0))
+        self.scale = carry(self.scale, K, H, [s * sigma for s in shares], (0.0, 0.0))
 
     def variance(self, i: int, mass, mass_stddev) -> float:
         """What state i's published variance adds: :math:`(S_i\\,\\sigma_m/m)^2`

@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import models, parameters
 from ..filters import identity
+from . import consider
 from .base import Estimate, _Estimator
 from .kinematic import GyroBiasObserver, KinematicObserver
 from .pitch_modes import GyroPitchBank
@@ -81,6 +82,7 @@ class MassEstimator(_Estimator):
         self.attitude_shift = 0.0            # offset change seen at the last standstill
         self._pitch_rate: Optional[tuple] = None
         self._r_set = None
+        self._gain_share = [0.0, 0.0]        # Eq. S7 (:meth:`_carry_gain_share`)
         super().__init__(params)
         self.kinematics = self._kinematic_observer()
         self.gyro = self._gyro_observer()
@@ -223,9 +225,11 @@ class MassEstimator(_Estimator):
     def stddev(self) -> float:
         """The published stddev: the filter's times the noise scale seen
         (:meth:`_variance_factor`), the standstill's growth
-        (:meth:`_standstill_variances`) and the offset's consider term
-        (:meth:`_offset_consider_variance`)."""
-        return self._stddev_of(self._variance(0) + self._offset_consider_variance())
+        (:meth:`_standstill_variances`), the offset's consider term
+        (:meth:`_offset_consider_variance`) and the pitch gain's
+        (:meth:`_carry_gain_share`)."""
+        return self._stddev_of(self._variance(0) + self._offset_consider_variance()
+                               + self._gain_share[0] ** 2)
 
     def _offset_consider_variance(self) -> float:
         r"""What the offset's physical range adds to the variance of mu where the
@@ -399,11 +403,31 @@ class MassEstimator(_Estimator):
             self.filter.set_noise(R=np.array([[r]]), check=not (0.0 < r < math.inf))
             self._r_set = r
         why = self._gated_update([a_x - pitch + drag], [total, v])
+        if why is None and var > 0.0:
+            self._carry_gain_share(total, v, math.sqrt(var) * reg)
         return self._emit(t, why is None, why, force=total, speed=v, pitch=pitch,
                           offset=self.offset, **axles)
 
+    def _carry_gain_share(self, force: float, v: float, shift: float) -> None:
+        """Eq. S7 (:mod:`.consider`): the error that the pitch gain's stddev at
+        this update (``shift`` = :math:`\\sigma_\\kappa p`, m/s^2) leaves in [mu, d],
+        carried with the update's gain."""
+        K = getattr(self.filter, 'K_floats', None)     # the linear filter's (not the paper's)
+        if K is None:
+            return
+        c = self.cfg
+        k, _ = models.inverse_mass_regressor(force, v, c.drag_coefficient, c.frontal_area,
+                                             c.air_density, c.rolling_resistance, c.gravity)
+        self._gain_share = consider.carry(self._gain_share, K,
+                                          [[k / self._m_ref, 1.0]], [shift], [0.0])
+
+    def reset(self):
+        self._gain_share = [0.0, 0.0]
+        super().reset()
+
     def diagnostics(self, now=None):
         level, msg, values = super().diagnostics(now)
+        values['pitch_gain_share'] = f'{self._stddev_of(self._gain_share[0] ** 2):.3g}'
         values['speed_source'] = self.speed_source
         values['offset'] = f'{self.offset:.4g}'
         values['pitch_gain'] = f'{self.pitch_gain:.4g}'
