@@ -47,12 +47,10 @@ def _max_error_after_30s(res, truth):
     return np.max(np.abs(err[mask]))
 
 
-@pytest.mark.xfail(strict=True, reason='target missed: 0.0301 m at 33.3 s on seed 1 since the '
-                   "gyro pitch bank moved the mass there from -0.45 % to +0.20 % (before: "
-                   '0.0277 m; seeds 2, 3 before: 0.029, 0.029 m); NOTES.md')
 def test_max_error_of_a_after_30s(drive):
-    """Target 0.03 m, missed by 0.1 mm on seed 1 (xfail, strict: a pass fails the run
-    so the mark goes when the target is met again)."""
+    """Target 0.03 m: 0.0282 m on seed 1 (seeds 2, 3: 0.0298, 0.0288 m) with the
+    gyro bank averaged over its responses; 0.0301 m with its best response alone
+    (the mass at 33 s +0.20 % instead of the bank's earlier -0.45 %)."""
     res, truth = drive
     assert _max_error_after_30s(res, truth) < 0.03
 

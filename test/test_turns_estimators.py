@@ -264,7 +264,7 @@ def _pitch_error(gyro_bias=0.0, drive=None, **params):
 
 def test_gyro_path_on_an_outside_pitch_beats_none_and_ignores_a_bias():
     """On this suspension (1.5 Hz, damping 0.3, anti-dive) the gyro path ends
-    +0.43 %, the ground speed's +0.24 %, neither -1.8 %. A 0.05 deg/s bias moves it
+    +0.41 %, the ground speed's +0.24 %, neither -1.8 %. A 0.05 deg/s bias moves it
     by under 1e-4: the observers' road pitch-rate state takes it."""
     err, est = _pitch_error(0.0)
     err_b, _ = _pitch_error(math.radians(0.05))
@@ -329,3 +329,24 @@ def test_the_gyro_bias_comparison_resumes_after_time_goes_back():
     n = obs.updates
     obs.step(1.0, 0.01, 0.0, 1.0)
     assert obs.updates == n + 1
+
+
+def test_the_bank_averages_responses_the_data_cannot_yet_tell_apart():
+    """Bayesian model averaging over the bank: two responses that fit equally well
+    give the mean of their gains and a variance that holds the spread between
+    them; once one fits clearly better (its score 20 lower), it is its own."""
+    from reckf_ros.estimators.pitch_modes import GyroPitchBank
+    bank = GyroPitchBank(0.002, 1e-4, 1e-3, 0.05, 9.81, 0.15)
+    bank.k[:] = 0.0
+    bank.k[1], bank.k[2] = 0.001, 0.003
+    bank.P22[:] = 1e-8
+    bank.p[:] = 2.0
+    bank.score[:] = 1e3
+    bank.score[1] = bank.score[2] = 0.0
+    bank.best, bank.updates = 1, 1
+    assert bank.gain == pytest.approx(9.81 * 0.002)
+    assert bank.gain_variance == pytest.approx(9.81 ** 2 * (1e-8 + 1e-6))
+    assert bank.regressor == pytest.approx(2.0)
+    bank.score[2], bank.updates = 20.0, 2
+    assert bank.gain == pytest.approx(9.81 * 0.001, rel=1e-3)
+    assert bank.gain_variance < 9.81 ** 2 * 1e-8 * 1.01 + 9.81 ** 2 * 4e-6 * math.exp(-10)

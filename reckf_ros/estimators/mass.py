@@ -99,8 +99,8 @@ class MassEstimator(_Estimator):
 
         ``auto`` takes the gyro when the IMU has one, else the ground speed.
         The gyro path fits a bank of body responses (:class:`GyroPitchBank`)
-        and keeps the best: on an outside suspension (1.5 Hz, damping 0.3,
-        anti-dive) it ends +0.43 % (a single first-order model: +0.89 %), the
+        and averages them by their fit: on an outside suspension (1.5 Hz, damping
+        0.3, anti-dive) it ends +0.41 % (a single first-order model: +0.89 %), the
         ground speed +0.24 %, neither -1.8 %. The ground speed's path fails on a
         changing grade, which its offset follows only per metre driven (a
         3 % grade wave every 300 m: +10.6 %, the gyro +0.44 %; ``drive``,

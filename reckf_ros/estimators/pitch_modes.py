@@ -10,9 +10,21 @@ fitted on the transients takes the mode's overshoot or its delay for a wrong
 gain: on a 1.5 Hz mode with damping 0.3 a first-order model with a 0.1 s lag
 fits the gain 1.31 × too large (the mass +0.83 %), with damping 1 0.72 ×
 (−0.50 %). So a bank of body responses runs side by side, each with its own
-linear Kalman filter, and the one whose innovations fit the gyro's angle best
-(the smallest sum of :math:`y^2/s + \ln s`) gives the gain and the regressor
-(on the same suspensions: 1.07 × and 0.99 ×, the mass +0.28 % and +0.21 %).
+linear Kalman filter, scored by how well its innovations fit the gyro's angle,
+:math:`J_j = \sum y^2/s + \ln s` (−2 log-likelihood). The gain and the
+pitch the mass filter uses are the responses' average under their posterior
+weights (Bayesian model averaging, Hoeting et al. 1999, Stat. Sci. 14(4)),
+
+.. math::
+    w_j \propto e^{-(J_j - J_{min})/2}, \qquad \bar k = \sum_j w_j k_j,
+    \qquad \bar p = \frac{\sum_j w_j k_j p_j}{\bar k}, \qquad
+    \sigma_{\bar k}^2 = \sum_j w_j \big(P_{kk,j} + (k_j - \bar k)^2\big)
+
+so while the data cannot yet tell neighbouring responses apart (their scores
+within a few units of each other: the first minute of ``turns``), the gain's
+variance holds their spread and its value does not jump between them; once
+one response fits clearly better, its weight is 1 and this is its own gain
+(:attr:`response` names the most likely one).
 
 Each response j turns the ground force per :math:`m_{ref}`, u (m/s^2, see
 :mod:`~reckf_ros.estimators.kinematic`), into a regressor :math:`p_j` with
@@ -31,8 +43,8 @@ REP-103: a positive :math:`\omega_y` is nose-down, so the angle
 (\sigma_\omega\Delta t)^2` (the gyro's noise integrated), a random walk of the
 road's pitch rate (a smooth road; it also takes a constant gyro bias, which
 the angle turns into a ramp) and n the pitch model's mismatch
-(``pitch_model_error``). The mass filter uses :math:`\kappa = g k`
-(:attr:`gain`, :attr:`gain_variance`) on the chosen response's regressor
+(``pitch_model_error``). The mass filter uses :math:`\kappa = g \bar k`
+(:attr:`gain`, :attr:`gain_variance`) on the averaged regressor :math:`\bar p`
 (:attr:`regressor`). The filters are the same arithmetic for every response,
 so they run as numpy arrays over the bank.
 
@@ -62,7 +74,7 @@ ROAD_RATE_VAR0 = 0.01
 
 
 class GyroPitchBank:
-    """The pitch gain from the gyro: one linear KF per body response, the best fit chosen."""
+    """The pitch gain from the gyro: one linear KF per body response, averaged by their fit."""
 
     def __init__(self, gyro_noise: float, road_rate_change: float, model_error: float,
                  gain_stddev: float, gravity: float, pitch_lag: float):
@@ -83,6 +95,7 @@ class GyroPitchBank:
         self.P22 = np.full(n, (gain_stddev / gravity) ** 2)
         self.score = np.zeros(n)
         self.best = 0
+        self._average = (-1, None)           # (updates, (k, var, p)) of :meth:`_averaged`
         self._reset_angle()
 
     def _reset_angle(self) -> None:
@@ -113,22 +126,35 @@ class GyroPitchBank:
                      'x0', 'x1', 'P00', 'P11', 'P01', 'P02', 'P12', 'updates'):
             setattr(self, name, getattr(old, name))
 
+    def _averaged(self) -> tuple[float, float, float]:
+        """(k, its variance, p) averaged over the responses (module docstring),
+        computed once per gyro sample."""
+        if self._average[0] != self.updates:
+            w = np.exp(-0.5 * (self.score - self.score[self.best]))
+            w /= w.sum()
+            k = float(np.dot(w, self.k))
+            var = float(np.dot(w, self.P22 + (self.k - k) ** 2))
+            pitch = float(np.dot(w, self.k * self.p))
+            p = pitch / k if abs(k) > 1e-12 else float(self.p[self.best])
+            self._average = (self.updates, (k, var, p))
+        return self._average[1]
+
     @property
     def gain(self) -> float:
-        return self.gravity * float(self.k[self.best])
+        return self.gravity * self._averaged()[0]
 
     @property
     def gain_variance(self) -> float:
-        return self.gravity ** 2 * float(self.P22[self.best])
+        return self.gravity ** 2 * self._averaged()[1]
 
     @property
     def regressor(self) -> float:
-        """The chosen response's p at the latest sample (m/s^2)."""
-        return float(self.p[self.best])
+        """The averaged response's p at the latest sample (m/s^2)."""
+        return self._averaged()[2]
 
     @property
     def response(self) -> str:
-        """The chosen body response, for the diagnostics."""
+        """The most likely body response, for the diagnostics."""
         return self.labels[self.best]
 
     def _respond(self, u: float, dt: float) -> None:
