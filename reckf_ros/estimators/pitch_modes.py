@@ -95,7 +95,6 @@ class GyroPitchBank:
         self.P22 = np.full(n, (gain_stddev / gravity) ** 2)
         self.score = np.zeros(n)
         self.best = 0
-        self._average = (-1, None)           # (updates, (k, var, p)) of :meth:`_averaged`
         self._reset_angle()
 
     def _reset_angle(self) -> None:
@@ -105,6 +104,7 @@ class GyroPitchBank:
         self._t: float | None = None
         self._rate = 0.0
         self.p = np.zeros(n)                     # the responses' regressors
+        self._average = (-1, None)               # (updates, (k, var, p)) of :meth:`_averaged`
         self._pd = np.zeros(n - 1)               # the modes' rates dp/dt
         self.x0 = np.zeros(n)
         self.x1 = np.zeros(n)
