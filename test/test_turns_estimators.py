@@ -350,3 +350,5 @@ def test_the_bank_averages_responses_the_data_cannot_yet_tell_apart():
     bank.score[2], bank.updates = 20.0, 2
     assert bank.gain == pytest.approx(9.81 * 0.001, rel=1e-3)
     assert bank.gain_variance < 9.81 ** 2 * 1e-8 * 1.01 + 9.81 ** 2 * 4e-6 * math.exp(-10)
+    bank.reset()                      # a time restart: the regressors start again
+    assert bank.regressor == 0.0

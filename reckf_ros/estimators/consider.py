@@ -106,7 +106,7 @@ class ConsiderTerms:
         shares = _load_shares(loads, tyre, f_roll)
         dc = stiffness.mass_sensitivity / stiffness.used if stiffness.in_band else 0.0
         self.mass = carry(self.mass, K, H, [s * dc for s in shares],
-                           (mass * g * (L - a) / L, mass * g * a / L))
+                          (mass * g * (L - a) / L, mass * g * a / L))
         sigma = (stiffness.stddev / stiffness.used if stiffness.in_band
                  else cfg.stiffness_scale_stddev)
         self.scale = carry(self.scale, K, H, [s * sigma for s in shares], (0.0, 0.0))
