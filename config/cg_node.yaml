@@ -151,6 +151,8 @@ cg_node:
     tyre_friction: 1.0
     # sqrt(P0) of mu, learned where a slip leaves the linear window; 0 keeps the prior; default 0.3
     tyre_friction_stddev: 0.3
+    # beta: the slip stiffness per load grows as (F_z / mean axle load)^beta, the configured C_x holding at the mean (magic formula: p_Kx2/p_Kx1 + p_Kx3 at the nominal load, about +0.2 for passenger tyres); 0: Eq. (6)'s load-proportional tyre; default 0.2
+    tyre_load_sensitivity: 0.2
     # random-walk intensity of mu (the road changes) [1/sqrt(s)]; default 0.001
     tyre_friction_process_noise: 0.001
     # plausible band of the learned mu: [prior/x, x prior]; outside: WARN and the prior is used; default 3.0

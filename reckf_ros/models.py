@@ -159,6 +159,28 @@ def normal_load_from_slip(force: float, slip: float, slip_stiffness: float,
     return force / (slip_stiffness * slip + rolling_resistance)
 
 
+def load_sensitivity_factor(load: float, mean_load: float, sensitivity: float) -> float:
+    r"""The slip stiffness's load sensitivity: :math:`C_x(F_z) = C_x\,(F_z/\bar F_z)^\beta`.
+
+    Eq. (6) takes the force proportional to the load at a given slip
+    (:math:`F_x = C_x s F_z`). A real tyre's slip stiffness
+    :math:`K_x = \partial F_x/\partial s` grows faster or slower than its
+    load: :math:`\beta = \partial\ln(K_x/F_z)/\partial\ln F_z`, in the
+    magic formula's coefficients :math:`p_{Kx2}/p_{Kx1} + p_{Kx3}` at the
+    nominal load (+0.22 for Pacejka's 205/60 R15 reference tyre: 21.69, 13.73,
+    -0.41). The configured :math:`C_x` holds at the mean axle load
+    :math:`\bar F_z = m g \cos\theta / 2`; this is the factor on it at
+    ``load``. Left out (:math:`\beta = 0`, the paper's tyre) where it is
+    not, the loads inverted from the slips of the heavier axle come out
+    :math:`(F_z/\bar F_z)^\beta` too large: a is biased towards the heavier
+    axle, and a load transfer comes out :math:`1 + \beta` times too large
+    (h too).
+    """
+    if not sensitivity or not (load > 0.0 and mean_load > 0.0):
+        return 1.0
+    return (load / mean_load) ** sensitivity
+
+
 def road_specific_force(body_specific_force: float, pitch_gradient: float,
                         gravity: float) -> float:
     r"""Specific force along the road from a body-mounted accelerometer.

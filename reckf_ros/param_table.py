@@ -381,6 +381,11 @@ _TABLE = [
     _p('tyre_friction_stddev', 0.3, '',
        'sqrt(P0) of mu, learned where a slip leaves the linear window; 0 keeps the prior',
        0.0, 10.0, nodes=(CG,), rebuild=TYRE),
+    _p('tyre_load_sensitivity', 0.2, '',
+       'beta: the slip stiffness per load grows as (F_z / mean axle load)^beta, the '
+       'configured C_x holding at the mean (magic formula: p_Kx2/p_Kx1 + p_Kx3 at the '
+       'nominal load, about +0.2 for passenger tyres); 0: Eq. (6)\'s load-proportional tyre',
+       -0.9, 0.9, nodes=(CG,)),
     _p('tyre_friction_process_noise', 0.001, '1/sqrt(s)',
        'random-walk intensity of mu (the road changes)', 0.0, 10.0, nodes=(CG,), rebuild=TYRE),
     _p('tyre_friction_band', 3.0, '',

@@ -8,7 +8,8 @@ from reckf_ros.estimators import CGEstimator, MassEstimator
 from synthetic import TRUTH, feed
 
 PROTOCOL_M = {'initial_mass': 800.0}
-PROTOCOL_CG = {'initial_front_axle_distance': 1.455}
+PROTOCOL_CG = {'initial_front_axle_distance': 1.455,
+               'tyre_load_sensitivity': 0.0}    # synthetic.py's tyre: Eq. (6)'s
 
 
 @pytest.mark.parametrize('algorithm', ['reckf', 'ckf'])

@@ -106,7 +106,8 @@ def test_fixture_params_file(name):
         assert set(raw) == set(parameters.names_for(node))
         vals = parameters.resolve(node, raw)
         for key, value in sc.vehicle.estimator_params().items():
-            assert vals[key] == value, key
+            if key in vals:                                  # (a CG-only tyre figure)
+                assert vals[key] == value, key
         assert vals['wheel_joints'] == parameters.DEFAULT_WHEEL_JOINTS
         if node == parameters.MASS:
             assert vals['accel_noise_stddev'] == 0.10

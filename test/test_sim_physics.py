@@ -47,7 +47,10 @@ def _mg(truth):
 def test_vehicle_defaults_equal_the_parameter_table():
     d = parameters.defaults()
     for key, value in VEH.estimator_params().items():
-        assert value == d[key], key
+        if key != 'tyre_load_sensitivity':
+            assert value == d[key], key
+    # the paper's vehicle has Eq. (6)'s tyre; the table's default is a real tyre's
+    assert (VEH.tyre_load_sensitivity, d['tyre_load_sensitivity']) == (0.0, 0.2)
     assert (VEH.mass, VEH.front_axle_distance) == (1270.0, 1.015)
     assert VEH.rear_axle_distance == pytest.approx(1.895)
     assert VEH.frontal_area == 2.2 and VEH.slip_stiffness_front == 28.0

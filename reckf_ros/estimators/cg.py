@@ -69,7 +69,7 @@ class CGEstimator(_Estimator):
        weight: the slip-stiffness scale where both slips are in the linear
        window (:class:`~.tyre.SlipStiffnessScale`), the curve's bend beyond it
        (:class:`~.tyre.TyreFriction`);
-    8. **load inversion** (:meth:`_invert_loads`): the 'measured' loads, Eq. (6)
+    8. **load inversion** (:meth:`.TyreCalibration.invert_loads`): the 'measured' loads, Eq. (6)
        inverted per axle with the rolling resistance, in the effective slip of
        the curved tyre (:func:`~.tyre.effective_slip`),
 
@@ -80,7 +80,8 @@ class CGEstimator(_Estimator):
 
        (c the learned stiffness scale, :math:`\mu` the learned peak friction,
        :math:`R_i` the learned radius; the lever of the force from torque
-       stays ``wheel_radius``);
+       stays ``wheel_radius``; :math:`C_{xi}` times the load-sensitive tyre's
+       factor at the model's load, :func:`~reckf_ros.models.load_sensitivity_factor`);
     9. **adaptive R** (:meth:`_adaptive_R`): the measurement noise follows the
        slip's precision,
        :math:`R_i = \sigma_F^2 + (\partial\tilde F_{zi}/\partial s_i)^2 \sigma_{s_i}^2`,
@@ -375,14 +376,15 @@ class CGEstimator(_Estimator):
         transfer = self._transfer_accel(t, sample, forces)
         tyres = self.tyres
         turning = self.lateral.turning(t, sample.v)
+        tyres.set_load_point(self.mass, self.estimate, self.height, transfer)
         if not turning:
-            tyres.learn_radius(sample, self.mass, self.estimate, self.height, transfer)
+            tyres.learn_radius(sample)
         why = self._gate(sample) or ('turning' if turning else None)
         if why:
             return self._emit(t, False, why, slip_front=sample.slip_f, slip_rear=sample.slip_r)
         tyres.learn_stiffness(t, sample, self.mass, self.speed.b + self._gyro_grade)
         tyre = tyres.tyre(sample)            # with what step 7 learned
-        loads = self._invert_loads(sample, tyre)
+        loads = tyres.invert_loads(sample, tyre)
         self._adaptive_R(sample, loads, tyre)
         ok = self._safe_update(list(loads), [self.mass, transfer])
         if ok:
@@ -527,14 +529,6 @@ class CGEstimator(_Estimator):
                 return 'slip_force_sign_mismatch'
         return None
 
-    def _invert_loads(self, s: AxleSample, tyre) -> tuple[float, float]:
-        """Step 8: Eq. (6) inverted per axle, with the rolling resistance (``tyre``:
-        :meth:`.TyreCalibration.tyre`)."""
-        f_roll = self.cfg.rolling_resistance
-        C_f, C_r, _, e_f, e_r = tyre
-        return (models.normal_load_from_slip(s.force_f, e_f, C_f, f_roll),
-                models.normal_load_from_slip(s.force_r, e_r, C_r, f_roll))
-
     def _adaptive_R(self, s: AxleSample, loads, tyre) -> None:
         """Step 9: the filter's R from the slip's precision (see the class docstring;
         ``tyre``: :meth:`.TyreCalibration.tyre`)."""
@@ -547,6 +541,8 @@ class CGEstimator(_Estimator):
         if u:                            # (ds_e/ds = 1 for the linear tyre)
             d_f *= effective_slip_derivative(s.slip_f, C_f, u)
             d_r *= effective_slip_derivative(s.slip_r, C_r, u)
+        if self.cfg.tyre_load_sensitivity:
+            d_f, d_r = d_f * self.tyres.inversion_gains[0], d_r * self.tyres.inversion_gains[1]
         extra_f, extra_r = d_f * d_f * var_f, d_r * d_r * var_r
         # diagonal and > 0 by construction when finite: then taken unchecked
         self.filter.set_noise(R=self._R(extra_f, extra_r),

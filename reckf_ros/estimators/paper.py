@@ -150,7 +150,7 @@ class PaperCGEstimator(_PaperFilter, CGEstimator):
 
     with m the paper-mode mass, h = ``cg_height`` and :math:`a_G` the
     production's load-transfer input (:meth:`CGEstimator._transfer_accel`);
-    the measured loads are the production's (:meth:`CGEstimator._invert_loads`).
+    the measured loads are the production's (:meth:`.TyreCalibration.invert_loads`).
     """
 
     def _activate_height(self) -> None:

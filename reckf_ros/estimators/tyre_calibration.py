@@ -35,6 +35,9 @@ class TyreCalibration:
     def __init__(self, cfg):
         self.cfg = cfg
         self._since = None                   # (window, stamp) the slips entered it
+        self.loads = (math.nan, math.nan)    # this sample's model loads (set_load_point)
+        self.load_factors = (1.0, 1.0)
+        self.inversion_gains = (1.0, 1.0)
         self._make_calibrators()
 
     def _make_calibrators(self) -> None:
@@ -68,23 +71,34 @@ class TyreCalibration:
             calibrator.predict(dt)
 
     # ----------------------------------------------------------- learning
-    def learn_radius(self, s, mass: float, a: float, h: float, a_x: float) -> None:
+    def set_load_point(self, mass: float, a: float, h: float, a_x: float) -> None:
+        """This sample's model loads, Eq. (4-5) at the CG estimate (mass, a, h, load
+        transfer driver a_x), and the load-sensitive tyre's stiffness factor on each
+        axle there (:func:`models.load_sensitivity_factor`, ``tyre_load_sensitivity``)."""
+        c = self.cfg
+        self.loads = models.axle_loads(mass, a, a_x, c.wheelbase, h, c.gravity)
+        beta = c.tyre_load_sensitivity
+        mean = 0.5 * (self.loads[0] + self.loads[1])
+        self.load_factors = tuple(models.load_sensitivity_factor(F, mean, beta)
+                                  for F in self.loads)
+
+    def learn_radius(self, s) -> None:
         """Step 5: where an axle rolls freely, learn its effective rolling radius.
 
         Free rolling: speed at least ``radius_min_speed`` and the axle's slip
         force (force from torque less the rolling resistance) at most
-        ``radius_max_force_ratio`` of its load, the model's load at the CG
-        estimate (mass, a, h, load transfer driver a_x; Eq. 4-5). The slip there,
-        predicted from that force (:func:`~.tyre.free_slip`), is not zero.
+        ``radius_max_force_ratio`` of its load, the model's load
+        (:meth:`set_load_point`). The slip there, predicted from that force
+        (:func:`~.tyre.free_slip`), is not zero.
         """
         c = self.cfg
         if not s.v >= c.radius_min_speed:
             return
         f_roll, max_ratio = c.rolling_resistance, c.radius_max_force_ratio
-        loads = models.axle_loads(mass, a, a_x, c.wheelbase, h, c.gravity)
+        (k_f, k_r), loads = self.load_factors, self.loads
         for radius, force, omega, load, C in (
-                (self.radius[0], s.force_f, s.omega_f, loads[0], c.slip_stiffness_front),
-                (self.radius[1], s.force_r, s.omega_r, loads[1], c.slip_stiffness_rear)):
+                (self.radius[0], s.force_f, s.omega_f, loads[0], k_f * c.slip_stiffness_front),
+                (self.radius[1], s.force_r, s.omega_r, loads[1], k_r * c.slip_stiffness_rear)):
             if not load > 0.0:
                 continue
             ratio = force / load - f_roll
@@ -129,8 +143,9 @@ class TyreCalibration:
         weight_var = AXLES_IN_WEIGHT * c.load_noise_stddev ** 2
         C_f, C_r, _, e_f, e_r = self.tyre(s)
         if window == 'linear':
+            k_f, k_r = self.load_factors
             self.stiffness.update(weight, forces, (e_f, e_r),
-                                  (c.slip_stiffness_front, c.slip_stiffness_rear),
+                                  (k_f * c.slip_stiffness_front, k_r * c.slip_stiffness_rear),
                                   f_roll, slip_vars, weight_var)
         else:
             self.friction.update(weight, forces, (s.slip_f, s.slip_r), (C_f, C_r),
@@ -138,15 +153,48 @@ class TyreCalibration:
 
     def tyre(self, s) -> tuple[float, float, float, float, float]:
         r"""The tyre with the learned calibration, for this sample:
-        :math:`(c C_{xf}, c C_{xr}, u, s_{e,f}, s_{e,r})`, the axles' stiffnesses,
-        the curve's bend :math:`u = 1/\mu^2` and the effective slips, the slips
-        of the linear tyre that give the curved tyre's forces
-        (:func:`~.tyre.effective_slip`; u = 0: the slips themselves)."""
+        :math:`(c k_f C_{xf}, c k_r C_{xr}, u, s_{e,f}, s_{e,r})`, the axles'
+        stiffnesses (k: the load factors of :meth:`set_load_point`), the curve's
+        bend :math:`u = 1/\mu^2` and the effective slips, the slips of the linear
+        tyre that give the curved tyre's forces (:func:`~.tyre.effective_slip`;
+        u = 0: the slips themselves)."""
         c, u = self.stiffness.used, self.friction.used
-        C_f, C_r = c * self.cfg.slip_stiffness_front, c * self.cfg.slip_stiffness_rear
+        k_f, k_r = self.load_factors
+        C_f, C_r = c * k_f * self.cfg.slip_stiffness_front, c * k_r * self.cfg.slip_stiffness_rear
         if not u:
             return C_f, C_r, u, s.slip_f, s.slip_r
         return C_f, C_r, u, effective_slip(s.slip_f, C_f, u), effective_slip(s.slip_r, C_r, u)
+
+    def invert_loads(self, s, tyre) -> tuple[float, float]:
+        r"""Step 8: Eq. (6) inverted per axle, with the rolling resistance (``tyre``:
+        :meth:`tyre`).
+
+        With a load-sensitive tyre the stiffness is taken at the model's load
+        :math:`\hat F_z` (:meth:`set_load_point`), not at the load being
+        measured: the inverted load :math:`\tilde F_z` then moves
+        :math:`1 + \beta w` times as far from :math:`\hat F_z` as the true one,
+        :math:`w = \frac{C s_e}{C s_e + f_{roll}} \frac{1 - q}{1 + q}`,
+        :math:`q = u (C s)^2 / 4` (the force's elasticity in the stiffness). The
+        load returned is :math:`\hat F_z + (\tilde F_z - \hat F_z)/(1 + \beta w)`,
+        exact to first order; its gain :math:`1/(1 + \beta w)` is kept in
+        ``inversion_gains`` for the slip noise's share of R.
+        """
+        f_roll, beta = self.cfg.rolling_resistance, self.cfg.tyre_load_sensitivity
+        C_f, C_r, u, e_f, e_r = tyre
+        loads = (models.normal_load_from_slip(s.force_f, e_f, C_f, f_roll),
+                 models.normal_load_from_slip(s.force_r, e_r, C_r, f_roll))
+        if not beta:
+            return loads
+        out, gains = [], []
+        for load, model, C, slip, e in zip(loads, self.loads, (C_f, C_r),
+                                           (s.slip_f, s.slip_r), (e_f, e_r)):
+            q = 0.25 * u * (C * slip) ** 2
+            w = C * e / (C * e + f_roll) * (1.0 - q) / (1.0 + q)
+            gain = 1.0 / (1.0 + beta * w)
+            gains.append(gain)
+            out.append(model + gain * (load - model))
+        self.inversion_gains = tuple(gains)
+        return tuple(out)
 
     # -------------------------------------------------------- diagnostics
     def warnings(self) -> list[str]:

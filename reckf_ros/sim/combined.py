@@ -61,9 +61,10 @@ class CombinedTyre:
                    pick(tf.slip_offset, tr.slip_offset), [Cy] * 4, [Dy] * 4,
                    pick(chassis.cornering_front / (Cy * Dy), chassis.cornering_rear / (Cy * Dy)))
 
-    def forces(self, s, alpha, fz):
-        """(F_x, F_y) in the wheel frame, N; arrays broadcast against (..., 4)."""
-        kn = (s - self.s0) / self.sp
+    def forces(self, s, alpha, fz, factor=1.0):
+        """(F_x, F_y) in the wheel frame, N; arrays broadcast against (..., 4);
+        ``factor``: the longitudinal slope's load factor (:func:`.vehicle.load_factor`)."""
+        kn = (s - self.s0) * factor / self.sp
         an = alpha / self.ap
         rho = np.sqrt(kn * kn + an * an)
         # F_x0(rho s_p) / rho = F_z D B s_p sin(C atan(z)) / z with z = B s_p rho

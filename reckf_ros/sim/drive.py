@@ -110,7 +110,7 @@ class DriveModel(Model):
         W = m * (g * c + v * v * kappa)
         fz = W * self.share + self.sign_dfz * dF
         s, ds_dw, ds_dv = self._slip(omega, v)
-        mu, dmu = self._tyre(s, jacobian)
+        mu, dmu = self._tyre(s, jacobian, self.load_factor(fz))
         fx = fz * mu
         th = np.tanh(omega / self.p.rolling_omega)
         roll = self.f * fz * th

@@ -27,6 +27,10 @@ rolling     rolling resistance 30 % above the configured one (0.0156 for 0.012)
 drag        drag coefficient 15 % above the configured one (0.345 for 0.30)
 grade       road grade following the distance, -6 % ... +6 % (drive only;
             off: a level road)
+tyre_load   load-sensitive tyres: the slip stiffness per load grows as
+            (F_z / mean wheel load)^0.2 (Pacejka's 205/60 R15 reference tyre:
+            +0.22); params.yaml keeps ``tyre_load_sensitivity`` 0. Not in
+            ``all`` (the drive's set): asked for by name
 =========== ================================================================
 
 With ``pitch`` off and ``grade`` on the gyro still reads the road's pitch
@@ -51,8 +55,12 @@ EFFECTS = {
     'rolling': 'rolling resistance 30 % above the configured',
     'drag': 'drag coefficient 15 % above the configured',
     'grade': 'road grade along the distance, -6 % .. +6 % (drive only)',
+    'tyre_load': 'load-sensitive tyres, slip stiffness per load x (F_z / mean)^0.2 '
+                 '(not in "all")',
 }
-ALL = frozenset(EFFECTS)
+KNOWN = frozenset(EFFECTS)
+#: the drive's set, "all": every effect but the ones asked for by name
+ALL = KNOWN - {'tyre_load'}
 
 ACCEL_BIAS = 0.05          # m/s^2
 OUTLIER_FRACTION = 0.01
@@ -60,6 +68,7 @@ RADIUS_FACTOR = 0.985      # R_eff / wheel_radius
 STIFFNESS_FACTOR = 0.80
 ROLLING_FACTOR = 1.30
 DRAG_FACTOR = 1.15
+TYRE_LOAD_SENSITIVITY = 0.2
 
 
 def parse(text: str) -> frozenset:
@@ -70,7 +79,7 @@ def parse(text: str) -> frozenset:
     if text in ('none', ''):
         return frozenset()
     names = frozenset(n.strip() for n in text.split(',') if n.strip())
-    unknown = sorted(names - ALL)
+    unknown = sorted(names - KNOWN)
     if unknown:
         raise ValueError(f'unknown effect(s) {", ".join(unknown)}; known: {", ".join(EFFECTS)}')
     return names
@@ -88,6 +97,8 @@ def true_vehicle(nominal: VehicleParams, effects) -> VehicleParams:
         kw['rolling_resistance'] = nominal.rolling_resistance * ROLLING_FACTOR
     if 'drag' in effects:
         kw['drag_coefficient'] = nominal.drag_coefficient * DRAG_FACTOR
+    if 'tyre_load' in effects:
+        kw['tyre_load_sensitivity'] = TYRE_LOAD_SENSITIVITY
     return replace(nominal, **kw) if kw else nominal
 
 

@@ -83,7 +83,7 @@ class Scenario:
     chassis: Chassis | None = None
 
     def __post_init__(self):
-        unknown = set(self.effects) - fx.ALL
+        unknown = set(self.effects) - fx.KNOWN
         if unknown:
             raise ValueError(f'unknown effects {sorted(unknown)}')
         if 'grade' in self.effects and self.road is None:

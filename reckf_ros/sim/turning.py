@@ -54,6 +54,7 @@ import numpy as np
 from reckf_ros.sim.chassis import Chassis
 from reckf_ros.sim.combined import CombinedTyre
 from reckf_ros.sim.steering import Steering, ackermann
+from reckf_ros.sim.vehicle import load_factor
 
 N_STATES = 12
 U, W, DF, X, VY, R_, PHI, PHID, PSI = 0, slice(1, 5), 5, 6, 7, 8, 9, 10, 11
@@ -131,7 +132,7 @@ class TurnModel:
         _, fy = self.tyre.forces(s, alpha, fz)               # first pass: elastic part only
         fy_axle = fy @ self._axle_sum                        # (n, 4): own axle's sum
         fz = fz + self.side * self.geo * fy_axle             # roll-centre part
-        fx, fy = self.tyre.forces(s, alpha, fz)
+        fx, fy = self.tyre.forces(s, alpha, fz, load_factor(fz, self.p.tyre_load_sensitivity))
         th = np.tanh(omega / self.p.rolling_omega)
         roll = self.f * fz * th
         T, _, _, thr, brk = self.driver.torque(t, omega, u[:, 0], Y[:, X])
@@ -171,6 +172,7 @@ class TurnModel:
             target = (T - self.R * roll - self.J * dy[0, U] / self.Rk) / self.R
             s = np.where(front, self.tyres[0].inverse(target / fz),
                          self.tyres[1].inverse(target / fz))
+            s = s / load_factor(fz, self.p.tyre_load_sensitivity)   # (no slip offset here)
             wr = np.where(s >= 0, v / np.maximum(1.0 - s, 1e-6), v * (1.0 + s))
             y[W] = wr / self.Rk
             y[DF] = self.h * out['FX'][0].sum() / self.L

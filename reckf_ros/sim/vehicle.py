@@ -57,7 +57,8 @@ _P = parameters.defaults()          # the one table of names and defaults
 #: keys of parameters.py that describe the vehicle (the simulator's truth)
 VEHICLE_PARAM_KEYS = ('wheel_radius', 'wheel_inertia', 'drag_coefficient', 'frontal_area',
                       'air_density', 'rolling_resistance', 'gravity', 'wheelbase',
-                      'cg_height', 'slip_stiffness_front', 'slip_stiffness_rear')
+                      'cg_height', 'slip_stiffness_front', 'slip_stiffness_rear',
+                      'tyre_load_sensitivity')
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,9 @@ class VehicleParams:
     tyre_D: float = 1.0                        # friction coefficient mu
     tyre_E: float = 0.0                        # curvature factor
     slip_offset: float = 0.0                   # zero-force slip offset s_0
+    #: beta: slip stiffness per load x (F_z / mean wheel load)^beta; 0: Eq. (6)'s
+    #: load-proportional tyre, the paper's (the estimators' default is a real tyre's)
+    tyre_load_sensitivity: float = 0.0
     load_transfer_tau: float = 0.05            # s, suspension lag of the load transfer
     rolling_omega: float = 0.5                 # rad/s, tanh scale of the rolling moment
     v_eps: float = V_EPS                       # m/s, slip standstill guard
@@ -117,6 +121,16 @@ class VehicleParams:
 
     def with_(self, **kw) -> 'VehicleParams':
         return replace(self, **kw)
+
+
+def load_factor(fz, beta: float):
+    """(F_z / mean F_z)^beta per wheel (last axis): the load-sensitive tyre's factor on
+    its slope (``tyre_load_sensitivity``; the mean over the four wheels does not move
+    with the load transfer). 1 for the load-proportional tyre (beta = 0)."""
+    if not beta:
+        return 1.0
+    fz = np.maximum(fz, 1.0)
+    return (fz / np.mean(fz, axis=-1, keepdims=True)) ** beta
 
 
 @dataclass(frozen=True)
@@ -258,8 +272,13 @@ class Model:
         self._E = pick(tf.E, tr.E)
         self._s0 = pick(tf.slip_offset, tr.slip_offset)
 
-    def _tyre(self, s, derivative: bool):
-        x = self._B * (s - self._s0)
+    def load_factor(self, fz):
+        """:func:`load_factor` of this vehicle's tyres."""
+        return load_factor(fz, self.p.tyre_load_sensitivity)
+
+    def _tyre(self, s, derivative: bool, factor=1.0):
+        """mu(s) per wheel (and dmu/ds) of the magic formula with the slope x ``factor``."""
+        x = self._B * factor * (s - self._s0)
         E = self._E
         ax = np.arctan(x)
         phi = x - E * (x - ax)
@@ -268,7 +287,13 @@ class Model:
         if not derivative:
             return mu, None
         dphi = 1.0 - E * (1.0 - 1.0 / (1.0 + x * x))
-        return mu, self._D * np.cos(cphi) * self._C / (1.0 + phi * phi) * dphi * self._B
+        return mu, self._D * np.cos(cphi) * self._C / (1.0 + phi * phi) * dphi * self._B * factor
+
+    def _inverse_slip(self, mu_target, fz):
+        """Slip giving F_x / F_z = ``mu_target`` per wheel, the load factor included."""
+        s = np.where(self.front, self.tyres[0].inverse(mu_target),
+                     self.tyres[1].inverse(mu_target))
+        return self._s0 + (s - self._s0) / self.load_factor(fz)
 
     def _slip(self, omega, v):
         R, eps = self.Rk, self.p.v_eps
@@ -296,7 +321,7 @@ class Model:
         v, omega, dF = y[0], y[1:5], y[5]
         fz = self.fz_base + self.sign_dfz * dF
         s, ds_dw, ds_dv = self._slip(omega, v)
-        mu, dmu = self._tyre(s, jacobian)
+        mu, dmu = self._tyre(s, jacobian, self.load_factor(fz))
         fx = fz * mu
         th = np.tanh(omega / self.p.rolling_omega)
         roll = self.f * fz * th                       # rolling resistance as force at R
@@ -350,8 +375,7 @@ class Model:
             dy, out = self.evaluate(t, y)
             fz = out['fz']
             target_fx = (out['T'] - R * out['roll'] - self.J * dy[0] / Rk) / R
-            s = np.where(self.front, self.tyres[0].inverse(target_fx / fz),
-                         self.tyres[1].inverse(target_fx / fz))
+            s = self._inverse_slip(target_fx / fz, fz)
             if abs(v) < 1e-9:
                 wr = s * self.p.v_eps
             else:

@@ -1,0 +1,76 @@
+"""The load-sensitive tyre (``tyre_load_sensitivity``, models.load_sensitivity_factor).
+
+A real tyre's slip stiffness per load grows with the load (beta about +0.2);
+Eq. (6) takes it constant. Told beta = 0 on such tyres, the CG leans towards
+the heavier axle and a load transfer comes out 1 + beta times too large.
+"""
+
+import math
+
+import pytest
+
+from reckf_ros import models
+from reckf_ros.estimators import CGEstimator
+from reckf_ros.estimators.cg import AxleSample
+from reckf_ros.offline.evaluate import evaluate_bag
+from reckf_ros.offline.replay import TRUTH_A
+
+C_X, F_ROLL = 28.0, 0.012
+
+
+def test_the_factor_is_the_load_ratio_to_the_power_beta():
+    assert models.load_sensitivity_factor(6000.0, 4000.0, 0.2) == pytest.approx(1.5 ** 0.2)
+    assert models.load_sensitivity_factor(6000.0, 4000.0, 0.0) == 1.0
+    assert models.load_sensitivity_factor(-5.0, 4000.0, 0.2) == 1.0      # no load: no factor
+
+
+def _inverted(beta, true_loads, model_error):
+    """The CG's loads from slips of a tyre with ``beta``, its model loads
+    ``model_error`` x the true ones (Eq. 4-5 at a state not yet converged)."""
+    est = CGEstimator({'tyre_load_sensitivity': beta, 'tyre_friction': math.inf})
+    tyres = est.tyres
+    mean = 0.5 * sum(true_loads)
+    slips, forces = [], []
+    for F in true_loads:
+        k = models.load_sensitivity_factor(F, mean, beta)
+        s = 0.006
+        slips.append(s)
+        forces.append((k * C_X * s + F_ROLL) * F)
+    tyres.loads = tuple(model_error * F for F in true_loads)
+    tyres.load_factors = tuple(models.load_sensitivity_factor(F, mean, beta)
+                               for F in tyres.loads)
+    sample = AxleSample(15.0, 0.02, 15.0 / 0.31, 15.0 / 0.31, forces[0], forces[1],
+                        slips[0], slips[1])
+    return tyres.invert_loads(sample, tyres.tyre(sample))
+
+
+def test_the_inversion_is_exact_to_first_order_away_from_the_model_load():
+    """The stiffness is taken at the model's load: without the 1/(1 + beta w)
+    gain the inverted load would move 1 + beta w times as far from it as the
+    true one (here 1.4 % off for a model 8 % off); with it, 0.05 %."""
+    true = (8000.0, 4500.0)
+    for F, got in zip(true, _inverted(0.2, true, 1.08)):
+        assert abs(got / F - 1.0) < 6e-4
+    for F, got in zip(true, _inverted(0.2, true, 1.0)):
+        assert got == pytest.approx(F, rel=1e-12)
+
+
+@pytest.fixture(scope='module')
+def load_sensitive_acceleration(sim_bag):
+    """The acceleration fixture's manoeuvre on tyres with beta = 0.2 (params.yaml: 0)."""
+    return sim_bag('acceleration', '--with', 'tyre_load')
+
+
+def _final_a_error(bag, beta):
+    res = evaluate_bag(bag, algorithms=('reckf',), sets={'tyre_load_sensitivity': beta})['reckf']
+    return float(res.cg.value[-1] - res.truth_at(TRUTH_A, res.cg.t)[-1])
+
+
+@pytest.mark.slow
+def test_told_the_tyre_s_load_sensitivity_a_holds(load_sensitive_acceleration, sim_bag):
+    """The front axle carries 65 % of this car: told beta = 0, its loads come
+    out (F_zf / mean)^0.2 = 1.06 x too large and a 5.3 cm short; told 0.2, a
+    ends where the load-proportional tyre's run ends (+0.6 cm)."""
+    plain = _final_a_error(sim_bag('acceleration'), 0.0)
+    assert _final_a_error(load_sensitive_acceleration, 0.0) < plain - 0.04
+    assert abs(_final_a_error(load_sensitive_acceleration, 0.2) - plain) < 0.005
