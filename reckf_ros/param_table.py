@@ -386,6 +386,9 @@ _TABLE = [
        'configured C_x holding at the mean (magic formula: p_Kx2/p_Kx1 + p_Kx3 at the '
        'nominal load, about +0.2 for passenger tyres); 0: Eq. (6)\'s load-proportional tyre',
        -0.9, 0.9, nodes=(CG,)),
+    _p('tyre_load_sensitivity_stddev', 0.1, '',
+       'how well tyre_load_sensitivity is known (it is not learned): a\'s and h\'s '
+       'published stddev carry it (Eq. S8); 0 takes it as exact', 0.0, 1.0, nodes=(CG,)),
     _p('tyre_friction_process_noise', 0.001, '1/sqrt(s)',
        'random-walk intensity of mu (the road changes)', 0.0, 10.0, nodes=(CG,), rebuild=TYRE),
     _p('tyre_friction_band', 3.0, '',

@@ -119,9 +119,9 @@ def run(est, samples, mass=None):
 
 #: the estimator is told the synthetic drive's (linear) tyre; tests of the curve
 #: give both the drive's ``friction`` and the estimator's ``tyre_friction``
-#: the synthetic drive's tyre is Eq. (6)'s, load-proportional
+#: the synthetic drive's tyre is Eq. (6)'s, load-proportional, and known to be
 PROTOCOL = dict(initial_front_axle_distance=1.455, tyre_friction=math.inf,
-                tyre_load_sensitivity=0.0)
+                tyre_load_sensitivity=0.0, tyre_load_sensitivity_stddev=0.0)
 
 #: coast, accelerate, cruise, brake, coast, accelerate harder, brake harder (N of ground force)
 MIXED = ((6.0, -250.0), (6.0, 1800.0), (5.0, 300.0), (4.0, -2500.0), (5.0, -250.0),

@@ -6,6 +6,7 @@ the heavier axle and a load transfer comes out 1 + beta times too large.
 """
 
 import math
+import pathlib
 
 import pytest
 
@@ -16,6 +17,7 @@ from reckf_ros.offline.evaluate import evaluate_bag
 from reckf_ros.offline.replay import TRUTH_A
 
 C_X, F_ROLL = 28.0, 0.012
+ACCELERATION = pathlib.Path(__file__).resolve().parents[1] / 'bags' / 'acceleration'
 
 
 def test_the_factor_is_the_load_ratio_to_the_power_beta():
@@ -74,3 +76,43 @@ def test_told_the_tyre_s_load_sensitivity_a_holds(load_sensitive_acceleration, s
     plain = _final_a_error(sim_bag('acceleration'), 0.0)
     assert _final_a_error(load_sensitive_acceleration, 0.0) < plain - 0.04
     assert abs(_final_a_error(load_sensitive_acceleration, 0.2) - plain) < 0.005
+
+
+# ------------------------------------------------- Eq. S8: beta's share of the stddev
+def _told_beta(bag, beta):
+    res = evaluate_bag(bag, algorithms=('reckf',), sets={'tyre_load_sensitivity': beta})['reckf']
+    return res.cg_estimator, float(res.cg.value[-1])
+
+
+@pytest.mark.slow
+def test_the_carried_load_sensitivity_error_is_the_finite_difference_one():
+    """T_beta / tyre_load_sensitivity_stddev is d a / d beta: against two runs
+    told beta 0.05 off either way on the acceleration fixture (about +0.3 m:
+    the front axle's 65 % of the weight)."""
+    base, _ = _told_beta(ACCELERATION, 0.0)
+    _, up = _told_beta(ACCELERATION, 0.05)
+    _, down = _told_beta(ACCELERATION, -0.05)
+    fd = (up - down) / 0.1
+    sigma = base.params['tyre_load_sensitivity_stddev']
+    assert abs(base.consider.tyre_load[0] / sigma) == pytest.approx(abs(fd), rel=0.1)
+    assert abs(fd) > 0.2
+    # told it exactly, nothing is added
+    exact = CGEstimator({'tyre_load_sensitivity_stddev': 0.0})
+    assert exact.consider.tyre_load == [0.0]
+
+
+@pytest.mark.slow
+def test_a_tyre_told_wrong_is_inside_the_band_with_s8(load_sensitive_acceleration):
+    """beta 0.2 told 0 leaves a 5.3 cm short: inside its 2 sigma with S8, outside
+    the band it has with tyre_load_sensitivity_stddev 0."""
+    def final(stddev):
+        # (the scale is never learned in these 12 s: S6's +-30 % band taken out)
+        res = evaluate_bag(load_sensitive_acceleration, algorithms=('reckf',),
+                           sets={'tyre_load_sensitivity': 0.0, 'stiffness_scale_stddev': 0.0,
+                                 'tyre_load_sensitivity_stddev': stddev})['reckf']
+        err = float(res.cg.value[-1] - res.truth_at(TRUTH_A, res.cg.t)[-1])
+        return err, float(res.cg.stddev[-1])
+    err, sd = final(0.1)
+    err0, sd0 = final(0.0)
+    assert err == pytest.approx(err0, abs=1e-9)          # S8 moves no value
+    assert abs(err) < 2.0 * sd and abs(err0) > 2.0 * sd0

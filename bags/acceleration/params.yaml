@@ -301,6 +301,8 @@ cg_node:
     tyre_friction_stddev: 0.3
     # beta: the slip stiffness per load grows as (F_z / mean axle load)^beta, the configured C_x holding at the mean (magic formula: p_Kx2/p_Kx1 + p_Kx3 at the nominal load, about +0.2 for passenger tyres); 0: Eq. (6)'s load-proportional tyre; default 0.2
     tyre_load_sensitivity: 0.0
+    # how well tyre_load_sensitivity is known (it is not learned): a's and h's published stddev carry it (Eq. S8); 0 takes it as exact; default 0.1
+    tyre_load_sensitivity_stddev: 0.1
     # random-walk intensity of mu (the road changes) [1/sqrt(s)]; default 0.001
     tyre_friction_process_noise: 0.001
     # plausible band of the learned mu: [prior/x, x prior]; outside: WARN and the prior is used; default 3.0

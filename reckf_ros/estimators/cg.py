@@ -121,7 +121,7 @@ class CGEstimator(_Estimator):
     def __init__(self, params=None):
         self.mass: Optional[float] = None
         self.mass_stddev: Optional[float] = None
-        self.consider = ConsiderTerms()      # the mass's and the scale's shares (step 11)
+        self.consider = ConsiderTerms()      # the biases' shares (step 11)
         self._height_active = False
         self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
         self._withheld = 0.0                 # speed a replaced IMU run withheld, m/s
@@ -549,22 +549,22 @@ class CGEstimator(_Estimator):
                               check=not math.isfinite(extra_f + extra_r))
 
     def _carry_consider(self, loads, tyre, transfer: float) -> None:
-        """Step 11: how much a and h follow the mass they are given and the
-        stiffness scale (Eq. S5, S6, :meth:`.ConsiderTerms.carry`), with this
-        update's gain."""
+        """Step 11: how much a and h follow the mass they are given, the stiffness
+        scale and the tyre's load sensitivity (Eq. S5, S6, S8,
+        :meth:`.ConsiderTerms.carry`), with this update's gain."""
         K = getattr(self.filter, 'K_floats', None)     # the linear filter's (not the paper's)
         if K is None:
             return
         c = self.cfg
         H, _ = models.axle_loads_linear(self.mass, transfer, c.wheelbase, c.gravity,
                                         None if self._height_active else c.cg_height)
-        self.consider.carry(K, H, loads, tyre, self.tyres.stiffness, self.mass,
+        self.consider.carry(K, H, loads, tyre, self.tyres, self.mass,
                             self.estimate, c)
 
     def _variance(self, i: int, published: bool = True) -> float:
-        r"""As the base's, plus (published) the shares of the mass and of the
-        stiffness scale (:meth:`.ConsiderTerms.variance`, Eq. S5, S6;
-        :math:`\sigma_m` the latest ``mass/stddev``)."""
+        r"""As the base's, plus (published) the shares of the mass, the stiffness
+        scale and the tyre's load sensitivity (:meth:`.ConsiderTerms.variance`,
+        Eq. S5, S6, S8; :math:`\sigma_m` the latest ``mass/stddev``)."""
         v = super()._variance(i, published)
         return v + self.consider.variance(i, self.mass, self.mass_stddev) if published else v
 

@@ -1,7 +1,8 @@
-r"""Biases an estimator takes as exact, in its published stddev (Eq. S5–S7; no ROS imports).
+r"""Biases an estimator takes as exact, in its published stddev (Eq. S5–S8; no ROS imports).
 
-The CG estimator takes mass_node's mass and the slip-stiffness scale it has
-learned so far as exact, and the mass estimator the body's pitch gain. The
+The CG estimator takes mass_node's mass, the slip-stiffness scale it has
+learned so far and the tyre's configured load sensitivity as exact, and the
+mass estimator the body's pitch gain. The
 error of each is a bias, a Schmidt consider parameter: it moves every update
 the same way, so no measurement noise R could average it away. How much the
 state follows each is carried through every applied measurement update with
@@ -52,6 +53,20 @@ no better known than before the learning. On the acceleration fixture (the
 scale never learned in its 12 s) a's T / 0.3 is +0.52 m per unit of ln c,
 against +0.50 m from runs told the stiffness 22.4 and 35 instead of 28.
 
+**The tyre's load sensitivity, Eq. S8** (:math:`p = \beta`,
+``tyre_load_sensitivity``, configured and never learned: the data confound it
+with a and h). Each axle's stiffness carries the factor
+:math:`(\hat F_{zi}/\bar F_z)^\beta` (:meth:`.TyreCalibration.set_load_point`),
+so the loads from slips move as
+:math:`\partial z_i/\partial\beta = g_i\,\ln(\hat F_{zi}/\bar F_z)\,
+\partial z_i/\partial\ln c`, :math:`g_i` the inversion's gain
+(:meth:`.TyreCalibration.invert_loads`). Carried like the scale's, with the
+constant :math:`\sigma_\beta` = ``tyre_load_sensitivity_stddev``:
+:math:`T_\beta \leftarrow T_\beta + K\,(\sigma_\beta\,\partial z/\partial\beta
+- H T_\beta)`, the published variances adding :math:`T_{\beta,i}^2`. On the
+drive's car (65 % of the weight on the front axle) β 0.1 off moves the final a
+by 1.1–1.5 cm and h by 4.2 cm.
+
 **The pitch gain, Eq. S7** (the mass estimator, x = [μ, d], z = f − κ p; see
 :class:`.MassEstimator`). The body's pitch gain κ comes from the gyro's bank
 or the ground speed with a variance that shrinks as it is learned, and its
@@ -81,8 +96,9 @@ def _load_shares(loads, tyre, f_roll: float) -> list:
 
 class ConsiderTerms:
     """The CG's consider terms (module docstring): ``mass`` = :math:`\\partial[a,
-    h]/\\partial\\ln m` (Eq. S5) and ``scale`` = T, the error of [a, h] the
-    stiffness scale leaves (Eq. S6, m), one entry per CG state."""
+    h]/\\partial\\ln m` (Eq. S5), ``scale`` = T, the error of [a, h] the
+    stiffness scale leaves (Eq. S6, m), and ``tyre_load`` = :math:`T_\\beta`, the
+    error the tyre's load sensitivity leaves (Eq. S8, m), one entry per CG state."""
 
     def __init__(self):
         self.reset()
@@ -91,18 +107,22 @@ class ConsiderTerms:
         """x = [a], nothing carried."""
         self.mass = [0.0]
         self.scale = [0.0]
+        self.tyre_load = [0.0]
 
     def resize(self, n: int) -> None:
         """The CG's state became n long: h's entries start at 0 (h from its prior,
-        which holds neither bias) or are dropped (h fixed again)."""
+        which holds none of the biases) or are dropped (h fixed again)."""
         self.mass = (self.mass + [0.0] * n)[:n]
         self.scale = (self.scale + [0.0] * n)[:n]
+        self.tyre_load = (self.tyre_load + [0.0] * n)[:n]
 
-    def carry(self, K, H, loads, tyre, stiffness, mass: float, a: float, cfg) -> None:
-        """Both terms after one applied update (module docstring): the update's gain
+    def carry(self, K, H, loads, tyre, tyres, mass: float, a: float, cfg) -> None:
+        """The terms after one applied update (module docstring): the update's gain
         ``K`` (n x 2) and ``H`` (2 x n), the loads from slips, the tyre
-        (:meth:`.TyreCalibration.tyre`), the stiffness-scale calibrator, the mass and a."""
+        (:meth:`.TyreCalibration.tyre`), the calibration (:class:`.TyreCalibration`),
+        the mass and a."""
         L, g, f_roll = cfg.wheelbase, cfg.gravity, cfg.rolling_resistance
+        stiffness = tyres.stiffness
         shares = _load_shares(loads, tyre, f_roll)
         dc = stiffness.mass_sensitivity / stiffness.used if stiffness.in_band else 0.0
         self.mass = carry(self.mass, K, H, [s * dc for s in shares],
@@ -110,17 +130,25 @@ class ConsiderTerms:
         sigma = (stiffness.stddev / stiffness.used if stiffness.in_band
                  else cfg.stiffness_scale_stddev)
         self.scale = carry(self.scale, K, H, [s * sigma for s in shares], (0.0, 0.0))
+        sigma = cfg.tyre_load_sensitivity_stddev
+        if sigma:
+            gains = tyres.inversion_gains if cfg.tyre_load_sensitivity else (1.0, 1.0)
+            self.tyre_load = carry(self.tyre_load, K, H,
+                                   [s * k * l * sigma for s, k, l
+                                    in zip(shares, gains, tyres.load_logs)], (0.0, 0.0))
 
     def variance(self, i: int, mass, mass_stddev) -> float:
         """What state i's published variance adds: :math:`(S_i\\,\\sigma_m/m)^2`
-        (none without a ``mass/stddev``) and :math:`T_i^2`."""
-        v = self.scale[i] ** 2
+        (none without a ``mass/stddev``), :math:`T_i^2` and :math:`T_{\\beta,i}^2`."""
+        v = self.scale[i] ** 2 + self.tyre_load[i] ** 2
         if mass_stddev and mass:
             s = self.mass[i] * mass_stddev / mass
             v += s * s
         return v
 
     def diagnostic_values(self) -> dict:
-        """The stiffness scale's shares T of a and h (m; h's 0 while h is fixed)."""
-        T = self.scale + [0.0]
-        return {'stiffness_share_a': f'{T[0]:.3g}', 'stiffness_share_h': f'{T[1]:.3g}'}
+        """The stiffness scale's and the tyre load sensitivity's shares of a and h (m;
+        h's 0 while h is fixed)."""
+        T, B = self.scale + [0.0], self.tyre_load + [0.0]
+        return {'stiffness_share_a': f'{T[0]:.3g}', 'stiffness_share_h': f'{T[1]:.3g}',
+                'tyre_load_share_a': f'{B[0]:.3g}', 'tyre_load_share_h': f'{B[1]:.3g}'}

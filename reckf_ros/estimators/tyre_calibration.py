@@ -37,6 +37,7 @@ class TyreCalibration:
         self._since = None                   # (window, stamp) the slips entered it
         self.loads = (math.nan, math.nan)    # this sample's model loads (set_load_point)
         self.load_factors = (1.0, 1.0)
+        self.load_logs = (0.0, 0.0)          # ln(F_z / mean), d ln(factor) / d beta
         self.inversion_gains = (1.0, 1.0)
         self._make_calibrators()
 
@@ -81,6 +82,8 @@ class TyreCalibration:
         mean = 0.5 * (self.loads[0] + self.loads[1])
         self.load_factors = tuple(models.load_sensitivity_factor(F, mean, beta)
                                   for F in self.loads)
+        self.load_logs = tuple(math.log(F / mean) if F > 0.0 and mean > 0.0 else 0.0
+                               for F in self.loads)
 
     def learn_radius(self, s) -> None:
         """Step 5: where an axle rolls freely, learn its effective rolling radius.
