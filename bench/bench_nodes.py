@@ -31,6 +31,8 @@ Per node:
   ``VmRSS`` sampled each second after the first quarter, MB per hour.
 
 ``--soak SECONDS``: one run at the first rate for that long (1 h: 3600).
+``--floor``: ``floor_node.py`` in the nodes' place (their inputs and outputs,
+no estimator): what rclpy and Fast DDS cost alone, the same figures.
 The subprocesses are stopped by their PIDs (SIGINT, then SIGKILL after 10 s);
 their exit codes and any traceback on stderr are reported. Asserts nothing.
 """
@@ -147,13 +149,18 @@ def proc_rss_mb(pid: int) -> float:
     return float('nan')
 
 
-def start_nodes(executor: str) -> dict:
+def start_nodes(executor: str, floor_every: int = 0) -> dict:
+    """The two nodes; with ``floor_every`` their floor (``floor_node.py``) instead,
+    answering every ``floor_every``-th IMU message."""
     procs = {}
     for name in NODES:
         args = [executable(name), '--ros-args', '-p', f'executor:={executor}',
                 '--log-level', 'warn']
         if name == 'mass_node':
             args += ['-p', 'initial_mass:=800.0']
+        if floor_every:
+            args = [sys.executable, str(TOP / 'bench' / 'floor_node.py'), name,
+                    str(floor_every)]
         procs[name] = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                        preexec_fn=lambda: signal.signal(signal.SIGINT,
                                                                         signal.SIG_DFL))
@@ -177,7 +184,8 @@ def stop_nodes(procs: dict) -> dict:
     return out
 
 
-def measure(rate: float, seconds: float, executor: str, warmup: int) -> dict:
+def measure(rate: float, seconds: float, executor: str, warmup: int,
+            floor: bool = False) -> dict:
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -189,9 +197,13 @@ def measure(rate: float, seconds: float, executor: str, warmup: int) -> dict:
     from std_msgs.msg import Float64
 
     inputs, n_imu = build_inputs(rate, seconds)
-    want_mass, want_a = offline(inputs)
+    # the floor answers 0.0 on every `every`-th IMU message (once per filter_rate
+    # period, as the nodes do): its own "offline" answers, for the pairing only
+    every = max(1, round(rate / 100.0)) if floor else 0
+    want_mass, want_a = (offline(inputs) if not floor else
+                         ([0.0 if (k + 1) % every == 0 else None for k in range(n_imu)],) * 2)
     plan = [(topic, serialize_message(msg)) for topic, _ns, msg in inputs]
-    procs = start_nodes(executor)
+    procs = start_nodes(executor, every)
     ctx = Context()
     rclpy.init(context=ctx)
     node = Node('bench_nodes_driver', context=ctx)
@@ -216,7 +228,8 @@ def measure(rate: float, seconds: float, executor: str, warmup: int) -> dict:
             spin_exec.spin_once(timeout_sec=0.01)
     spinner = threading.Thread(target=spin, daemon=True)
     spinner.start()
-    result = {'rate_hz': rate, 'seconds': seconds, 'executor': executor, 'imu_published': n_imu}
+    result = {'rate_hz': rate, 'seconds': seconds, 'executor': executor, 'imu_published': n_imu,
+              'floor': floor}
     rss = {name: [] for name in NODES}
     try:
         deadline = time.monotonic() + 30.0
@@ -336,7 +349,8 @@ def report(r: dict) -> None:
     def f(x, fmt='.0f'):
         return format(x, fmt) if x is not None else 'n/a'
     print(f'{r["rate_hz"]:>5.0f}Hz {r["seconds"]:>5.0f}s {r["executor"]:>15}  '
-          f'published at {r["publish_rate_hz"]:.0f} Hz ({r["publisher_late_periods"]} late periods)')
+          + ('FLOOR (no estimator: equal = answered 0.0)  ' if r.get('floor') else '')
+          + f'published at {r["publish_rate_hz"]:.0f} Hz ({r["publisher_late_periods"]} late periods)')
     for name in NODES:
         x = r['nodes'][name]
         stop = r['stop'][name]
@@ -361,6 +375,8 @@ def main(argv=None) -> int:
                     help='one run of this length at the first rate (1 h: 3600)')
     ap.add_argument('--warmup', type=int, default=20, help='first IMU samples left out')
     ap.add_argument('--json', metavar='FILE')
+    ap.add_argument('--floor', action='store_true',
+                    help='run floor_node.py (the nodes\' I/O, no estimator) in their place')
     args = ap.parse_args(argv)
     runs = ([(args.rates[0], args.soak, ex) for ex in args.executor[:1]] if args.soak else
             [(rate, args.seconds, ex) for rate in args.rates for ex in args.executor])
@@ -369,7 +385,7 @@ def main(argv=None) -> int:
     print(f'mass_node + cg_node; domain {res["domain_id"]}; {res["machine"]["cpu"]}, '
           f'nproc {res["machine"]["nproc"]}')
     for rate, seconds, executor in runs:
-        r = measure(rate, seconds, executor, args.warmup)
+        r = measure(rate, seconds, executor, args.warmup, args.floor)
         res['runs'].append(r)
         report(r)
         if args.json:

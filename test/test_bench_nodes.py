@@ -20,3 +20,15 @@ def test_answers_unlike_offline_are_matched_to_the_next_answered_imu_message():
     fig = bench_nodes.node_figures(received, want, sent, 0, True)
     assert fig['latency_us_median'] == 500.0 and fig['latency_us_max'] == 500.0
     assert fig['dropped'] == 0 and fig['equal_to_offline'] == 0
+
+
+def test_the_floor_node_publishes_what_the_nodes_publish():
+    """bench_nodes.py --floor stands floor_node.py in for the nodes: the same output
+    topics (the publishes are a third of a node's cost at 100 Hz)."""
+    import re
+    import floor_node
+    top = Path(__file__).resolve().parents[1] / 'reckf_ros' / 'nodes'
+    for name in ('mass_node', 'cg_node'):
+        source = (top / f'{name}.py').read_text()
+        topics = re.findall(r"create_publisher\(Float64, '([^']+)'", source)
+        assert sorted(topics) == sorted(floor_node.OUTPUTS[name]), name

@@ -80,3 +80,21 @@ def test_a_pinned_pitch_gain_stays_pinned():
         obs.propagate(t, value, force) if kind == 'imu' else obs.correct(t, value)
     assert obs.kappa == 0.0 and obs.P[2] == [0.0, 0.0, 0.0] and obs.applied_gain == 0.0
     assert obs.updates > 100
+
+
+def test_a_refused_update_restarts_the_speed_and_is_counted():
+    """A covariance gone non-positive makes the filter refuse the update (state
+    kept). The ground speed must not raise out of the estimator (a node logged
+    it as a traceback under a starved 1 kHz run): the observer starts its speed
+    and offset again from that sample, keeps its gain, and counts it."""
+    obs = KinematicObserver(**ARGS)
+    for kind, t, value, force in _steps(np.random.default_rng(6), 200):
+        obs.propagate(t, value, force) if kind == 'imu' else obs.correct(t, value)
+    kappa, s = obs.kappa, obs.pitch_gain_variance
+    P = obs.P
+    P[1][1] = -1e-9                 # broken (the P setter refuses it; set underneath)
+    obs.filter._P = P
+    obs.correct(t + 0.01, 12.5)
+    assert obs.failures == 1
+    assert obs.v == 12.5 and obs.c == 0.0 and obs.kappa == kappa
+    assert obs.pitch_gain_variance == s

@@ -72,6 +72,7 @@ class KinematicObserver:
         self.pitch_drift = pitch_drift      # random walk of kappa, 1/sqrt(s)
         self.pitch_lag = pitch_lag          # tau of the pitch regressor, s
         self.updates = 0
+        self.failures = 0                   # updates the filter refused (state kept), restarted
         self.filter = None
         self.reset()
 
@@ -93,6 +94,7 @@ class KinematicObserver:
         self.filter = copy.deepcopy(old.filter)
         self._started, self.p = old._started, old.p
         self._t, self._f, self.updates = old._t, old._f, old.updates
+        self.failures = old.failures
 
     @property
     def v(self) -> float | None:
@@ -186,8 +188,17 @@ class KinematicObserver:
             return
         lead = t - self._t if self._t is not None else 0.0
         _, c, kappa = self.filter.x_floats
-        self.filter.update([v], H=[[1.0, 0.0, 0.0]], c=[(self._f - c - kappa * self.p) * lead],
-                           R=[[self.speed_noise ** 2]], check=False)
+        try:
+            self.filter.update([v], H=[[1.0, 0.0, 0.0]],
+                               c=[(self._f - c - kappa * self.p) * lead],
+                               R=[[self.speed_noise ** 2]], check=False)
+        except ValueError:
+            # a covariance gone non-positive (seen once, under a starved 1 kHz node):
+            # the state is kept; start the speed and offset again from this sample
+            self.failures += 1
+            self.reset(keep_gain=True)
+            self.correct(t, v)
+            return
         self.updates += 1
 
 

@@ -437,5 +437,6 @@ class MassEstimator(_Estimator):
         values['gyro_bias'] = (f'{bias.bias:.3g} +- {bias.stddev:.2g} rad/s'
                                if bias.updates else 'none')
         values['grade_offset'] = f'{self.kinematics.c:.4g}'
+        values['kinematic_failures'] = str(self.kinematics.failures)
         values['standstill_offset_shift'] = f'{self.attitude_shift:.4g}'
         return level, msg, values
