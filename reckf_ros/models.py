@@ -181,6 +181,22 @@ def load_sensitivity_factor(load: float, mean_load: float, sensitivity: float) -
     return (load / mean_load) ** sensitivity
 
 
+def loaded_radius_factor(load_change: float, compliance: float) -> float:
+    r"""The effective rolling radius at a wheel load ``load_change`` (N) above the
+    static one, over the static radius: :math:`1 - \kappa_R\,\Delta F_z`.
+
+    A tyre's effective rolling radius shrinks with its load. For a radial tyre
+    the change is small against the deflection (the magic formula's
+    :math:`R_e`: about 0.1 of it near the nominal load, 0.17 at half of it),
+    but a slip is small too: with :math:`\kappa_R` = 1.6e-6 /N (0.1 of the
+    deflection at :math:`C_z` = 210 kN/m, R = 0.31 m) the 450 N a wheel gains
+    at 3 m/s^2 of braking make a slip error of 0.0007, 6 % of its braking slip,
+    one way in braking and the other in driving. The radius learned where the
+    tyre rolls freely is the static load's.
+    """
+    return 1.0 - compliance * load_change
+
+
 def road_specific_force(body_specific_force: float, pitch_gradient: float,
                         gravity: float) -> float:
     r"""Specific force along the road from a body-mounted accelerometer.

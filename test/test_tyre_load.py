@@ -116,3 +116,37 @@ def test_a_tyre_told_wrong_is_inside_the_band_with_s8(load_sensitive_acceleratio
     err0, sd0 = final(0.0)
     assert err == pytest.approx(err0, abs=1e-9)          # S8 moves no value
     assert abs(err) < 2.0 * sd and abs(err0) > 2.0 * sd0
+
+
+# ---------------------------------- the rolling radius's load dependence (tyre_radius)
+def test_the_loaded_radius_shrinks_with_the_load_and_the_slips_follow():
+    assert models.loaded_radius_factor(500.0, 1.6e-6) == pytest.approx(1.0 - 8e-4)
+    assert models.loaded_radius_factor(500.0, 0.0) == 1.0
+    est = CGEstimator({'tyre_radius_compliance': 1.6e-6})
+    tyres = est.tyres
+    tyres.set_load_point(1270.0, 1.015, 0.55, -3.0)          # braking: the front gains
+    k_f, k_r = tyres.radius_factors
+    assert k_f < 1.0 < k_r
+    s = AxleSample(15.0, 0.02, 15.0 / 0.31, 15.0 / 0.31, -3000.0, -1000.0, 0.0, 0.0)
+    got = tyres.loaded_slips(s)
+    assert got.slip_f == pytest.approx(k_f - 1.0, rel=1e-9)        # omega R k / v - 1
+    assert got.slip_r == pytest.approx(1.0 - 1.0 / k_r, rel=1e-9)  # 1 - v / (omega R k)
+    plain = CGEstimator().tyres
+    plain.set_load_point(1270.0, 1.015, 0.55, -3.0)
+    assert plain.loaded_slips(s) is s
+
+
+@pytest.mark.slow
+def test_told_the_radius_compliance_a_holds(sim_bag):
+    """Driving, the rear gains load and its radius shrinks: told 0, its slips read
+    high and its load low, a ends 4.4 cm short; told 1.6e-6, where the
+    load-independent radius's run ends (+0.6 cm)."""
+    plain = _final_a_error(sim_bag('acceleration'), 0.0)
+    bag = sim_bag('acceleration', '--with', 'tyre_radius')
+
+    def final(kappa):
+        res = evaluate_bag(bag, algorithms=('reckf',),
+                           sets={'tyre_radius_compliance': kappa})['reckf']
+        return float(res.cg.value[-1] - res.truth_at(TRUTH_A, res.cg.t)[-1])
+    assert final(0.0) < plain - 0.03
+    assert abs(final(1.6e-6) - plain) < 0.005

@@ -377,6 +377,7 @@ class CGEstimator(_Estimator):
         tyres = self.tyres
         turning = self.lateral.turning(t, sample.v)
         tyres.set_load_point(self.mass, self.estimate, self.height, transfer)
+        sample = tyres.loaded_slips(sample)
         if not turning:
             tyres.learn_radius(sample)
         why = self._gate(sample) or ('turning' if turning else None)

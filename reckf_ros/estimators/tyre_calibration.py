@@ -38,6 +38,7 @@ class TyreCalibration:
         self.loads = (math.nan, math.nan)    # this sample's model loads (set_load_point)
         self.load_factors = (1.0, 1.0)
         self.load_logs = (0.0, 0.0)          # ln(F_z / mean), d ln(factor) / d beta
+        self.radius_factors = (1.0, 1.0)     # loaded / static rolling radius per axle
         self.inversion_gains = (1.0, 1.0)
         self._make_calibrators()
 
@@ -84,6 +85,23 @@ class TyreCalibration:
                                   for F in self.loads)
         self.load_logs = tuple(math.log(F / mean) if F > 0.0 and mean > 0.0 else 0.0
                                for F in self.loads)
+        kappa = c.tyre_radius_compliance
+        if kappa:
+            static = models.axle_loads(mass, a, 0.0, c.wheelbase, h, c.gravity)
+            self.radius_factors = tuple(models.loaded_radius_factor(0.5 * (F - F0), kappa)
+                                        for F, F0 in zip(self.loads, static))
+
+    def loaded_slips(self, s):
+        """``s`` with each axle's slip taken with its radius at the model's load
+        (``tyre_radius_compliance``): the learned radius is taken as the static
+        load's (the free rolling it is learned in is near it), so a static load
+        that changes at a stop (cargo) has the radius learned again."""
+        if not self.cfg.tyre_radius_compliance:
+            return s
+        (k_f, k_r), v_min = self.radius_factors, self.cfg.min_speed
+        return s._replace(
+            slip_f=models.slip_ratio(s.omega_f, s.v, k_f * self.radius[0].used, v_min),
+            slip_r=models.slip_ratio(s.omega_r, s.v, k_r * self.radius[1].used, v_min))
 
     def learn_radius(self, s) -> None:
         """Step 5: where an axle rolls freely, learn its effective rolling radius.
@@ -98,10 +116,12 @@ class TyreCalibration:
         if not s.v >= c.radius_min_speed:
             return
         f_roll, max_ratio = c.rolling_resistance, c.radius_max_force_ratio
-        (k_f, k_r), loads = self.load_factors, self.loads
+        (k_f, k_r), loads, (r_f, r_r) = self.load_factors, self.loads, self.radius_factors
         for radius, force, omega, load, C in (
-                (self.radius[0], s.force_f, s.omega_f, loads[0], k_f * c.slip_stiffness_front),
-                (self.radius[1], s.force_r, s.omega_r, loads[1], k_r * c.slip_stiffness_rear)):
+                (self.radius[0], s.force_f, r_f * s.omega_f, loads[0],
+                 k_f * c.slip_stiffness_front),
+                (self.radius[1], s.force_r, r_r * s.omega_r, loads[1],
+                 k_r * c.slip_stiffness_rear)):
             if not load > 0.0:
                 continue
             ratio = force / load - f_roll

@@ -109,7 +109,7 @@ class DriveModel(Model):
         m, g = self.m, self.g
         W = m * (g * c + v * v * kappa)
         fz = W * self.share + self.sign_dfz * dF
-        s, ds_dw, ds_dv = self._slip(omega, v)
+        s, ds_dw, ds_dv = self._slip(omega, v, fz)
         mu, dmu = self._tyre(s, jacobian, self.load_factor(fz))
         fx = fz * mu
         th = np.tanh(omega / self.p.rolling_omega)

@@ -31,6 +31,11 @@ tyre_load   load-sensitive tyres: the slip stiffness per load grows as
             (F_z / mean wheel load)^0.2 (Pacejka's 205/60 R15 reference tyre:
             +0.22); params.yaml keeps ``tyre_load_sensitivity`` 0. Not in
             ``all`` (the drive's set): asked for by name
+tyre_radius the effective rolling radius shrinks with the load: 1.6e-6 of itself
+            per newton above the static wheel load (the magic formula's R_e
+            slope near the nominal load, 0.1 of the deflection at
+            C_z = 210 kN/m, R = 0.31 m); straight-line and drive models;
+            params.yaml keeps ``tyre_radius_compliance`` 0. Not in ``all``
 =========== ================================================================
 
 With ``pitch`` off and ``grade`` on the gyro still reads the road's pitch
@@ -57,10 +62,12 @@ EFFECTS = {
     'grade': 'road grade along the distance, -6 % .. +6 % (drive only)',
     'tyre_load': 'load-sensitive tyres, slip stiffness per load x (F_z / mean)^0.2 '
                  '(not in "all")',
+    'tyre_radius': 'rolling radius shrinks 1.6e-6 of itself per N of load above static '
+                   '(not in "all"; not in turns)',
 }
 KNOWN = frozenset(EFFECTS)
 #: the drive's set, "all": every effect but the ones asked for by name
-ALL = KNOWN - {'tyre_load'}
+ALL = KNOWN - {'tyre_load', 'tyre_radius'}
 
 ACCEL_BIAS = 0.05          # m/s^2
 OUTLIER_FRACTION = 0.01
@@ -69,6 +76,7 @@ STIFFNESS_FACTOR = 0.80
 ROLLING_FACTOR = 1.30
 DRAG_FACTOR = 1.15
 TYRE_LOAD_SENSITIVITY = 0.2
+TYRE_RADIUS_COMPLIANCE = 1.6e-6     # 1/N
 
 
 def parse(text: str) -> frozenset:
@@ -99,6 +107,8 @@ def true_vehicle(nominal: VehicleParams, effects) -> VehicleParams:
         kw['drag_coefficient'] = nominal.drag_coefficient * DRAG_FACTOR
     if 'tyre_load' in effects:
         kw['tyre_load_sensitivity'] = TYRE_LOAD_SENSITIVITY
+    if 'tyre_radius' in effects:
+        kw['tyre_radius_compliance'] = TYRE_RADIUS_COMPLIANCE
     return replace(nominal, **kw) if kw else nominal
 
 

@@ -58,7 +58,7 @@ _P = parameters.defaults()          # the one table of names and defaults
 VEHICLE_PARAM_KEYS = ('wheel_radius', 'wheel_inertia', 'drag_coefficient', 'frontal_area',
                       'air_density', 'rolling_resistance', 'gravity', 'wheelbase',
                       'cg_height', 'slip_stiffness_front', 'slip_stiffness_rear',
-                      'tyre_load_sensitivity')
+                      'tyre_load_sensitivity', 'tyre_radius_compliance')
 
 
 @dataclass(frozen=True)
@@ -89,6 +89,9 @@ class VehicleParams:
     #: beta: slip stiffness per load x (F_z / mean wheel load)^beta; 0: Eq. (6)'s
     #: load-proportional tyre, the paper's (the estimators' default is a real tyre's)
     tyre_load_sensitivity: float = 0.0
+    #: kappa_R: each wheel's effective rolling radius shrinks by this fraction per
+    #: newton of load above its static load (0: the radius does not move with load)
+    tyre_radius_compliance: float = 0.0
     load_transfer_tau: float = 0.05            # s, suspension lag of the load transfer
     rolling_omega: float = 0.5                 # rad/s, tanh scale of the rolling moment
     v_eps: float = V_EPS                       # m/s, slip standstill guard
@@ -295,8 +298,12 @@ class Model:
                      self.tyres[1].inverse(mu_target))
         return self._s0 + (s - self._s0) / self.load_factor(fz)
 
-    def _slip(self, omega, v):
+    def _slip(self, omega, v, fz=None):
+        """Slip per wheel (and its partials); with ``tyre_radius_compliance`` each
+        wheel's kinematic radius shrinks with its load ``fz`` above the static one."""
         R, eps = self.Rk, self.p.v_eps
+        if fz is not None and self.p.tyre_radius_compliance:
+            R = R * (1.0 - self.p.tyre_radius_compliance * (fz - self.fz_base))
         wr = omega * R
         awr, av = np.abs(wr), abs(v)
         den = np.maximum(np.maximum(awr, av), eps)
@@ -320,7 +327,7 @@ class Model:
         """Derivative (and optionally the Jacobian) plus the internal forces."""
         v, omega, dF = y[0], y[1:5], y[5]
         fz = self.fz_base + self.sign_dfz * dF
-        s, ds_dw, ds_dv = self._slip(omega, v)
+        s, ds_dw, ds_dv = self._slip(omega, v, fz)
         mu, dmu = self._tyre(s, jacobian, self.load_factor(fz))
         fx = fz * mu
         th = np.tanh(omega / self.p.rolling_omega)
