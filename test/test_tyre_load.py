@@ -134,6 +134,10 @@ def test_the_loaded_radius_shrinks_with_the_load_and_the_slips_follow():
     plain = CGEstimator().tyres
     plain.set_load_point(1270.0, 1.015, 0.55, -3.0)
     assert plain.loaded_slips(s) is s
+    est.set_params({'tyre_radius_compliance': 0.0})           # live, to 0
+    tyres = est.tyres
+    tyres.set_load_point(1270.0, 1.015, 0.55, -3.0)
+    assert tyres.radius_factors == (1.0, 1.0) and tyres.loaded_slips(s) is s
 
 
 @pytest.mark.slow

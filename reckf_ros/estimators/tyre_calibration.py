@@ -90,6 +90,8 @@ class TyreCalibration:
             static = models.axle_loads(mass, a, 0.0, c.wheelbase, h, c.gravity)
             self.radius_factors = tuple(models.loaded_radius_factor(0.5 * (F - F0), kappa)
                                         for F, F0 in zip(self.loads, static))
+        else:                                # (also after a live change to 0)
+            self.radius_factors = (1.0, 1.0)
 
     def loaded_slips(self, s):
         """``s`` with each axle's slip taken with its radius at the model's load
