@@ -98,3 +98,16 @@ def test_a_refused_update_restarts_the_speed_and_is_counted():
     assert obs.failures == 1
     assert obs.v == 12.5 and obs.c == 0.0 and obs.kappa == kappa
     assert obs.pitch_gain_variance == s
+
+
+def test_a_broken_gain_variance_is_not_kept_by_the_restart():
+    obs = KinematicObserver(**ARGS)
+    for kind, t, value, force in _steps(np.random.default_rng(7), 200):
+        obs.propagate(t, value, force) if kind == 'imu' else obs.correct(t, value)
+    P = obs.P
+    P[2][2] = -1e-9
+    obs.filter._P = P
+    obs.correct(t + 0.01, 12.5)
+    assert obs.failures == 1 and obs.pitch_gain_variance == ARGS['pitch_stddev'] ** 2
+    obs.correct(t + 0.02, 12.5)                       # and the next update is taken
+    assert obs.failures == 1

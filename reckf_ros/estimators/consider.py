@@ -65,7 +65,7 @@ constant :math:`\sigma_\beta` = ``tyre_load_sensitivity_stddev``:
 :math:`T_\beta \leftarrow T_\beta + K\,(\sigma_\beta\,\partial z/\partial\beta
 - H T_\beta)`, the published variances adding :math:`T_{\beta,i}^2`. On the
 drive's car (65 % of the weight on the front axle) β 0.1 off moves the final a
-by 1.1–1.5 cm and h by 4.2 cm.
+by 1.1–1.5 cm and h by 4.2–4.5 cm.
 
 **The pitch gain, Eq. S7** (the mass estimator, x = [μ, d], z = f − κ p; see
 :class:`.MassEstimator`). The body's pitch gain κ comes from the gyro's bank

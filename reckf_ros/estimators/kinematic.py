@@ -81,6 +81,8 @@ class KinematicObserver:
         keep = keep_gain and old is not None
         kappa = old.x_floats[2] if keep else 0.0
         s = old.P_floats[2][2] if keep else self.pitch_stddev ** 2
+        if not s >= 0.0:                      # a broken gain variance is not kept
+            s = self.pitch_stddev ** 2
         self.filter = LinearKF([0.0, 0.0, kappa], [[0.0] * 3, [0.0] * 3, [0.0, 0.0, s]],
                                None, [[self.speed_noise ** 2]], semidefinite=True)
         self._started = False
