@@ -8,6 +8,7 @@ the heavier axle and a load transfer comes out 1 + beta times too large.
 import math
 import pathlib
 
+import numpy as np
 import pytest
 
 from reckf_ros import models
@@ -154,3 +155,24 @@ def test_told_the_radius_compliance_a_holds(sim_bag):
         return float(res.cg.value[-1] - res.truth_at(TRUTH_A, res.cg.t)[-1])
     assert final(0.0) < plain - 0.03
     assert abs(final(1.6e-6) - plain) < 0.005
+
+
+def test_the_slip_noise_in_r_carries_the_inversion_s_gain():
+    """The load used moves 1/(1 + beta w) as far as the inverted one: so does its
+    slip noise, the slip term of R scaled by that gain squared."""
+    def slip_terms(beta):
+        est = CGEstimator({'tyre_load_sensitivity': beta, 'tyre_friction': math.inf})
+        tyres = est.tyres
+        tyres.set_load_point(1270.0, 1.015, 0.55, 2.0)
+        s = AxleSample(15.0, 0.05, 15.0 / 0.31, 15.0 / 0.31, 1500.0, 1500.0, 0.006, 0.010)
+        tyre = tyres.tyre(s)
+        loads = tyres.invert_loads(s, tyre)
+        est._adaptive_R(s, loads, tyre)
+        base = est.cfg.load_noise_stddev ** 2
+        return np.diag(est.filter.R) - base, tyres.inversion_gains, loads, tyre
+    extra, gains, loads, tyre = slip_terms(0.2)
+    f_roll = 0.012
+    for i, (load, C, e) in enumerate(zip(loads, tyre[:2], tyre[3:])):
+        d = load * C / (C * e + f_roll) * gains[i]
+        assert extra[i] == pytest.approx(d * d * (0.05 / 15.0) ** 2, rel=1e-9)
+    assert all(g < 1.0 for g in gains)
