@@ -121,7 +121,8 @@ def build_inputs(rate: float, seconds: float):
 
 
 def offline(inputs):
-    """The offline replay's mass and a per IMU message (stamp order = publish order)."""
+    """The offline replay's mass and a per IMU message (stamp order = publish order),
+    and the estimator exceptions it caught (``Replay.failures``)."""
     from reckf_ros.offline.replay import Replay
     replay = Replay({'initial_mass': 800.0}, {}, keep_traces=False)
     mass, a = [], []
@@ -132,7 +133,7 @@ def offline(inputs):
     replay.on_imu = on_imu
     for topic, ns, msg in inputs:
         replay.feed('/' + topic, ns, msg)
-    return mass, a
+    return mass, a, replay.failures
 
 
 def proc_cpu_s(pid: int) -> float:
@@ -200,8 +201,10 @@ def measure(rate: float, seconds: float, executor: str, warmup: int,
     # the floor answers 0.0 on every `every`-th IMU message (once per filter_rate
     # period, as the nodes do): its own "offline" answers, for the pairing only
     every = max(1, round(rate / 100.0)) if floor else 0
-    want_mass, want_a = (offline(inputs) if not floor else
-                         ([0.0 if (k + 1) % every == 0 else None for k in range(n_imu)],) * 2)
+    want_mass, want_a, failures = (
+        offline(inputs) if not floor else
+        ([0.0 if (k + 1) % every == 0 else None for k in range(n_imu)],) * 2 + ([],))
+
     plan = [(topic, serialize_message(msg)) for topic, _ns, msg in inputs]
     procs = start_nodes(executor, every)
     ctx = Context()
@@ -230,6 +233,8 @@ def measure(rate: float, seconds: float, executor: str, warmup: int,
     spinner.start()
     result = {'rate_hz': rate, 'seconds': seconds, 'executor': executor, 'imu_published': n_imu,
               'floor': floor}
+    result['offline_failure_count'] = len(failures)
+    result['offline_failures'] = [repr(f) for f in failures[:10]]
     rss = {name: [] for name in NODES}
     try:
         deadline = time.monotonic() + 30.0
@@ -350,7 +355,8 @@ def report(r: dict) -> None:
         return format(x, fmt) if x is not None else 'n/a'
     print(f'{r["rate_hz"]:>5.0f}Hz {r["seconds"]:>5.0f}s {r["executor"]:>15}  '
           + ('FLOOR (no estimator: equal = answered 0.0)  ' if r.get('floor') else '')
-          + f'published at {r["publish_rate_hz"]:.0f} Hz ({r["publisher_late_periods"]} late periods)')
+          + f'published at {r["publish_rate_hz"]:.0f} Hz ({r["publisher_late_periods"]} late periods)'
+          + f'  offline reference: {r.get("offline_failure_count", 0)} estimator exceptions')
     for name in NODES:
         x = r['nodes'][name]
         stop = r['stop'][name]
