@@ -264,7 +264,7 @@ _TABLE = [
        'pitch observer: random walk of the road\'s pitch rate (grade changing)',
        0.0, 10.0, nodes=(MASS,)),
     _p('pitch_model_error', 0.001, 'rad',
-       'pitch observer: mismatch of the first-order pitch model (measurement noise)',
+       'gyro pitch observer: mismatch of the body pitch model (measurement noise)',
        0.0, 1.0, nodes=(MASS,), low_open=True),
     _p('innovation_gate', 16.0, '',
        'chi-square threshold on the normalised innovation (times its running median '

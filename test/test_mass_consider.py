@@ -17,7 +17,10 @@ def _run(gain, gain_stddev=GAIN_STDDEV):
     """The mixed drive with the pitch gain held at ``gain`` and told ``gain_stddev``
     (both observers' own results replaced: the gain's error is then one constant)."""
     est = MassEstimator({'initial_mass': 800.0})
-    est._pitch = lambda: (gain, gain_stddev ** 2, est.kinematics.p)
+    def pitch():
+        p = est.kinematics.p                 # (term, its variance, its signed stddev)
+        return gain * p, (gain_stddev * p) ** 2, gain_stddev * p
+    est._pitch = pitch
     _, m, _ = run(est, drive(FORCE, SECONDS, v0=15.0))
     return est, m[-1]
 

@@ -94,16 +94,15 @@ def test_the_pitch_observers_keep_their_state_across_a_parameter_change():
     state = (kin.v, kin.c, kin.kappa, kin.p, [row[:] for row in kin.P], kin.updates)
     est.gyro.step(0.0, 0.001, 0.0)
     est.gyro.step(0.01, 0.002, 0.5)
-    gyro = (list(est.gyro.k), list(est.gyro.x0), list(est.gyro.score), est.gyro.psi,
-            est.gyro.updates)
+    gyro = (list(est.gyro.x), est.gyro.P.tolist(), est.gyro.psi, est.gyro.updates)
     est.set_params({'pitch_lag': 0.2, 'gyro_noise_stddev': 0.004})
     assert est.kinematics is not kin and est.kinematics.pitch_lag == 0.2
     k = est.kinematics
     assert (k.v, k.c, k.kappa, k.p, k.P, k.updates) == state
     assert est.gyro.gyro_noise == 0.004
     g = est.gyro
-    assert (list(g.k), list(g.x0), list(g.score), g.psi, g.updates) == gyro
-    assert g.pitch_lag == 0.2 and g.labels[0] == 'lag 0.2 s'
+    assert (list(g.x), g.P.tolist(), g.psi, g.updates) == gyro
+    assert g.pitch_lag == 0.2
 
 
 def test_the_constants_moved_into_the_table_keep_their_values():

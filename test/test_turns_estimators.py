@@ -14,6 +14,7 @@ from reckf_ros.estimators import CGEstimator, MassEstimator
 from reckf_ros.estimators import cg as cg_mod
 from reckf_ros.estimators.lateral import LateralInputs
 from reckf_ros.nodes.conversions import MessageFeeder
+import outside_pitch
 from mass_drive import drive, run
 from synthetic import segments
 
@@ -226,67 +227,73 @@ def test_lateral_gate_ignores_lateral_noise():
 
 
 # ------------------------------------------------------------- pitch path
-# the body's pitch follows an outside suspension: a 1.5 Hz pitch mode (damping
-# 0.3) and an anti-dive geometry that halves the pitch under braking; the gyro
-# reads its exact rate (REP-103), perfect or biased
-P = dict(g=9.81, cd=0.30, area=2.2, rho=1.206, froll=0.012)
-PFORCE, PSECONDS = segments((2, 0), (4, 2500), (3, 0), (4, -1500), (3, 1800), (3, -800),
-                            (4, 1200), (4, -2000), (3, 0), (4, 2200))
-
-
-def _outside_pitch_drive(gyro_bias=0.0, m=1270.0, dt=0.01, seed=7, v0=20.0, damping=0.3,
-                         anti_dive=0.5):
-    rng = np.random.default_rng(seed)
-    v, th, thd = v0, 0.0, 0.0
-    w0, k_acc = 2 * math.pi * 1.5, math.radians(1.5) / 9.81
-    for k in range(int(round(PSECONDS / dt))):
-        t = k * dt
-        F = PFORCE(t)
-        acc = (F - 0.5 * P['rho'] * P['cd'] * P['area'] * v * v) / m - P['g'] * P['froll']
-        ground = F - m * P['g'] * P['froll']
-        target = k_acc * (anti_dive if ground < 0 else 1.0) * ground / m
-        thd += (w0 * w0 * (target - th) - 2 * damping * w0 * thd) * dt
-        th += thd * dt
-        f = acc * math.cos(th) + P['g'] * math.sin(th)
-        torques = np.full(4, F / 4 * 0.31) + 1.2 * acc / 0.31
-        omegas = np.full(4, v / 0.31) + rng.normal(size=4) * 0.002
-        vm = v + rng.normal() * 0.02 if k % 2 == 0 else None
-        yield (t, torques, omegas, vm, f + rng.normal() * 0.15, m,
-               -thd + gyro_bias + rng.normal() * 0.002)
-        v = max(0.0, v + acc * dt)
-
-
+# the body's pitch follows an outside suspension (test/outside_pitch.py): by
+# default a 1.5 Hz pitch mode (damping 0.3) and an anti-dive geometry that halves
+# the pitch under braking; the gyro reads its exact rate (REP-103), perfect or biased
 def _pitch_error(gyro_bias=0.0, drive=None, **params):
-    est = MassEstimator({'initial_mass': 800.0, **params})
-    _, m, truth = run(est, _outside_pitch_drive(gyro_bias, **(drive or {})), gyro=True)
-    return (m[-1] - truth[-1]) / truth[-1], est
+    return outside_pitch.final_error(dict(gyro_bias=gyro_bias, **(drive or {})), **params)
 
 
-def test_gyro_path_on_an_outside_pitch_beats_none_and_ignores_a_bias():
+K_OUTSIDE = outside_pitch.static_gain()
+
+
+def test_gyro_path_on_an_outside_pitch_beats_velocity_and_none_and_ignores_a_bias():
     """On this suspension (1.5 Hz, damping 0.3, anti-dive) the gyro path ends
-    +0.41 %, the ground speed's +0.24 %, neither -1.8 %. A 0.05 deg/s bias moves it
-    by under 1e-4: the observers' road pitch-rate state takes it."""
+    -0.03 %, the ground speed's +0.24 %, neither -1.8 % (a bank of the same
+    responses fitted one by one and averaged: +0.41 %). A 0.05 deg/s bias moves
+    it by under 1e-4: the road pitch-rate state takes it."""
     err, est = _pitch_error(0.0)
     err_b, _ = _pitch_error(math.radians(0.05))
+    err_v, _ = _pitch_error(0.0, pitch_source='velocity')
     err_none, _ = _pitch_error(0.0, pitch_source='none')
     assert est.diagnostics()[2]['pitch_source'] == 'gyro'
-    assert abs(err) < abs(err_none) / 3 and abs(err) < 0.006
+    assert abs(err) < abs(err_v) and abs(err) < 0.0015
+    assert abs(err) < abs(err_none) / 10
     assert abs(err_b - err) < 1e-4
 
 
-@pytest.mark.parametrize('damping, mode', [(0.3, '1.5 Hz, damping 0.35'),
-                                           (1.0, '1.5 Hz, damping 1')])
-def test_gyro_pitch_bank_finds_the_suspensions_mode(damping, mode):
-    """The bank of body responses (:class:`GyroPitchBank`) picks the pitch mode
-    nearest the suspension's and fits the static gain: the mass ends within 0.4 %
-    for an underdamped and an overdamped mode. With the first-order lag alone
-    (the earlier observer) the gain came out 1.31 x and 0.72 x, the mass +0.83 %
-    and -0.50 %."""
-    err, est = _pitch_error(drive=dict(damping=damping, anti_dive=1.0))
-    assert est.diagnostics()[2]['pitch_response'] == mode
-    assert abs(err) < 0.004
-    k_true = 9.81 * math.radians(1.5) / 9.81 * 800.0 / 1270.0
-    assert abs(est.gyro.gain / k_true - 1.0) < 0.1
+@pytest.mark.parametrize('freq, damping', [(1.15, 0.27), (1.8, 0.8)])
+def test_gyro_basis_spans_modes_between_its_own(freq, damping, monkeypatch):
+    """An underdamped and an overdamped mode off the basis's grid: the static gain
+    within 5 % and the mass within 0.1 %. Cut to the lag and one mode (1 Hz,
+    damping 0.2), the nearest single shape, the gain is 1.10 x and 0.94 x and
+    the mass +0.34 % / -0.04 %: the combination of the responses is what fits."""
+    drive = dict(freq=freq, damping=damping, anti_dive=1.0)
+    err, est = _pitch_error(drive=drive)
+    assert abs(err) < 0.001
+    assert est.gyro.static_gain(0)[0] / K_OUTSIDE == pytest.approx(1.0, abs=0.05)
+    from reckf_ros.estimators import pitch_modes
+    monkeypatch.setattr(pitch_modes, 'PITCH_MODES', ((1.0, 0.2),))
+    _, one = _pitch_error(drive=drive)
+    assert abs(one.gyro.static_gain(0)[0] / K_OUTSIDE - 1.0) > 0.05
+
+
+def test_gyro_basis_has_its_own_gain_under_braking():
+    """Anti-dive halves the pitch under braking: the braking gain comes out
+    0.51 x the driving one (0.505 and 0.987 of the true driving gain), and the
+    mass ends within 0.1 %. One gain for both signs, fitted on the same data
+    (the bank before), ended +0.41 %."""
+    err, est = _pitch_error()
+    drive, brake = est.gyro.static_gain(0)[0], est.gyro.static_gain(1)[0]
+    assert drive / K_OUTSIDE == pytest.approx(1.0, abs=0.05)
+    assert brake / drive == pytest.approx(0.5, abs=0.05)
+    assert abs(err) < 0.001
+    assert est.diagnostics()[2]['pitch_gains_gyro'].startswith('drive 0.025')
+
+
+def test_gyro_basis_restart_keeps_what_it_learned():
+    """A time restart starts the angle and the responses again and keeps the
+    coefficients and their covariance."""
+    from reckf_ros.estimators.pitch_modes import GyroPitchBasis
+    basis = GyroPitchBasis(0.002, 1e-4, 1e-3, 0.05, 9.81, 0.15)
+    for k in range(300):
+        basis.step(0.01 * k, -0.01 if 100 <= k < 110 else 0.0, 1.0 if k >= 100 else 0.0)
+    coeffs, cov = basis.x[2:].copy(), basis.P[2:, 2:].copy()
+    assert basis.body_pitch[0] != 0.0 and basis.static_gain(0)[0] != 0.0
+    basis.reset()
+    assert basis.psi is None and not basis.p.any() and basis.body_pitch == (0.0, 0.0)
+    assert (basis.x[2:] == coeffs).all() and (basis.P[2:, 2:] == cov).all()
+    assert not basis.P[0, 2:].any() and basis.P[0, 0] == 1.0
 
 
 # ------------------------------------------------- the gyro in a rolled turn
@@ -329,26 +336,3 @@ def test_the_gyro_bias_comparison_resumes_after_time_goes_back():
     n = obs.updates
     obs.step(1.0, 0.01, 0.0, 1.0)
     assert obs.updates == n + 1
-
-
-def test_the_bank_averages_responses_the_data_cannot_yet_tell_apart():
-    """Bayesian model averaging over the bank: two responses that fit equally well
-    give the mean of their gains and a variance that holds the spread between
-    them; once one fits clearly better (its score 20 lower), it is its own."""
-    from reckf_ros.estimators.pitch_modes import GyroPitchBank
-    bank = GyroPitchBank(0.002, 1e-4, 1e-3, 0.05, 9.81, 0.15)
-    bank.k[:] = 0.0
-    bank.k[1], bank.k[2] = 0.001, 0.003
-    bank.P22[:] = 1e-8
-    bank.p[:] = 2.0
-    bank.score[:] = 1e3
-    bank.score[1] = bank.score[2] = 0.0
-    bank.best, bank.updates = 1, 1
-    assert bank.gain == pytest.approx(9.81 * 0.002)
-    assert bank.gain_variance == pytest.approx(9.81 ** 2 * (1e-8 + 1e-6))
-    assert bank.regressor == pytest.approx(2.0)
-    bank.score[2], bank.updates = 20.0, 2
-    assert bank.gain == pytest.approx(9.81 * 0.001, rel=1e-3)
-    assert bank.gain_variance < 9.81 ** 2 * 1e-8 * 1.01 + 9.81 ** 2 * 4e-6 * math.exp(-10)
-    bank.reset()                      # a time restart: the regressors start again
-    assert bank.regressor == 0.0

@@ -109,7 +109,7 @@ mass_node:
     gyro_noise_stddev: 0.003
     # pitch observer: random walk of the road's pitch rate (grade changing) [rad/s/sqrt(s)]; default 0.002
     road_pitch_rate_change: 0.002
-    # pitch observer: mismatch of the first-order pitch model (measurement noise) [rad]; default 0.001
+    # gyro pitch observer: mismatch of the body pitch model (measurement noise) [rad]; default 0.001
     pitch_model_error: 0.001
     # chi-square threshold on the normalised innovation (times its running median scale); .inf disables; default 16.0
     innovation_gate: 16.0

@@ -12,7 +12,7 @@ from ..filters import identity
 from . import consider
 from .base import Estimate, _Estimator
 from .kinematic import GyroBiasObserver, KinematicObserver
-from .pitch_modes import GyroPitchBank
+from .pitch_modes import REGIMES, GyroPitchBasis
 
 #: the measurement noise R is set again only when it changes by more than this
 #: fraction (it follows the pitch gain's variance at every sample): a speed-up, not a
@@ -51,10 +51,12 @@ class MassEstimator(_Estimator):
       IMU; p the lagged ground force per :math:`m_{ref}`, :meth:`pitch_force`:
       the pitch follows the force, so a load change leaves :math:`\kappa`
       as it was): a gain on the accelerometer that no excitation separates from m
-      on this path (m would come out :math:`m/(1+\kappa)`). Its gain
+      on this path (m would come out :math:`m/(1+\kappa)`). With a gyro the
+      term is the body's fitted pitch, :math:`g\theta_b`
+      (:class:`~reckf_ros.estimators.pitch_modes.GyroPitchBasis`); else its gain
       :math:`\kappa` comes from the ground speed, which is not pitched
-      (:class:`~reckf_ros.estimators.kinematic.KinematicObserver`); without a
-      ``velocity`` topic :math:`\kappa` stays at 0.
+      (:class:`~reckf_ros.estimators.kinematic.KinematicObserver`); with neither
+      it stays at 0.
 
     :math:`\dot\omega` comes from a causal least-squares slope
     (:class:`~reckf_ros.signals.CausalSlope`); v (drag) from the kinematic
@@ -88,22 +90,23 @@ class MassEstimator(_Estimator):
         self.gyro = self._gyro_observer()
         self.gyro_bias = GyroBiasObserver(self.cfg.gravity)
 
-    def _gyro_observer(self) -> GyroPitchBank:
+    def _gyro_observer(self) -> GyroPitchBasis:
         c = self.cfg
-        return GyroPitchBank(c.gyro_noise_stddev, c.road_pitch_rate_change,
-                             c.pitch_model_error, c.pitch_gain_stddev, c.gravity,
-                             c.pitch_lag)
+        return GyroPitchBasis(c.gyro_noise_stddev, c.road_pitch_rate_change,
+                              c.pitch_model_error, c.pitch_gain_stddev, c.gravity,
+                              c.pitch_lag)
 
     def pitch_path(self) -> str:
         """Where the body's pitch gain comes from: 'velocity', 'gyro' or 'none'.
 
         ``auto`` takes the gyro when the IMU has one, else the ground speed.
-        The gyro path fits a bank of body responses (:class:`GyroPitchBank`)
-        and averages them by their fit: on an outside suspension (1.5 Hz, damping
-        0.3, anti-dive) it ends +0.41 % (a single first-order model: +0.89 %), the
-        ground speed +0.24 %, neither -1.8 %. The ground speed's path fails on a
+        The gyro path fits the body's pitch on a basis of responses, with a gain
+        for drive and one for braking (:class:`GyroPitchBasis`): on an outside
+        suspension (1.5 Hz, damping 0.3, anti-dive) it ends -0.03 % (a single
+        first-order model: +0.89 %), the ground speed +0.24 %, neither -1.8 %.
+        The ground speed's path fails on a
         changing grade, which its offset follows only per metre driven (a
-        3 % grade wave every 300 m: +10.6 %, the gyro +0.44 %; ``drive``,
+        3 % grade wave every 300 m: +10.6 %, the gyro -0.03 %; ``drive``,
         grades of +-6 %: 'velocity' swings the mass up to +29 % off in its
         first 80 s). 'auto' keeps the gyro.
         """
@@ -115,19 +118,22 @@ class MassEstimator(_Estimator):
         return 'none'
 
     def _pitch(self) -> tuple[float, float, float]:
-        """(applied gain, its variance, regressor p): from the ground speed or the
-        gyro (:meth:`pitch_path`); shrunk by significance
-        (:meth:`KinematicObserver.applied_gain`)."""
-        kin = self.kinematics
+        """(the body pitch's term in the specific force, g theta; its variance; its
+        stddev signed as the pitch's gain error moves it), m/s^2: from the ground
+        speed (kappa p) or the gyro (g theta_b, :attr:`GyroPitchBasis.body_pitch`),
+        :meth:`pitch_path`; shrunk by its significance, x max(0, 1 - var/x^2)
+        (x the gain, or the gyro's pitch)."""
         path = self.pitch_path()
         if path == 'gyro':
-            k, var, reg = self.gyro.gain, self.gyro.gain_variance, self.gyro.regressor
-        elif path == 'velocity':
+            theta, var = self.gyro.body_pitch
+            g = self.cfg.gravity
+            pitch, var = g * theta, g * g * var
+            return _shrunk(pitch, var), var, math.copysign(math.sqrt(var), pitch)
+        if path == 'velocity':
+            kin = self.kinematics
             k, var, reg = kin.kappa, kin.pitch_gain_variance, kin.p
-        else:
-            return 0.0, 0.0, kin.p
-        applied = 0.0 if k * k <= var else k * (1.0 - var / (k * k))
-        return applied, var, reg
+            return _shrunk(k, var) * reg, reg * reg * var, math.sqrt(var) * reg
+        return 0.0, 0.0, 0.0
 
     def _kinematic_observer(self) -> KinematicObserver:
         c = self.cfg
@@ -312,10 +318,21 @@ class MassEstimator(_Estimator):
 
     @property
     def pitch_gain(self) -> float:
-        """kappa = g k of the body's pitch (gyro, else ground speed), as applied,
-        per m/s^2 of acceleration at the current mass estimate (the filters'
-        gain is per m/s^2 of force / m_ref: times m_est / m_ref)."""
-        return self._pitch()[0] * self.estimate / self._m_ref
+        """kappa = g k of the body's pitch (gyro: the static gain of the current
+        force's sign; else ground speed), shrunk as applied, per m/s^2 of
+        acceleration at the current mass estimate (the filters' gain is per m/s^2
+        of force / m_ref: times m_est / m_ref)."""
+        path = self.pitch_path()
+        if path == 'gyro':
+            k, var = self.gyro.static_gain(self.gyro.regime)
+            g = self.cfg.gravity
+            kappa = _shrunk(g * k, g * g * var)
+        elif path == 'velocity':
+            kin = self.kinematics
+            kappa = _shrunk(kin.kappa, kin.pitch_gain_variance)
+        else:
+            kappa = 0.0
+        return kappa * self.estimate / self._m_ref
 
     def _init_filter(self, x0, P0) -> None:
         super()._init_filter(x0, P0)
@@ -324,7 +341,7 @@ class MassEstimator(_Estimator):
     def _on_params_changed(self, old):
         """New tunables for the two pitch observers; each hands its running state
         over to its successor (:meth:`KinematicObserver.take_state`,
-        :meth:`GyroPitchBank.take_state`)."""
+        :meth:`GyroPitchBasis.take_state`)."""
         self._r_set = None
         kin = self._kinematic_observer()
         kin.take_state(self.kinematics)
@@ -394,17 +411,16 @@ class MassEstimator(_Estimator):
             return self._emit(t, False, 'low_excitation', force=total, **axles)
         if self.lateral.turning(t, v):       # cornering drag: not in the model (Eq. 15.2)
             return self._emit(t, False, 'turning', force=total, **axles)
-        gain, var, reg = self._pitch()
-        pitch = gain * reg
-        # the pitch gain's own uncertainty enters the measurement noise
-        r = c.accel_noise_stddev ** 2 + reg * reg * var
+        pitch, pitch_var, pitch_shift = self._pitch()
+        # the pitch model's own uncertainty enters the measurement noise
+        r = c.accel_noise_stddev ** 2 + pitch_var
         if self._r_set is None or abs(r - self._r_set) > R_REFRESH * self._r_set:
             # only on a noticeable change; a positive finite r needs no validation
             self.filter.set_noise(R=np.array([[r]]), check=not (0.0 < r < math.inf))
             self._r_set = r
         why = self._gated_update([a_x - pitch + drag], [total, v])
-        if why is None and var > 0.0:
-            self._carry_gain_share(total, v, math.sqrt(var) * reg)
+        if why is None and pitch_var > 0.0:
+            self._carry_gain_share(total, v, pitch_shift)
         return self._emit(t, why is None, why, force=total, speed=v, pitch=pitch,
                           offset=self.offset, **axles)
 
@@ -421,6 +437,12 @@ class MassEstimator(_Estimator):
         self._gain_share = consider.carry(self._gain_share, K,
                                           [[k / self._m_ref, 1.0]], [shift], [0.0])
 
+    def _kappa_of(self, gain: tuple) -> tuple[float, float]:
+        """(kappa, its stddev) at the current mass estimate of a gyro static gain
+        (k, var)."""
+        scale = self.cfg.gravity * self.estimate / self._m_ref
+        return gain[0] * scale, math.sqrt(gain[1]) * scale
+
     def reset(self):
         self._gain_share = [0.0, 0.0]
         super().reset()
@@ -432,7 +454,9 @@ class MassEstimator(_Estimator):
         values['offset'] = f'{self.offset:.4g}'
         values['pitch_gain'] = f'{self.pitch_gain:.4g}'
         values['pitch_source'] = self.pitch_path()
-        values['pitch_response'] = self.gyro.response if self.gyro.updates else 'none'
+        values['pitch_gains_gyro'] = ', '.join(
+            '{} {:.3g} +- {:.2g}'.format(name, *self._kappa_of(self.gyro.static_gain(r)))
+            for r, name in enumerate(REGIMES)) if self.gyro.updates else 'none'
         bias = self.gyro_bias
         values['gyro_bias'] = (f'{bias.bias:.3g} +- {bias.stddev:.2g} rad/s'
                                if bias.updates else 'none')
@@ -440,3 +464,8 @@ class MassEstimator(_Estimator):
         values['kinematic_failures'] = str(self.kinematics.failures)
         values['standstill_offset_shift'] = f'{self.attitude_shift:.4g}'
         return level, msg, values
+
+
+def _shrunk(x: float, var: float) -> float:
+    """x max(0, 1 - var / x^2): a gain or pitch applied by its significance."""
+    return 0.0 if x * x <= var else x * (1.0 - var / (x * x))
