@@ -252,6 +252,20 @@ def test_gyro_path_on_an_outside_pitch_beats_velocity_and_none_and_ignores_a_bia
     assert abs(err_b - err) < 1e-4
 
 
+@pytest.mark.parametrize('label', ['3 deg/g: 1.15 Hz, damping 0.27',
+                                   '3 deg/g: anti-dive 0.3, anti-squat 0.6',
+                                   '1.0 Hz, damping 0.3, anti-dive',
+                                   'seed 8, damping 0.5, anti-dive'])
+def test_gyro_path_no_worse_than_the_ground_speeds_on_outside_bodies(label):
+    """Issue 15: with a perfect gyro the gyro path is no worse than the ground
+    speed's, on bodies the estimator does not model (docs/validation.md's table:
+    -0.04 / -0.01 / -0.01 / -0.15 % against +0.16 / +0.29 / +0.29 / +0.68 %)."""
+    body = dict(outside_pitch.CASES)[label]
+    err, _ = outside_pitch.final_error(body)
+    err_v, _ = outside_pitch.final_error(body, pitch_source='velocity')
+    assert abs(err) <= abs(err_v) and abs(err) < 0.002
+
+
 @pytest.mark.parametrize('freq, damping', [(1.15, 0.27), (1.8, 0.8)])
 def test_gyro_basis_spans_modes_between_its_own(freq, damping, monkeypatch):
     """An underdamped and an overdamped mode off the basis's grid: the static gain
