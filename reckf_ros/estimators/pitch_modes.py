@@ -14,9 +14,10 @@ less under braking than under drive, or the other way round.
 
 A single response fitted to the transients takes a wrong shape for a wrong
 gain: on a 1.5 Hz mode with damping 0.3, a first-order model with a 0.1 s lag
-fits the gain 1.31 × too large, the mode with damping 0.35 1.07 ×, and the
-mass follows (+0.83 %, +0.33 %). So the body's pitch is a linear combination of
-a basis of responses, one coefficient per response and per sign of the force,
+fits the gain 1.31 × too large (the mass +0.83 %), the mode with damping 0.35
+1.07 × (at 3° of pitch per g the mass +0.45 %). So the body's pitch is a
+linear combination of a basis of responses, one coefficient per response and
+per sign of the force,
 
 .. math::
     \theta_b = \sum_{r \in \{+,-\}} \sum_j c_{r,j}\, p_j(u_r), \qquad
@@ -46,10 +47,11 @@ the angle turns into a ramp) and n the body model's mismatch
 :math:`N(0, \sigma_k^2)`, :math:`\sigma_k` = ``pitch_gain_stddev`` / g, as for
 the ground speed's gain.
 
-On the outside suspensions of ``test/test_turns_estimators.py`` (docs/validation.md)
-the mass ends within −0.07 … +0.05 % where a bank of the same responses, each
-fitted alone and averaged by its fit, ended +0.04 … +0.58 %, and with the
-true body pitch given +0.13 %.
+On the 16 outside suspensions of ``test/outside_pitch.py``
+(``scripts/pitch_suspensions.py``, docs/validation.md) the mass ends within
+−0.15 … +0.13 % where a bank of the same responses, each fitted alone and
+averaged by its fit, ended +0.04 … +0.58 %; with the true body pitch given,
++0.13 %.
 
 The mass filter takes :math:`g\theta_b` and its variance
 :math:`g^2 h^T P_c h` (:attr:`body_pitch`).
