@@ -100,6 +100,9 @@ class GyroPitchBasis:
         self.P[2:, 2:] = np.eye(n - 2) * (gain_stddev / gravity) ** 2 / self.n_basis
         self.force = 0.0                                 # u at the latest sample
         self._body = (0.0, 0.0)
+        self._H = np.zeros(n)                            # [1, 0, p]: written per sample
+        self._H[0] = 1.0
+        self._drive = np.zeros((len(REGIMES), 1))        # [u+, u-]
         self._reset_angle()
 
     def _reset_angle(self) -> None:
@@ -145,8 +148,8 @@ class GyroPitchBasis:
         return self._body
 
     def _respond(self, u: float, dt: float) -> None:
-        p = self.p
-        drive = np.array([[max(u, 0.0)], [min(u, 0.0)]])
+        p, drive = self.p, self._drive
+        drive[0, 0], drive[1, 0] = max(u, 0.0), min(u, 0.0)
         p[:, :1] += dt / (self.pitch_lag + dt) * (drive - p[:, :1])    # backward Euler
         w, pd, q = self._w, self._pd, p[:, 1:]
         pd += (w * w * (drive - q) - 2.0 * self._zeta * w * pd) * dt  # semi-implicit Euler
@@ -178,8 +181,9 @@ class GyroPitchBasis:
         P[:, 0] += dt * P[:, 1]
         P[0, 0] += (self.gyro_noise * dt) ** 2
         P[1, 1] += self.road_rate_change ** 2 * dt
-        h = self.p.ravel()
-        H = np.concatenate(((1.0, 0.0), h))
+        h = self.p.ravel()                       # a view: p is C-contiguous
+        H = self._H
+        H[2:] = h
         PH = P @ H
         s = float(H @ PH) + self.model_error ** 2
         x += PH * ((self.psi - float(H @ x)) / s)
