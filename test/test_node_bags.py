@@ -1,4 +1,6 @@
-"""Both fixture bags through both nodes, in process, over real DDS.
+"""Both fixture bags, and the simulator's 12 s ``pitch`` bag (a body-mounted IMU
+with a gyro: the mass takes its pitch from the gyro), through both nodes, in
+process, over real DDS.
 
 The bag's messages are published in log-time order (raw CDR, as play_bag
 does); after each one the test spins until every node that subscribes has
@@ -105,17 +107,20 @@ def run_bag(ros, path, messages):
             expected['mass/stddev'].append(est.stddev)
             feeders[1].mass(SimpleNamespace(data=est.value))
             feeders[1].mass_stddev(SimpleNamespace(data=est.stddev))
-    return SimpleNamespace(messages=messages, mass_params=mass_params, cg_params=cg_params,
+    return SimpleNamespace(path=path, messages=messages, mass_params=mass_params,
+                           cg_params=cg_params,
                            out=out, expected=expected, truth=truth, mass_node=mass_node,
                            cg_node=cg_node, mass_ref=mass_ref, cg_ref=cg_ref,
                            n_imu=sum(1 for m in messages if m[0] == 'imu'))
 
 
-@pytest.fixture(scope='module', params=['acceleration', 'deceleration'])
+@pytest.fixture(scope='module', params=['acceleration', 'deceleration', 'sim:pitch'])
 def bag_run(request):
-    """Each fixture bag through both nodes once (module scope: two tests read it)."""
+    """Each bag through both nodes once (module scope: several tests read it)."""
+    import sim_cache
     from conftest import RosHarness, read_bag, wait_for_bag
-    path = wait_for_bag(request.param)
+    name = request.param
+    path = (sim_cache.sim_bag(name[4:]) if name.startswith('sim:') else wait_for_bag(name))
     harness = RosHarness()
     try:
         yield run_bag(harness, path, read_bag(path))
@@ -142,6 +147,12 @@ def test_node_output_equals_estimator_objects(bag_run):
     assert r.mass_node.estimator.rejected == r.mass_ref.rejected
     assert r.cg_node.estimator.rejected == r.cg_ref.rejected
     assert r.mass_node.callback_errors == r.cg_node.callback_errors == 0
+    # the pitch bag's IMU has a gyro: live, the mass takes the gyro's pitch path too
+    gyro = any(m.topic == 'imu' and m.msg.angular_velocity_covariance[0] >= 0.0
+               for m in r.messages)
+    assert gyro == ('pitch' in str(r.path))
+    assert r.mass_node.estimator.pitch_path() == r.mass_ref.pitch_path() == (
+        'gyro' if gyro else 'velocity')
 
 
 @pytest.mark.slow
