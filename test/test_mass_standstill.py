@@ -87,3 +87,35 @@ def test_standstill_from_wheel_speed_without_ground_speed():
         est.add_wheel_speed(t, [0.0] * 4 if k < 300 else [10.0] * 4)
         est.add_imu(t, 0.0)
     assert est.standstill_releases == 1
+
+
+def _tilted_stop(t_load, **params):
+    """13 s: standing until 10 s, then driving off; a load tilts the body at
+    ``t_load`` (the accelerometer +0.1 m/s^2, noise 0.1 as told). Returns the
+    offset shift read at the stop."""
+    est = MassEstimator({'initial_mass': 1270.0, **params})
+    rng = np.random.default_rng(3)
+    for k in range(1300):
+        t = k * 0.01
+        v = 1.0 + 0.5 * (t - 10.0) if t >= 10.0 else 0.0
+        est.add_wheel_torque(t, [60.0] * 4 if t >= 10.0 else [0.0] * 4)
+        est.add_wheel_speed(t, [v / 0.31] * 4)
+        est.add_velocity(t, v)
+        est.add_imu(t, 0.05 + (0.1 if t >= t_load else 0.0) + 0.1 * rng.standard_normal())
+    return est.attitude_shift
+
+
+def test_a_load_soon_after_stopping_ends_the_first_window():
+    """Loaded 2.5 s after stopping, inside the first window (1-4 s): the change
+    ends that window, and the shift is read as 0.089 m/s^2 for the true 0.1 (the
+    same as a load at 6 s); with the window fixed (threshold inf) it took 1.5 s of
+    the new attitude and read 0.039."""
+    assert _tilted_stop(2.5) == pytest.approx(0.1, abs=0.02)
+    assert _tilted_stop(2.5, standstill_change_threshold=math.inf) < 0.06
+
+
+def test_without_a_change_the_first_window_is_whole():
+    """No load, or one after the first window: the check never ends the window
+    early (the shift equals the fixed window's)."""
+    for t_load in (20.0, 6.0):
+        assert _tilted_stop(t_load) == _tilted_stop(t_load, standstill_change_threshold=math.inf)

@@ -19,6 +19,11 @@ from .pitch_modes import REGIMES, GyroPitchBasis
 #: tuning; the mass figures were validated with it
 R_REFRESH = 0.02
 
+#: the span (s) whose mean a standing accelerometer's reference is checked against
+#: for a change (a load put in): a body settles within about this long; a span of
+#: the physics, not a tuning (the threshold is ``standstill_change_threshold``)
+CHANGE_SPAN = 0.5
+
 
 class MassEstimator(_Estimator):
     r"""Vehicle mass and an accelerometer offset (x = [mu, d], z = [f - kappa p]).
@@ -80,7 +85,7 @@ class MassEstimator(_Estimator):
         self._v: Optional[float] = None
         self.speed_source = 'none'
         self._pitch_force = 0.0              # pitch regressor's driver, m/s^2
-        self._attitude = dict(n0=0, s0=0.0, recent=deque())
+        self._attitude = dict(n0=0, s0=0.0, closed=False, recent=deque())
         self.attitude_shift = 0.0            # offset change seen at the last standstill
         self._pitch_rate: Optional[tuple] = None
         self._r_set = None
@@ -162,23 +167,40 @@ class MassEstimator(_Estimator):
         seconds once the body has settled (``standstill_settle_time`` after
         stopping) and the samples of the last window + ``standstill_offset_gap``
         (a change between the two is the body settling under a new load, or the
-        bias moving)."""
+        bias moving). A change inside the first window (a load put in soon after
+        stopping: the mean of the last ``CHANGE_SPAN`` more than
+        ``standstill_change_threshold`` sigmas of the told accelerometer noise
+        from the window's) ends that window where the span began."""
         d = self.standstill.standstill_duration
         settle = self.cfg.standstill_settle_time
         window = self.cfg.standstill_offset_window
         a = self._attitude
         if d < settle:
-            a.update(n0=0, s0=0.0)
+            a.update(n0=0, s0=0.0, closed=False)
             a['recent'].clear()
             return
-        if d < settle + window:
+        recent = a['recent']
+        recent.append((t, f))
+        if d < settle + window and not a['closed']:
             a['n0'] += 1
             a['s0'] += f
             a['t_ref_end'] = t
-        recent = a['recent']
-        recent.append((t, f))
+            self._close_on_change(t)
         while recent and recent[0][0] < t - window - self.cfg.standstill_offset_gap:
             recent.popleft()
+
+    def _close_on_change(self, t: float) -> None:
+        """End the first standstill window at a change (:meth:`_watch_attitude`):
+        the samples of the span in which it showed leave the window."""
+        a = self._attitude
+        span = [f for ts, f in a['recent'] if ts > t - CHANGE_SPAN]
+        n_ref = a['n0'] - len(span)
+        if n_ref < len(span):
+            return                           # no reference yet to compare with
+        ref = (a['s0'] - sum(span)) / n_ref
+        sigma = self.cfg.accel_noise_stddev * math.sqrt(1.0 / len(span) + 1.0 / n_ref)
+        if abs(sum(span) / len(span) - ref) > self.cfg.standstill_change_threshold * sigma:
+            a.update(n0=n_ref, s0=ref * n_ref, closed=True, t_ref_end=t - CHANGE_SPAN)
 
     def _release_after_standstill(self) -> None:
         """Driving off: the mass's variance back to its initial value (base) and
@@ -199,7 +221,7 @@ class MassEstimator(_Estimator):
                 self._shift_offset(shift)
                 self.kinematics.c += shift
                 self.attitude_shift = shift
-        a.update(n0=0, s0=0.0)
+        a.update(n0=0, s0=0.0, closed=False)
         a['recent'].clear()
 
     def _shift_offset(self, shift: float) -> None:
