@@ -283,10 +283,10 @@ _TABLE = [
        'standstill_offset_gap before driving off; the difference moves the offset d (a load '
        'that tilts the body)', 0.1, 60.0, nodes=(MASS,)),
     _p('standstill_change_threshold', 5.0, 'sigmas',
-       'mass: a change of the standing accelerometer (a load put in) inside the first '
-       'standstill_offset_window ends that window: the latest span\'s mean (mass.CHANGE_SPAN) '
-       'this many sigmas (accel_noise_stddev) from the window\'s; inf: never', 1.0, math.inf,
-       nodes=(MASS,)),
+       'mass: a change of the standing accelerometer (a load put in), this many sigmas '
+       '(accel_noise_stddev), ends the first standstill window (the latest span\'s mean, '
+       'mass.CHANGE_SPAN, against the window\'s) and starts the late one after it (a '
+       'change-point split); inf: never', 1.0, math.inf, nodes=(MASS,)),
     _p('standstill_offset_gap', 0.5, 's',
        'mass: the late standstill window ends this long before driving off (the pedal\'s '
        'ramp-in is not a change of attitude)', 0.0, 60.0, nodes=(MASS,)),

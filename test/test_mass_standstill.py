@@ -114,8 +114,17 @@ def test_a_load_soon_after_stopping_ends_the_first_window():
     assert _tilted_stop(2.5, standstill_change_threshold=math.inf) < 0.06
 
 
-def test_without_a_change_the_first_window_is_whole():
-    """No load, or one after the first window: the check never ends the window
-    early (the shift equals the fixed window's)."""
+def test_a_load_just_before_driving_off_is_read_after_it():
+    """Loaded 1.2 s before driving off, inside the late window (6.5-9.5 s): the
+    window is read after the change (and CHANGE_SPAN for the body to settle):
+    0.125 m/s^2 for the true 0.1 from its last 0.2 s; fixed, it read 0.012."""
+    assert _tilted_stop(8.8) == pytest.approx(0.1, abs=0.05)
+    assert _tilted_stop(8.8, standstill_change_threshold=math.inf) < 0.03
+    assert _tilted_stop(7.5) == pytest.approx(0.1, abs=0.02)
+
+
+def test_without_a_change_the_windows_are_whole():
+    """No load, or one between the two windows: neither check moves a window (the
+    shift equals the fixed windows')."""
     for t_load in (20.0, 6.0):
         assert _tilted_stop(t_load) == _tilted_stop(t_load, standstill_change_threshold=math.inf)

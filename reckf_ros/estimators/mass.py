@@ -215,7 +215,8 @@ class MassEstimator(_Estimator):
         if a['n0'] and a['recent']:
             t_end = a['recent'][-1][0] - self.cfg.standstill_offset_gap
             t_start = t_end - self.cfg.standstill_offset_window
-            late = [f for t, f in a['recent'] if t_start <= t <= t_end]
+            late = self._after_last_change(
+                [(t, f) for t, f in a['recent'] if t_start <= t <= t_end])
             if late and t_start > self._stop_t_settled():
                 shift = sum(late) / len(late) - a['s0'] / a['n0']
                 self._shift_offset(shift)
@@ -223,6 +224,28 @@ class MassEstimator(_Estimator):
                 self.attitude_shift = shift
         a.update(n0=0, s0=0.0, closed=False)
         a['recent'].clear()
+
+    def _after_last_change(self, late: list) -> list:
+        """The late standstill window's values after a change inside it (a load
+        put in just before driving off), and ``CHANGE_SPAN`` later still for the
+        body to settle: the split of the largest mean difference, where it exceeds
+        ``standstill_change_threshold`` sigmas (a single change-point test).
+        ``late``: (t, f) pairs; returns the values f."""
+        n = len(late)
+        values = [f for _t, f in late]
+        if n < 4 or not math.isfinite(self.cfg.standstill_change_threshold):
+            return values
+        x = np.asarray(values)
+        i = np.arange(1, n)
+        head = np.cumsum(x)[:-1]
+        diff = np.abs(head / i - (x.sum() - head) / (n - i))
+        z = diff / (self.cfg.accel_noise_stddev * np.sqrt(1.0 / i + 1.0 / (n - i)))
+        k = int(np.argmax(z))
+        if z[k] <= self.cfg.standstill_change_threshold:
+            return values
+        t_change = late[k][0]
+        rest = [f for t, f in late[k + 1:] if t > t_change + CHANGE_SPAN]
+        return rest if rest else values[k + 1:]
 
     def _shift_offset(self, shift: float) -> None:
         """The filter's offset d moved by ``shift`` (m/s^2), its variance kept."""
