@@ -116,7 +116,8 @@ def test_a_load_soon_after_stopping_ends_the_first_window():
 
 def test_a_load_just_before_driving_off_is_read_after_it():
     """Loaded 1.2 s before driving off, inside the late window (6.5-9.5 s): the
-    window is read after the change (and CHANGE_SPAN for the body to settle):
+    window is read after the change (and CHANGE_SPAN, standstill_attitude.py, for
+    the body to settle):
     0.125 m/s^2 for the true 0.1 from its last 0.2 s; fixed, it read 0.012."""
     assert _tilted_stop(8.8) == pytest.approx(0.1, abs=0.05)
     assert _tilted_stop(8.8, standstill_change_threshold=math.inf) < 0.03

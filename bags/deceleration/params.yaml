@@ -121,7 +121,7 @@ mass_node:
     standstill_settle_time: 1.0
     # mass: ... over this long, and compared with the same length ending standstill_offset_gap before driving off; the difference moves the offset d (a load that tilts the body) [s]; default 3.0
     standstill_offset_window: 3.0
-    # mass: a change of the standing accelerometer (a load put in), this many sigmas (accel_noise_stddev), ends the first standstill window (the latest span's mean, mass.CHANGE_SPAN, against the window's) and starts the late one after it (a change-point split); inf: never [sigmas]; default 5.0
+    # mass: a change of the standing accelerometer (a load put in), this many sigmas (accel_noise_stddev), ends the first standstill window (the latest span's mean, standstill_attitude.CHANGE_SPAN, against the window's) and starts the late one after it (a change-point split); inf: never [sigmas]; default 5.0
     standstill_change_threshold: 5.0
     # mass: the late standstill window ends this long before driving off (the pedal's ramp-in is not a change of attitude) [s]; default 0.5
     standstill_offset_gap: 0.5

@@ -2,7 +2,6 @@ r"""Vehicle mass from the longitudinal dynamics (no ROS imports)."""
 from __future__ import annotations
 
 import math
-from collections import deque
 from typing import Optional
 
 import numpy as np
@@ -13,16 +12,12 @@ from . import consider
 from .base import Estimate, _Estimator
 from .kinematic import GyroBiasObserver, KinematicObserver
 from .pitch_modes import REGIMES, GyroPitchBasis
+from .standstill_attitude import StandstillAttitude
 
 #: the measurement noise R is set again only when it changes by more than this
 #: fraction (it follows the pitch gain's variance at every sample): a speed-up, not a
 #: tuning; the mass figures were validated with it
 R_REFRESH = 0.02
-
-#: the span (s) whose mean a standing accelerometer's reference is checked against
-#: for a change (a load put in): a body settles within about this long; a span of
-#: the physics, not a tuning (the threshold is ``standstill_change_threshold``)
-CHANGE_SPAN = 0.5
 
 
 class MassEstimator(_Estimator):
@@ -85,7 +80,7 @@ class MassEstimator(_Estimator):
         self._v: Optional[float] = None
         self.speed_source = 'none'
         self._pitch_force = 0.0              # pitch regressor's driver, m/s^2
-        self._attitude = dict(n0=0, s0=0.0, closed=False, recent=deque())
+        self.attitude = StandstillAttitude()
         self.attitude_shift = 0.0            # offset change seen at the last standstill
         self._pitch_rate: Optional[tuple] = None
         self._r_set = None
@@ -160,102 +155,24 @@ class MassEstimator(_Estimator):
         sd_mu = mu * self.cfg.initial_mass_stddev / self.estimate
         return (sd_mu ** 2, self.cfg.offset_stddev ** 2)
 
-    def _watch_attitude(self, t: float, f: float) -> None:
-        r"""While standing, the accelerometer reads its offset alone,
-        :math:`f = g\sin\theta_{road} + b + g\theta_{body}`, on a road that does
-        not change under the car. Keep its mean over ``standstill_offset_window``
-        seconds once the body has settled (``standstill_settle_time`` after
-        stopping) and the samples of the last window + ``standstill_offset_gap``
-        (a change between the two is the body settling under a new load, or the
-        bias moving). A change inside the first window (a load put in soon after
-        stopping: the mean of the last ``CHANGE_SPAN`` more than
-        ``standstill_change_threshold`` sigmas of the told accelerometer noise
-        from the window's) ends that window where the span began."""
-        d = self.standstill.standstill_duration
-        settle = self.cfg.standstill_settle_time
-        window = self.cfg.standstill_offset_window
-        a = self._attitude
-        if d < settle:
-            a.update(n0=0, s0=0.0, closed=False)
-            a['recent'].clear()
-            return
-        recent = a['recent']
-        recent.append((t, f))
-        if d < settle + window and not a['closed']:
-            a['n0'] += 1
-            a['s0'] += f
-            a['t_ref_end'] = t
-            self._close_on_change(t)
-        while recent and recent[0][0] < t - window - self.cfg.standstill_offset_gap:
-            recent.popleft()
-
-    def _close_on_change(self, t: float) -> None:
-        """End the first standstill window at a change (:meth:`_watch_attitude`):
-        the samples of the span in which it showed leave the window."""
-        a = self._attitude
-        span = [f for ts, f in a['recent'] if ts > t - CHANGE_SPAN]
-        n_ref = a['n0'] - len(span)
-        if n_ref < len(span):
-            return                           # no reference yet to compare with
-        ref = (a['s0'] - sum(span)) / n_ref
-        sigma = self.cfg.accel_noise_stddev * math.sqrt(1.0 / len(span) + 1.0 / n_ref)
-        if abs(sum(span) / len(span) - ref) > self.cfg.standstill_change_threshold * sigma:
-            a.update(n0=n_ref, s0=ref * n_ref, closed=True, t_ref_end=t - CHANGE_SPAN)
-
     def _release_after_standstill(self) -> None:
         """Driving off: the mass's variance back to its initial value (base) and
         the offset d (and the kinematic offset c) moved by the change the
-        accelerometer saw while standing, between the settled window after
-        stopping and the window that ends ``standstill_offset_gap`` before
-        driving off (the pedal's ramp-in is not a change of attitude). A load that tilts the
-        body changes the offset, which constant-force driving off could not
-        tell from the mass."""
+        accelerometer saw while standing (:class:`StandstillAttitude`: a load
+        that tilts the body changes the offset, which constant-force driving off
+        could not tell from the mass)."""
         super()._release_after_standstill()
-        a = self._attitude
-        if a['n0'] and a['recent']:
-            t_end = a['recent'][-1][0] - self.cfg.standstill_offset_gap
-            t_start = t_end - self.cfg.standstill_offset_window
-            late = self._after_last_change(
-                [(t, f) for t, f in a['recent'] if t_start <= t <= t_end])
-            if late and t_start > self._stop_t_settled():
-                shift = sum(late) / len(late) - a['s0'] / a['n0']
-                self._shift_offset(shift)
-                self.kinematics.c += shift
-                self.attitude_shift = shift
-        a.update(n0=0, s0=0.0, closed=False)
-        a['recent'].clear()
-
-    def _after_last_change(self, late: list) -> list:
-        """The late standstill window's values after a change inside it (a load
-        put in just before driving off), and ``CHANGE_SPAN`` later still for the
-        body to settle: the split of the largest mean difference, where it exceeds
-        ``standstill_change_threshold`` sigmas (a single change-point test).
-        ``late``: (t, f) pairs; returns the values f."""
-        n = len(late)
-        values = [f for _t, f in late]
-        if n < 4 or not math.isfinite(self.cfg.standstill_change_threshold):
-            return values
-        x = np.asarray(values)
-        i = np.arange(1, n)
-        head = np.cumsum(x)[:-1]
-        diff = np.abs(head / i - (x.sum() - head) / (n - i))
-        z = diff / (self.cfg.accel_noise_stddev * np.sqrt(1.0 / i + 1.0 / (n - i)))
-        k = int(np.argmax(z))
-        if z[k] <= self.cfg.standstill_change_threshold:
-            return values
-        t_change = late[k][0]
-        rest = [f for t, f in late[k + 1:] if t > t_change + CHANGE_SPAN]
-        return rest if rest else values[k + 1:]
+        shift = self.attitude.release(self.cfg)
+        if shift is not None:
+            self._shift_offset(shift)
+            self.kinematics.c += shift
+            self.attitude_shift = shift
 
     def _shift_offset(self, shift: float) -> None:
         """The filter's offset d moved by ``shift`` (m/s^2), its variance kept."""
         x = self.filter.x.copy()
         x[1] += shift
         self.filter.x = x
-
-    def _stop_t_settled(self) -> float:
-        # the late window must not overlap the reference second
-        return self._attitude.get('t_ref_end', -math.inf)
 
     def _physical_range(self):
         # mu = m_ref / m: the mass range [mass_min, mass_max] reversed
@@ -443,7 +360,7 @@ class MassEstimator(_Estimator):
         if why:
             if why == 'standstill':
                 self._pitch_force = 0.0
-                self._watch_attitude(t, clean)
+                self.attitude.watch(t, clean, self.standstill.standstill_duration, self.cfg)
             return self._emit(t, False, why)
         v = self._speed(t)
         front, rear, drag = self.lateral.body_forces(t, v, self.wheels.steering, forces,
