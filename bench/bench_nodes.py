@@ -204,7 +204,6 @@ def measure(rate: float, seconds: float, executor: str, warmup: int,
     want_mass, want_a, failures = (
         offline(inputs) if not floor else
         ([0.0 if (k + 1) % every == 0 else None for k in range(n_imu)],) * 2 + ([],))
-
     plan = [(topic, serialize_message(msg)) for topic, _ns, msg in inputs]
     procs = start_nodes(executor, every)
     ctx = Context()

@@ -285,8 +285,8 @@ _TABLE = [
     _p('standstill_change_threshold', 5.0, 'sigmas',
        'mass: a change of the standing accelerometer (a load put in), this many sigmas '
        '(accel_noise_stddev), ends the first standstill window (the latest span\'s mean, '
-       'standstill_attitude.CHANGE_SPAN, against the window\'s) and starts the late one after it (a '
-       'change-point split); inf: never', 1.0, math.inf, nodes=(MASS,)),
+       'standstill_attitude.CHANGE_SPAN, against the window\'s) and starts the late one '
+       'after it (a change-point split); inf: never', 1.0, math.inf, nodes=(MASS,)),
     _p('standstill_offset_gap', 0.5, 's',
        'mass: the late standstill window ends this long before driving off (the pedal\'s '
        'ramp-in is not a change of attitude)', 0.0, 60.0, nodes=(MASS,)),

@@ -104,8 +104,8 @@ class MassEstimator(_Estimator):
         for drive and one for braking (:class:`GyroPitchBasis`): on an outside
         suspension (1.5 Hz, damping 0.3, anti-dive) it ends -0.03 % (a single
         first-order model: +0.89 %), the ground speed +0.24 %, neither -1.8 %.
-        The ground speed's path fails on a
-        changing grade, which its offset follows only per metre driven (a
+        The ground speed's path fails on a changing grade, which its offset
+        follows only per metre driven (a
         3 % grade wave every 300 m: +10.6 %, the gyro -0.03 %; ``drive``,
         grades of +-6 %: 'velocity' swings the mass up to +29 % off in its
         first 80 s). 'auto' keeps the gyro.
