@@ -2,6 +2,7 @@
 the estimates (issue 8: mass by at most 0.3 %, a by at most 1 cm), and are
 counted in the diagnostics; without the innovation gate they would not be."""
 import copy
+import math
 from pathlib import Path
 
 import numpy as np
@@ -78,7 +79,8 @@ def test_without_the_gate_the_spikes_move_the_mass():
 def test_gate_does_not_lock_out_a_genuine_change():
     """A mass change while driving (no stop, no release) makes every innovation
     fail the gate; after gate_max_refusals in a row an update passes, and the
-    estimate follows. With the re-opening (and the scale tracker) off it stays."""
+    estimate follows. With the re-opening (and the scale trackers, the slow one and
+    Eq. S9's recent window, which sees every innovation large) off it stays."""
     import sys
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from mass_drive import drive, run
@@ -91,7 +93,8 @@ def test_gate_does_not_lock_out_a_genuine_change():
         est = MassEstimator({'initial_mass': 1270.0, 'initial_mass_stddev': 20.0, **params})
         _, m, truth = run(est, drive(force, seconds, mass=mass, accel_noise=0.1))
         return m[-1], est
-    m_locked, est_locked = final(gate_max_refusals=1000000, gate_scale_rate=0.0)
+    m_locked, est_locked = final(gate_max_refusals=1000000, gate_scale_rate=0.0,
+                                   noise_scale_jump=math.inf)
     m_open, est_open = final()
     assert est_locked.rejected['innovation_gate'] > 1000 and m_locked < 1400.0
     assert est_open.rejected['innovation_gate'] > 0

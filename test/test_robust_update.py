@@ -71,3 +71,36 @@ def test_reckf_and_robust_bound_act_in_the_mass_estimator():
     assert np.max(np.abs(reckf - ckf)) > 1.0
     assert np.max(np.abs(loose - ckf)) < 1e-6 * 1270.0
     assert np.max(np.abs(reckf - _mass_trace(algorithm='reckf', robust_bound=20.0)[1])) > 1.0
+
+
+def _noisy_start(seed, **params):
+    """4 s from 800 kg with the accelerometer 5 x noisier than told (0.5 against 0.1)."""
+    est = MassEstimator(dict(initial_mass=800.0, **params))
+    out = []
+    for t, torques, omegas, v, a_x, _ in drive(force=2000.0, seconds=4.0, seed=seed,
+                                                accel_noise=0.5):
+        est.add_wheel_torque(t, torques)
+        est.add_wheel_speed(t, omegas)
+        est.add_velocity(t, v)
+        out.append(est.add_imu(t, a_x).value)
+    out = np.array(out)
+    out = out[np.isfinite(out)]
+    return est, math.sqrt(np.mean((out - 1270.0) ** 2))
+
+
+def test_recent_noise_scale_sees_a_noise_heavier_than_told_at_once():
+    """Eq. S9: with the slow NIS tracker alone (noise_scale_jump .inf) the gate
+    refuses ~30 updates of a 5 x noisier accelerometer while the tracker rises, and
+    Huber's weight takes a quarter of all updates for outliers; with the recent
+    window's spread the gate refuses a few and Huber weighs down under a tenth
+    (the Gaussian share beyond 2 sigma is 4.6 %), and the mass from its 800 kg start
+    is closer."""
+    fast_rmse = slow_rmse = 0.0
+    for seed in (1, 2, 3, 5):
+        fast, rmse = _noisy_start(seed)
+        slow, rmse_slow = _noisy_start(seed, noise_scale_jump=math.inf)
+        fast_rmse, slow_rmse = fast_rmse + rmse, slow_rmse + rmse_slow
+        assert fast._rejected['innovation_gate'] <= 5 < 25 <= slow._rejected['innovation_gate']
+        assert fast.filter.downweighted < 0.1 * fast.updates
+        assert slow.filter.downweighted > 0.2 * slow.updates
+    assert fast_rmse < 0.85 * slow_rmse

@@ -6,8 +6,8 @@ physical range, and the variance raise both fall back on.
 ``_hard_reset`` and ``_initial_state``):
 
 - :meth:`~UpdateGuards._gated_update`: the filter's innovation gate at
-  ``innovation_gate`` times a running NIS-median scale, reopened after
-  ``gate_max_refusals`` refusals in a row (``gate_reopened``);
+  ``innovation_gate`` times the noise scale seen (:meth:`~UpdateGuards._noise_scale`),
+  reopened after ``gate_max_refusals`` refusals in a row (``gate_reopened``);
 - :meth:`~UpdateGuards._keep_physical`: an updated state outside its physical
   range projected back onto it (``constrained``);
 - :meth:`~UpdateGuards._raise_variance`: the state's variance raised back to
@@ -17,6 +17,7 @@ physical range, and the variance raise both fall back on.
 """
 from __future__ import annotations
 
+import collections
 import math
 from typing import Optional, Sequence
 
@@ -30,6 +31,21 @@ CHI2_1_MEDIAN = 0.455
 #: the medians of chi-square with 1 and 2 degrees of freedom (the NIS of one- and
 #: two-row updates)
 CHI2_MEDIAN = {1: CHI2_1_MEDIAN, 2: 1.386}
+#: the fewest innovations whose spread the recent noise scale reads (Eq. S9; of
+#: fewer the median is too noisy)
+RECENT_MIN = 9
+#: the median absolute deviation of a unit normal (the MAD's consistency factor)
+MAD_NORMAL = 0.6745
+#: a window whose median lies this many of its standard errors (1.2533 s/sqrt(N))
+#: off zero is one-sided: a change of the state, not a noise (Eq. S9)
+BIAS_SIGMAS = 3.0
+
+
+def _median(ordered) -> float:
+    """The median of an ascending sequence."""
+    n = len(ordered)
+    k = n // 2
+    return ordered[k] if n % 2 else 0.5 * (ordered[k - 1] + ordered[k])
 
 
 def _whitened(y, S) -> Optional[list]:
@@ -62,6 +78,7 @@ class UpdateGuards:
         self._nis_median = None              # running median of the NIS (None: no update yet)
         self._batch = None                   # [count, sum of whitened innovations]
         self._batch_median = None            # running median of the batch means' NIS
+        self._recent = collections.deque()   # the last whitened innovations (Eq. S9)
 
     def _raise_variance(self, target=None) -> None:
         """P <- P + diag(max(0, target - P_ii)) for the released states
@@ -148,9 +165,58 @@ class UpdateGuards:
         starting from chi-square's."""
         if self._nis_median is None:
             self._nis_median = CHI2_MEDIAN[len(self.filter.y_floats)]
-        if math.isfinite(nis):
-            eta = self.cfg.gate_scale_rate
-            self._nis_median *= math.exp(eta if nis > self._nis_median else -eta)
+        if not math.isfinite(nis):
+            return
+        eta = self.cfg.gate_scale_rate
+        self._nis_median *= math.exp(eta if nis > self._nis_median else -eta)
+
+    def _track_recent(self) -> None:
+        """The last ``noise_scale_window`` whitened innovations of the update just
+        tried (Eq. S9; one row: y / sqrt(S))."""
+        w = _whitened(self.filter.y_floats, self.filter.S_floats)
+        if w is None or len(w) != 1 or not math.isfinite(w[0]):
+            return
+        recent = self._recent
+        recent.append(w[0])
+        while len(recent) > self.cfg.noise_scale_window:
+            recent.popleft()
+
+    def _noise_scale(self) -> float:
+        r"""The noise scale seen, :math:`\hat s`: how many times the told noise's
+        variance the innovations have, for the mass's gate and Huber's weight,
+
+        .. math::
+            \hat s = \max\big(\hat q / 0.455,\ s_w\big), \qquad
+            s_w = \big(\mathrm{med}_i\,|w_i - \mathrm{med}(w)| / 0.6745\big)^2
+            \ \text{if above } j, \text{ else } 0   (S9)
+
+        :math:`\hat q` the slow running median of the NIS (:meth:`_track_nis`,
+        about 1/``gate_scale_rate`` updates to follow a change); :math:`s_w` the
+        squared median absolute deviation (MAD, the robust scale; 0.6745 that of
+        a unit normal) of the last N = ``noise_scale_window`` whitened innovations
+        :math:`w = y/\sqrt S` (at least :data:`RECENT_MIN`), taken once it exceeds
+        the jump j = ``noise_scale_jump``. A noise far heavier than told is then
+        seen within a few updates: the gate and Huber's weight no longer read the
+        first second of a noisy accelerometer as outliers (which slowed the mass
+        from its start), and the few real outliers cannot move a median. The
+        deviation is taken about the window's median, and a window whose median
+        lies more than :data:`BIAS_SIGMAS` standard errors off zero is not read
+        at all, so that a genuine change (every innovation large on one side,
+        or half of the window before it and half after) is not taken for a
+        noise: it still fails the gate and reopens it (``gate_max_refusals``). Below j the slow
+        tracker alone (under the told noise s_w of 50 exceeded 4 in none of
+        200 000 simulated windows, of 9 in 0.7 %)."""
+        slow = self._nis_median / CHI2_1_MEDIAN
+        recent = self._recent
+        if len(recent) < RECENT_MIN:
+            return slow
+        w = sorted(recent)
+        mid = _median(w)
+        spread = _median(sorted(abs(v - mid) for v in w)) / MAD_NORMAL
+        s_w = spread * spread
+        if abs(mid) > BIAS_SIGMAS * 1.2533 * spread / math.sqrt(len(w)):
+            return slow                      # one-sided: a change, not a noise
+        return max(slow, s_w) if s_w > self.cfg.noise_scale_jump else slow
 
     def _track_batches(self) -> None:
         r"""The NIS of the innovations' batch means (Eq. S4):
@@ -219,12 +285,14 @@ class UpdateGuards:
 
         The core refuses an update whose normalised innovation squared
         :math:`\mathrm{NIS} = y^T S^{-1} y` exceeds ``f.gate``; here the gate
-        is ``innovation_gate`` times a running scale :math:`\hat s` of the NIS,
-        so a noise level other than the told R (the filters are not told the
-        true one) neither opens nor shuts it. :math:`\hat s` tracks the NIS
-        median (a quantile tracker, :math:`\hat q \leftarrow \hat q\,
-        e^{\pm\eta}`; :math:`\hat s = \hat q / 0.455`, the median of
-        :math:`\chi^2_1`), which the few outliers barely move. After
+        is ``innovation_gate`` times the noise scale seen :math:`\hat s`
+        (:meth:`_noise_scale`, Eq. S9), so a noise level other than the told R
+        (the filters are not told the true one) neither opens nor shuts it.
+        :math:`\hat s` tracks the NIS median (a quantile tracker,
+        :math:`\hat q \leftarrow \hat q\, e^{\pm\eta}`; :math:`\hat s = \hat
+        q / 0.455`, the median of :math:`\chi^2_1`), which the few outliers
+        barely move, and takes a recent window's median at once when that is
+        far above it. After
         ``gate_max_refusals`` refusals in a row the state's variance is raised
         as after a standstill and the next update is applied without the gate
         (``gate_reopened``): a genuine change cannot be locked out. Returns ``None`` when applied, else the skip reason.
@@ -236,16 +304,18 @@ class UpdateGuards:
         open_ = (not math.isfinite(gate)) or self._refusals >= c.gate_max_refusals
         if open_ and math.isfinite(gate):
             self._raise_variance()           # a genuine change: let the estimate move
-        self.filter.gate = None if open_ else gate * self._nis_median / CHI2_1_MEDIAN
+        scale = self._noise_scale()
+        self.filter.gate = None if open_ else gate * scale
         if self.filter.__class__ is LinearKF:
             self.filter.huber_k = c.robust_huber_k
-            self.filter.noise_scale = self._nis_median / CHI2_1_MEDIAN
+            self.filter.noise_scale = scale
         try:
             applied = self.filter.update(z, u)
         except (ValueError, np.linalg.LinAlgError, OverflowError):
             self._hard_reset('filter_failure')
             return 'filter_failure'
         self._track_nis(self.filter.nis)
+        self._track_recent()
         if not applied:
             self._refusals += 1
             self._rejected['innovation_gate'] += 1
