@@ -488,6 +488,24 @@ def _one_sigint() -> None:
         signal.signal(signal.SIGINT, first)
 
 
+def _shutdown_executor(executor, name: str) -> None:
+    """``executor.shutdown``, retried once when it did not finish.
+
+    The EventsExecutor tears its callbacks down only if it gets its spin lock
+    within the timeout; if not, it returns False with them still registered, and
+    its destruction later aborts the process ("Destroying callback manager with
+    callbacks remaining"; seen once in a test run under load, exit -6). A second,
+    longer try; what happened is said on stderr, so that a recurrence says why."""
+    for timeout in (1.0, 10.0):
+        try:
+            if executor.shutdown(timeout_sec=timeout) is not False:
+                return
+            why = f'not done within {timeout:g} s'
+        except Exception as err:     # noqa: BLE001 - shutting down: the rest still runs
+            why = f'{type(err).__name__}: {err}'
+        print(f'{name}: executor shutdown {why}', file=sys.stderr)
+
+
 def run(node_class, name: str, args=None) -> int:
     """The body of a node's ``main`` (the Jazzy demo_nodes_py talker shape).
 
@@ -532,7 +550,7 @@ def run(node_class, name: str, args=None) -> int:
                     executor.remove_node(node)
                 except Exception:    # noqa: BLE001 - shutting down: the rest still runs
                     pass
-            executor.shutdown(timeout_sec=1.0)
+            _shutdown_executor(executor, name)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
