@@ -42,13 +42,11 @@ def _mass_drive():
 
 def test_drive_all_effects_figures(drive_bag):
     s = _mass_drive().score(drive_bag)
-    # docs/validation.md ('The mass on drive'): final -0.32 %, after 20 s (outside
-    # load +15 s) at most 2.05 %, within 2 % 13.7 s after driving off. Issue 8's
-    # targets (1 %, 2 %, 10 s): the last two are missed on this seed since the gyro's
-    # basis (1.68 % and 0.2 s with the bank before): after the stop the cargo raises
-    # the pitch per newton by 7.5 %, which nothing re-learns in the 12 s of constant
-    # acceleration; the bank's drive gain, 6 % high before, had offset it.
+    # docs/validation.md ('The mass on drive'): final -0.31 %, after 20 s (outside
+    # load +15 s) at most 1.43 %, within 2 % 0.5 s after driving off; issue 8's
+    # targets (1 %, 2 %, 10 s). With the stop's offset change read by the
+    # accelerometer alone (Eq. S10 off) it was 2.04 % and 13.7 s.
     assert abs(s['final_pct']) <= 0.5
-    assert s['steady_max_pct'] <= 2.1
-    assert s['off_to_2pct_s'] is not None and s['off_to_2pct_s'] <= 14.5
+    assert s['steady_max_pct'] <= 1.6
+    assert s['off_to_2pct_s'] is not None and s['off_to_2pct_s'] <= 1.0
     assert s['rejected'].get('innovation_gate', 0) > 0

@@ -129,3 +129,42 @@ def test_without_a_change_the_windows_are_whole():
     shift equals the fixed windows')."""
     for t_load in (20.0, 6.0):
         assert _tilted_stop(t_load) == _tilted_stop(t_load, standstill_change_threshold=math.inf)
+
+
+def _gyro_stop(seed, gyro=True, bias=5e-4):
+    """A 10 s stop whose body tilts nose-up by 0.1/g rad (ramped over 4-6 s, between
+    the windows), the accelerometer 0.15 m/s^2 noisy, the gyro (REP-103: -dphi/dt)
+    0.002 rad/s noisy with a bias; then driving off. Returns the shift's error."""
+    g = 9.81
+    est = MassEstimator({'initial_mass': 1270.0})
+    rng = np.random.default_rng(seed)
+    phi = lambda t: 0.1 / g * min(max((t - 4.0) / 2.0, 0.0), 1.0)   # noqa: E731
+    for k in range(1300):
+        t = k * 0.01
+        v = 1.0 + 0.5 * (t - 10.0) if t >= 10.0 else 0.0
+        est.add_wheel_torque(t, [60.0] * 4 if t >= 10.0 else [0.0] * 4)
+        est.add_wheel_speed(t, [v / 0.31] * 4)
+        est.add_velocity(t, v)
+        if gyro:
+            rate = -(phi(t + 0.005) - phi(t - 0.005)) / 0.01
+            est.add_pitch_rate(t, rate + bias + 0.002 * rng.standard_normal())
+        est.add_imu(t, 0.05 + g * math.sin(phi(t)) + 0.15 * rng.standard_normal())
+    return est.attitude_shift - g * math.sin(0.1 / g), est.attitude.measured
+
+
+def test_the_gyro_halves_the_stop_shifts_error():
+    """Eq. S10: the tilt also read from the integrated pitch rate, its bias (5e-4
+    rad/s, 0.027 m/s^2 over the 5.5 s between the windows were it left in) from the
+    late window, weighed with the accelerometer's by their variances from the
+XX
+    accelerometer's alone, and each reading's stated sigma is about its error's."""
+    with_gyro, accel_only, gyro_only = [], [], []
+    for seed in range(12):
+        err, (s_a, sd_a, s_g, sd_g) = _gyro_stop(seed)
+        with_gyro.append(err)
+        accel_only.append(_gyro_stop(seed, gyro=False)[0])
+        gyro_only.append((s_g - 0.1) / sd_g)
+        assert sd_a == pytest.approx(0.15 * math.sqrt(1 / 300 + 1 / 300), rel=0.15)
+    rms = lambda x: math.sqrt(np.mean(np.square(x)))   # noqa: E731
+    assert rms(with_gyro) < 0.6 * rms(accel_only), (rms(with_gyro), rms(accel_only))
+    assert 0.5 < rms(gyro_only) < 1.6

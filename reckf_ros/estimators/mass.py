@@ -360,7 +360,10 @@ class MassEstimator(_Estimator):
         if why:
             if why == 'standstill':
                 self._pitch_force = 0.0
-                self.attitude.watch(t, clean, self.standstill.standstill_duration, self.cfg)
+                rate = self._pitch_rate
+                self.attitude.watch(t, clean, self.standstill.standstill_duration, self.cfg,
+                                    self._body_pitch_rate(t) if rate and rate[0] == t
+                                    else None)
             return self._emit(t, False, why)
         v = self._speed(t)
         front, rear, drag = self.lateral.body_forces(t, v, self.wheels.steering, forces,
@@ -425,6 +428,9 @@ class MassEstimator(_Estimator):
         values['grade_offset'] = f'{self.kinematics.c:.4g}'
         values['kinematic_failures'] = str(self.kinematics.failures)
         values['standstill_offset_shift'] = f'{self.attitude_shift:.4g}'
+        m = self.attitude.measured
+        values['standstill_shift_measured'] = 'none' if m is None else (
+            'accel {:.4g} +- {:.2g}, gyro {:.4g} +- {:.2g}'.format(*m))
         return level, msg, values
 
 
