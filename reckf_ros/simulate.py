@@ -129,6 +129,8 @@ def truth_values(scenario: Scenario, truth, samples, seed: int) -> dict:
                                           'truth_rate', 'imu_noise', 'imu_bias', 'gyro',
                                           'gyro_noise', 'wheel_speed_noise', 'torque_noise',
                                           'speed_noise', 'outlier_fraction', 'outlier_sigmas')}
+    if 'gyro_bias' in samples['imu']:
+        sensors['gyro_bias_rad_s'] = [float(b) for b in samples['imu']['gyro_bias']]
     if sc.pitch is not None:
         p = sc.pitch
         sensors['pitch'] = dict(

@@ -43,7 +43,7 @@ def _mass_drive():
 def test_drive_all_effects_figures(drive_bag):
     s = _mass_drive().score(drive_bag)
     # docs/validation.md ('The mass on drive'): final -0.31 %, after 20 s (outside
-    # load +15 s) at most 1.43 %, within 2 % 0.5 s after driving off; issue 8's
+    # load +15 s) at most 1.55 %, within 2 % 0.3 s after driving off; issue 8's
     # targets (1 %, 2 %, 10 s). With the stop's offset change read by the
     # accelerometer alone (Eq. S10 off) it was 2.04 % and 13.7 s.
     assert abs(s['final_pct']) <= 0.5

@@ -17,7 +17,7 @@ from reckf_ros.sim.body import (PITCH_GRADIENT, Suspension, imu_kinematics,
 from reckf_ros.sim.drive import LoadChange
 from reckf_ros.sim.driver import DrivePlan, Phase
 from reckf_ros.sim.road import GradeProfile
-from reckf_ros.sim.sensors import sample
+from reckf_ros.sim.sensors import GYRO_BIAS_MAX, sample
 from reckf_ros.sim.vehicle import VehicleParams
 from reckf_ros.simulate import main
 
@@ -171,6 +171,18 @@ def test_bias_present_on_absent_off(head):
         k = s['imu']['k']
         resid = s['imu']['ax'] - truth.specific_force[k]
         assert np.mean(resid) == pytest.approx(want, abs=0.012)     # sigma / sqrt(1600) = 0.004
+
+
+def test_gyro_bias_present_on_absent_off(head):
+    """Same seed, same noise: the gyro with ``gyro_bias`` is the one without plus the
+    run's constant bias on every axis (the turns' draw; `drive` has none by default)."""
+    truth, _ = head['off']
+    plain, biased = _sampled(truth, ()), _sampled(truth, {'gyro_bias'})
+    bias = biased['imu']['gyro_bias']
+    assert 'gyro_bias' not in plain['imu'] and 'gyro_bias' not in fx.ALL
+    assert np.all(np.abs(bias) <= GYRO_BIAS_MAX) and np.all(bias != 0.0)
+    assert np.allclose(biased['imu']['gyro'] - plain['imu']['gyro'], bias, atol=1e-15)
+    assert np.array_equal(biased['imu']['ax'], plain['imu']['ax'])
 
 
 def test_pitch_present_on_absent_off(head):

@@ -17,7 +17,8 @@ from reckf_ros.sim.driver import DrivePlan, Phase
 from reckf_ros.sim.imu3d import body_rates, specific_force
 from reckf_ros.sim.road import GradeProfile
 from reckf_ros.sim.sensors import SensorConfig
-from reckf_ros.sim.sensors_turns import GYRO_BIAS_MAX, gyro_bias, sample_turns
+from reckf_ros.sim.sensors import GYRO_BIAS_MAX, gyro_bias
+from reckf_ros.sim.sensors_turns import sample_turns
 from reckf_ros.sim.steering import ackermann, has_steering
 from reckf_ros.sim.turn_drive import simulate_turns
 from reckf_ros.sim.vehicle import Powertrain, VehicleParams

@@ -39,8 +39,8 @@ accelerometer's :math:`s_a = \bar f_2 - \bar f_1` has
 :math:`\sigma_a^2 = \sigma_f^2 (1/n_1 + 1/n_2)` (:math:`\sigma_f` likewise
 from the windows); the two are weighed by their inverse variances. On
 `drive` seeds 1–5 (a 12 s stop, 250 kg put in over 4 s; the true change
-0.134 m/s^2) the accelerometer's shifts are off by RMS 0.0126 m/s^2, the
-gyro's by 0.0126, the weighed ones by 0.0066: at the constant force after
+0.134 m/s^2) the accelerometer's shifts are off by RMS 0.0128 m/s^2, the
+gyro's by 0.0123, the weighed ones by 0.0067: at the constant force after
 driving off, 0.014 m/s^2 is about 1 % of the mass.
 """
 from __future__ import annotations

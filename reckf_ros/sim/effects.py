@@ -31,6 +31,9 @@ tyre_load   load-sensitive tyres: the slip stiffness per load grows as
             (F_z / mean wheel load)^0.2 (Pacejka's 205/60 R15 reference tyre:
             +0.22); params.yaml keeps ``tyre_load_sensitivity`` 0. Not in
             ``all`` (the drive's set): asked for by name
+gyro_bias   the gyro's constant bias per axis, drawn per run uniform in +-0.05
+            deg/s (the turns' gyro always has one; :func:`.sensors.gyro_bias`).
+            Not in ``all``
 tyre_radius the effective rolling radius shrinks with the load: 1.6e-6 of itself
             per newton above the static wheel load (the magic formula's R_e
             slope near the nominal load, 0.1 of the deflection at
@@ -62,12 +65,14 @@ EFFECTS = {
     'grade': 'road grade along the distance, -6 % .. +6 % (drive only)',
     'tyre_load': 'load-sensitive tyres, slip stiffness per load x (F_z / mean)^0.2 '
                  '(not in "all")',
+    'gyro_bias': 'gyro bias per axis drawn per run, up to 0.05 deg/s (not in "all"; '
+                 'turns always has one)',
     'tyre_radius': 'rolling radius shrinks 1.6e-6 of itself per N of load above static '
                    '(not in "all"; not in turns)',
 }
 KNOWN = frozenset(EFFECTS)
 #: the drive's set, "all": every effect but the ones asked for by name
-ALL = KNOWN - {'tyre_load', 'tyre_radius'}
+ALL = KNOWN - {'tyre_load', 'tyre_radius', 'gyro_bias'}
 
 ACCEL_BIAS = 0.05          # m/s^2
 OUTLIER_FRACTION = 0.01
@@ -123,4 +128,6 @@ def sensors(base: SensorConfig, effects, gyro: bool) -> SensorConfig:
         kw['outlier_fraction'] = OUTLIER_FRACTION
     if gyro or effects:
         kw['gyro'] = True
+    if 'gyro_bias' in effects:
+        kw['gyro_bias'] = True
     return replace(base, **kw) if kw else base

@@ -21,6 +21,7 @@ header stamps and log times are these instants.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,12 +55,23 @@ class SensorConfig:
     pitch: Suspension | None = None
     gyro: bool = False                  # write angular_velocity (else marked absent)
     gyro_noise: float = 0.002           # rad/s (0.11 deg/s: a MEMS gyro at 100 Hz)
+    gyro_bias: bool = False             # a constant bias per axis, drawn per run (gyro_bias())
     outlier_fraction: float = 0.0       # of the IMU, torque and wheel-speed messages
     outlier_sigmas: tuple = (20.0, 100.0)
     wheel_speed_noise: float = 0.005    # rad/s
     torque_noise: float = 1.0           # N m
     speed_noise: float = 0.02           # m/s
     start_ns: int = DEFAULT_START_NS
+
+
+GYRO_BIAS_MAX = math.radians(0.05)      # rad/s per axis
+
+
+def gyro_bias(seed: int) -> np.ndarray:
+    """The run's constant gyro bias (x, y, z), rad/s, uniform in +-GYRO_BIAS_MAX, from
+    its own stream (child 6 of the seed's SeedSequence: the noise streams are kept)."""
+    seq = np.random.SeedSequence(seed).spawn(7)[6]
+    return np.random.default_rng(seq).uniform(-GYRO_BIAS_MAX, GYRO_BIAS_MAX, 3)
 
 
 def _indices(n: int, record_dt: float, rate: float, offset: float) -> np.ndarray:
@@ -118,6 +130,9 @@ def sample(truth: Truth, cfg: SensorConfig = SensorConfig(), seed: int = 1) -> d
     if cfg.gyro:
         gyro = rng_gyro.standard_normal((len(k), 3)) * cfg.gyro_noise
         gyro[:, 1] += wy
+        if cfg.gyro_bias:
+            imu['gyro_bias'] = gyro_bias(seed)
+            gyro += imu['gyro_bias']
         imu['gyro'] = gyro
         imu['gyro_var'] = cfg.gyro_noise ** 2
     out['imu'] = imu

@@ -7,7 +7,7 @@ The IMU (:mod:`reckf_ros.sim.imu3d`) reads the roll of the turning model and
 the suspension pitch of :mod:`reckf_ros.sim.body` (``pitch`` effect; else
 none); it writes ``linear_acceleration`` x, y, z and, with a gyro,
 ``angular_velocity`` x, y, z with white noise (``gyro_noise``) and a
-constant bias per axis drawn per run, uniform in +-``GYRO_BIAS_MAX``
+constant bias per axis drawn per run, uniform in +-``sensors.GYRO_BIAS_MAX``
 (0.05 deg/s), from its own stream (child 6 of the seed's SeedSequence; the
 noise streams are the straight drive's, so a seed fixes every byte).
 
@@ -21,22 +21,11 @@ the tyre slip angles).
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from reckf_ros.sim.body import body_pitch
 from reckf_ros.sim.imu3d import body_rates, specific_force
-from reckf_ros.sim.sensors import _indices, _spoil, sample
-
-GYRO_BIAS_MAX = math.radians(0.05)      # rad/s per axis
-
-
-def gyro_bias(seed: int) -> np.ndarray:
-    """The run's constant gyro bias (x, y, z), rad/s."""
-    seq = np.random.SeedSequence(seed).spawn(7)[6]
-    return np.random.default_rng(seq).uniform(-GYRO_BIAS_MAX, GYRO_BIAS_MAX, 3)
-
+from reckf_ros.sim.sensors import _indices, _spoil, gyro_bias, sample
 
 def sample_turns(truth, cfg, seed: int, chassis) -> dict:
     out = sample(truth, cfg, seed)
