@@ -276,13 +276,14 @@ _TABLE = [
        'step of the running NIS-median tracker (the mass\'s gate; both estimators\' '
        'variance_factor_cap)', 0.0, 1.0),
     _p('noise_scale_window', 50, 'updates',
-       'the mass\'s gate and Huber\'s weight also read the NIS median over this many '
-       'recent updates (Eq. S9), taken at once when above noise_scale_jump: a noise far '
-       'heavier than told is seen within a few updates, not after ~1/gate_scale_rate',
+       'the mass\'s gate and Huber\'s weight also read the spread (squared MAD) of this '
+       'many recent whitened innovations (Eq. S9), taken at once when above '
+       'noise_scale_jump: a noise far heavier than told is seen within a few updates, '
+       'not after ~1/gate_scale_rate',
        1, 100000, nodes=(MASS,)),
     _p('noise_scale_jump', 4.0, '',
-       'the recent window\'s NIS scale (times the told noise\'s) beyond which it is '
-       'taken over the slow tracker (Eq. S9); .inf: the slow tracker only',
+       'the recent window\'s noise scale (its variance over the told one) beyond which it '
+       'is taken over the slow tracker (Eq. S9); .inf: the slow tracker only',
        1.0, math.inf, nodes=(MASS,)),
     _p('standstill_settle_time', 1.0, 's',
        'mass: the accelerometer offset at a stop is averaged from this long after '

@@ -117,9 +117,9 @@ mass_node:
     gate_max_refusals: 25
     # step of the running NIS-median tracker (the mass's gate; both estimators' variance_factor_cap); default 0.01
     gate_scale_rate: 0.01
-    # the mass's gate and Huber's weight also read the NIS median over this many recent updates (Eq. S9), taken at once when above noise_scale_jump: a noise far heavier than told is seen within a few updates, not after ~1/gate_scale_rate [updates]; default 50
+    # the mass's gate and Huber's weight also read the spread (squared MAD) of this many recent whitened innovations (Eq. S9), taken at once when above noise_scale_jump: a noise far heavier than told is seen within a few updates, not after ~1/gate_scale_rate [updates]; default 50
     noise_scale_window: 50
-    # the recent window's NIS scale (times the told noise's) beyond which it is taken over the slow tracker (Eq. S9); .inf: the slow tracker only; default 4.0
+    # the recent window's noise scale (its variance over the told one) beyond which it is taken over the slow tracker (Eq. S9); .inf: the slow tracker only; default 4.0
     noise_scale_jump: 4.0
     # mass: the accelerometer offset at a stop is averaged from this long after stopping (body settled) [s]; default 1.0
     standstill_settle_time: 1.0

@@ -36,9 +36,11 @@ CHI2_MEDIAN = {1: CHI2_1_MEDIAN, 2: 1.386}
 RECENT_MIN = 9
 #: the median absolute deviation of a unit normal (the MAD's consistency factor)
 MAD_NORMAL = 0.6745
-#: a window whose median lies this many of its standard errors (1.2533 s/sqrt(N))
-#: off zero is one-sided: a change of the state, not a noise (Eq. S9)
+#: a window whose median lies this many of its standard errors off zero is
+#: one-sided: a change of the state, not a noise (Eq. S9)
 BIAS_SIGMAS = 3.0
+#: the standard error of a normal sample's median, per sigma / sqrt(N): sqrt(pi/2)
+MEDIAN_SE = math.sqrt(math.pi / 2.0)
 
 
 def _median(ordered) -> float:
@@ -203,9 +205,9 @@ class UpdateGuards:
         lies more than :data:`BIAS_SIGMAS` standard errors off zero is not read
         at all, so that a genuine change (every innovation large on one side,
         or half of the window before it and half after) is not taken for a
-        noise: it still fails the gate and reopens it (``gate_max_refusals``). Below j the slow
-        tracker alone (under the told noise s_w of 50 exceeded 4 in none of
-        200 000 simulated windows, of 9 in 0.7 %)."""
+        noise: it still fails the gate and reopens it (``gate_max_refusals``).
+        Below j the slow tracker alone (under the told noise s_w of 50 exceeded
+        4 in none of 200 000 simulated windows, of 9 in 0.7 %)."""
         slow = self._nis_median / CHI2_1_MEDIAN
         recent = self._recent
         if len(recent) < RECENT_MIN:
@@ -214,7 +216,7 @@ class UpdateGuards:
         mid = _median(w)
         spread = _median(sorted(abs(v - mid) for v in w)) / MAD_NORMAL
         s_w = spread * spread
-        if abs(mid) > BIAS_SIGMAS * 1.2533 * spread / math.sqrt(len(w)):
+        if abs(mid) > BIAS_SIGMAS * MEDIAN_SE * spread / math.sqrt(len(w)):
             return slow                      # one-sided: a change, not a noise
         return max(slow, s_w) if s_w > self.cfg.noise_scale_jump else slow
 
@@ -291,11 +293,11 @@ class UpdateGuards:
         :math:`\hat s` tracks the NIS median (a quantile tracker,
         :math:`\hat q \leftarrow \hat q\, e^{\pm\eta}`; :math:`\hat s = \hat
         q / 0.455`, the median of :math:`\chi^2_1`), which the few outliers
-        barely move, and takes a recent window's median at once when that is
-        far above it. After
-        ``gate_max_refusals`` refusals in a row the state's variance is raised
-        as after a standstill and the next update is applied without the gate
-        (``gate_reopened``): a genuine change cannot be locked out. Returns ``None`` when applied, else the skip reason.
+        barely move, and takes a recent window's spread at once when that is
+        far above it. After ``gate_max_refusals`` refusals in a row the state's
+        variance is raised as after a standstill and the next update is applied
+        without the gate (``gate_reopened``): a genuine change cannot be locked
+        out. Returns ``None`` when applied, else the skip reason.
         """
         c = self.cfg
         gate = c.innovation_gate

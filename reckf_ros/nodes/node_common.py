@@ -58,7 +58,7 @@ from .. import parameters
 from ..offline import cdr
 from . import cli, reorder
 from .conversions import InputError, MessageFeeder
-from .spinning import make_executor, spin
+from .spinning import make_executor, sigint_deferred, sigint_pending, spin
 
 #: inputs: best effort matches reliable and best-effort publishers alike
 #: (depth: 1 s of a 1 kHz input, so a pause of the node - a reset, a GC - loses nothing)
@@ -282,6 +282,8 @@ class EstimatorNode(Node):
         monotonic = time.monotonic
 
         def arrival_callback(raw: bytes):
+            if sigint_pending():
+                return                          # shutting down (spinning.sigint_deferred)
             received[name] += 1
             try:
                 msg = decode(raw)
@@ -327,6 +329,8 @@ class EstimatorNode(Node):
                                 f"'{name}' input refused ({err.reason}): {err}")
             return
         except Exception:   # noqa: BLE001 - never take the node down; log and count
+            if sigint_pending():
+                return                          # a publish on the context Ctrl-C shut down
             self.callback_errors += 1
             if self.estimator is not None:
                 self.estimator.reject(f'{name}_exception')
@@ -483,7 +487,8 @@ def _one_sigint() -> None:
     """
     def first(signum, frame):
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        raise KeyboardInterrupt
+        if not sigint_deferred():        # inside an EventsExecutor slice: raised after it
+            raise KeyboardInterrupt
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, first)
 
@@ -492,10 +497,10 @@ def _shutdown_executor(executor, name: str) -> None:
     """``executor.shutdown``, retried once when it did not finish.
 
     The EventsExecutor tears its callbacks down only if it gets its spin lock
-    within the timeout; if not, it returns False with them still registered, and
-    its destruction later aborts the process ("Destroying callback manager with
-    callbacks remaining"; seen once in a test run under load, exit -6). A second,
-    longer try; what happened is said on stderr, so that a recurrence says why."""
+    within the timeout (rclpy's events_executor.cpp); if not, it returns False
+    with them still registered, and its destruction would abort the process. A
+    second, longer try; what happened is said on stderr. (The abort seen in test
+    runs came with a shutdown that had returned True: spinning.sigint_deferred.)"""
     for timeout in (1.0, 10.0):
         try:
             if executor.shutdown(timeout_sec=timeout) is not False:

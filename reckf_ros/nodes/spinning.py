@@ -16,6 +16,37 @@ import rclpy.task
 
 EVENTS_SPIN_TIMEOUT = 0.1         # s: one EventsExecutor spin slice (see spin)
 
+#: a Ctrl-C while an EventsExecutor slice runs is held until the slice returns
+#: (see :func:`sigint_deferred`)
+_DEFERRED = {'on': False, 'pending': False}
+
+
+def sigint_deferred() -> bool:
+    """True while an EventsExecutor slice runs (the interrupt is then noted and
+    raised when the slice has returned, in Python).
+
+    The SIGINT handler's KeyboardInterrupt otherwise fires in whatever Python
+    the slice runs from C++ (a callback, the executor's own update of the node's
+    entities). An update cut short that way can, by rclpy's source (the tracked
+    entity set is replaced only after every new entity's callback is
+    registered), leave a callback registered that the executor's shutdown does
+    not know, and its destruction aborts the process ("Destroying callback
+    manager with callbacks remaining", exit -6: seen in 3 full test runs under
+    load of about 150 node starts each; not reproduced in 150 starts and stops
+    alone, so the mechanism is inferred, not shown). rclpy's own handler has
+    shut the context down already, which ends the slice."""
+    if _DEFERRED['on']:
+        _DEFERRED['pending'] = True
+        return True
+    return False
+
+
+def sigint_pending() -> bool:
+    """A Ctrl-C is held (:func:`sigint_deferred`): the context is shutting down, so
+    the slice's remaining inputs are dropped and a publish that fails on it is the
+    shutdown, not an error."""
+    return _DEFERRED['pending']
+
 
 def make_executor(kind: str, context=None):
     """``'events'``: rclpy's EventsExecutor (rclpy >= 7.1.4), else (or when it is
@@ -54,7 +85,13 @@ def spin(node, executor=None) -> None:
             ok = node.context.ok
             try:
                 while ok():
-                    executor.spin_until_future_complete(never, EVENTS_SPIN_TIMEOUT)
+                    _DEFERRED['on'] = True
+                    try:
+                        executor.spin_until_future_complete(never, EVENTS_SPIN_TIMEOUT)
+                    finally:
+                        _DEFERRED['on'] = False
+                    if _DEFERRED['pending']:
+                        raise KeyboardInterrupt
             finally:
                 executor.remove_node(node)
     except (KeyboardInterrupt, ExternalShutdownException):
