@@ -13,7 +13,6 @@ argument, option and parameter (name and value) must exist.
 from __future__ import annotations
 
 import concurrent.futures
-import importlib.util
 import os
 import pathlib
 import re
@@ -25,6 +24,8 @@ import pytest
 
 from reckf_ros import parameters as P
 
+from load_file import module_from_file
+
 TOP = pathlib.Path(__file__).resolve().parents[1]
 README = (TOP / 'README.md').read_text()
 DOCS = sorted((TOP / 'docs').glob('*.md'))
@@ -32,10 +33,7 @@ TIMEOUT = 60.0                    # s for any one command (the whole test takes 
 
 
 def _param_table():
-    spec = importlib.util.spec_from_file_location('param_table', TOP / 'scripts' / 'param_table.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return module_from_file('param_table', TOP / 'scripts' / 'param_table.py')
 
 
 # -- the parameter table ---------------------------------------------------------------

@@ -5,13 +5,14 @@ and the ``drive`` scenario with every effect (scored by scripts/mass_drive.py).
 Limits are the figures there plus a small margin (0.5 kg RMSE, 1 kg final),
 so they track the measured values, not the issue's targets alone.
 """
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from reckf_ros.offline.evaluate import evaluate_bag
+
+from load_file import module_from_file
 
 TOP = Path(__file__).resolve().parents[1]
 
@@ -34,10 +35,7 @@ def test_fixture_mass_figures(name):
 
 
 def _mass_drive():
-    spec = importlib.util.spec_from_file_location('mass_drive_score', TOP / 'scripts' / 'mass_drive.py')
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return module_from_file('mass_drive_score', TOP / 'scripts' / 'mass_drive.py')
 
 
 def test_drive_all_effects_figures(drive_bag):

@@ -89,19 +89,29 @@ def test_standstill_from_wheel_speed_without_ground_speed():
     assert est.standstill_releases == 1
 
 
-def _tilted_stop(t_load, **params):
-    """13 s: standing until 10 s, then driving off; a load tilts the body at
-    ``t_load`` (the accelerometer +0.1 m/s^2, noise 0.1 as told). Returns the
-    offset shift read at the stop."""
-    est = MassEstimator({'initial_mass': 1270.0, **params})
-    rng = np.random.default_rng(3)
+def _stop_then_drive_off(est, imu):
+    """13 s at 100 Hz: standing until 10 s, then driving off; ``imu(t)`` gives the
+    IMU sample (a_x, pitch rate or None) at t."""
     for k in range(1300):
         t = k * 0.01
         v = 1.0 + 0.5 * (t - 10.0) if t >= 10.0 else 0.0
         est.add_wheel_torque(t, [60.0] * 4 if t >= 10.0 else [0.0] * 4)
         est.add_wheel_speed(t, [v / 0.31] * 4)
         est.add_velocity(t, v)
-        est.add_imu(t, 0.05 + (0.1 if t >= t_load else 0.0) + 0.1 * rng.standard_normal())
+        a_x, rate = imu(t)
+        if rate is not None:
+            est.add_pitch_rate(t, rate)
+        est.add_imu(t, a_x)
+    return est
+
+
+def _tilted_stop(t_load, **params):
+    """A stop whose load tilts the body at ``t_load`` (the accelerometer +0.1 m/s^2,
+    noise 0.1 as told). Returns the offset shift read at the stop."""
+    rng = np.random.default_rng(3)
+    est = _stop_then_drive_off(
+        MassEstimator({'initial_mass': 1270.0, **params}),
+        lambda t: (0.05 + (0.1 if t >= t_load else 0.0) + 0.1 * rng.standard_normal(), None))
     return est.attitude_shift
 
 
@@ -136,19 +146,16 @@ def _gyro_stop(seed, gyro=True, bias=5e-4):
     the windows), the accelerometer 0.15 m/s^2 noisy, the gyro (REP-103: -dphi/dt)
     0.002 rad/s noisy with a bias; then driving off. Returns the shift's error."""
     g = 9.81
-    est = MassEstimator({'initial_mass': 1270.0})
     rng = np.random.default_rng(seed)
     phi = lambda t: 0.1 / g * min(max((t - 4.0) / 2.0, 0.0), 1.0)   # noqa: E731
-    for k in range(1300):
-        t = k * 0.01
-        v = 1.0 + 0.5 * (t - 10.0) if t >= 10.0 else 0.0
-        est.add_wheel_torque(t, [60.0] * 4 if t >= 10.0 else [0.0] * 4)
-        est.add_wheel_speed(t, [v / 0.31] * 4)
-        est.add_velocity(t, v)
+
+    def imu(t):
+        rate = None
         if gyro:
-            rate = -(phi(t + 0.005) - phi(t - 0.005)) / 0.01
-            est.add_pitch_rate(t, rate + bias + 0.002 * rng.standard_normal())
-        est.add_imu(t, 0.05 + g * math.sin(phi(t)) + 0.15 * rng.standard_normal())
+            rate = (-(phi(t + 0.005) - phi(t - 0.005)) / 0.01 + bias
+                    + 0.002 * rng.standard_normal())
+        return 0.05 + g * math.sin(phi(t)) + 0.15 * rng.standard_normal(), rate
+    est = _stop_then_drive_off(MassEstimator({'initial_mass': 1270.0}), imu)
     return est.attitude_shift - g * math.sin(0.1 / g), est.attitude.measured
 
 

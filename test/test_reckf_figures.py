@@ -5,7 +5,6 @@ the fixtures with the IMU noise 3 x the configured sigma plus 5 % Student-t
 errors (bench/bench_robust.py, seeds 1-3), and `noisy_imu` seeds 1-5 (a
 Gaussian noise 5 x the told one). Limits: the measured ratios plus 0.01.
 """
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -15,14 +14,13 @@ from reckf_ros.offline.evaluate import evaluate_bag
 from reckf_ros.offline.protocol import build_params
 from reckf_ros.offline.replay import TRUTH_MASS, replay
 
+from load_file import module_from_file
+
 TOP = Path(__file__).resolve().parents[1]
 
 
 def _bench_robust():
-    spec = importlib.util.spec_from_file_location('bench_robust', TOP / 'bench' / 'bench_robust.py')
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return module_from_file('bench_robust', TOP / 'bench' / 'bench_robust.py')
 
 
 def test_reckf_gains_on_heavy_tails():
