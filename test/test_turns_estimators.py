@@ -350,3 +350,25 @@ def test_the_gyro_bias_comparison_resumes_after_time_goes_back():
     n = obs.updates
     obs.step(1.0, 0.01, 0.0, 1.0)
     assert obs.updates == n + 1
+
+
+def test_the_gyro_bias_stddev_carries_the_fits_residuals():
+    """The comparison's residuals 5 x its told noise (0.1 against GYRO_BIAS_NOISE
+    0.02 m/s^2): without the variance factor the bias's error over 40 runs is RMS
+    4.4 of the stated stddevs; with it 0.9."""
+    from reckf_ros.estimators.kinematic import GYRO_BIAS_NOISE, GyroBiasObserver
+    g, bias = 9.81, 3e-4
+    z_plain, z_factor = [], []
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        obs = GyroBiasObserver(g)
+        for k in range(120):
+            t = float(k)
+            psi = -bias * t                   # the gyro's angle drifts by its bias
+            obs.step(t, 0.05 + 5 * GYRO_BIAS_NOISE * rng.standard_normal(), psi, 0.0)
+        err = obs.bias - bias
+        z_factor.append(err / obs.stddev)
+        z_plain.append(err / math.sqrt(obs.filter.P_floats[1][1]))
+    rms = lambda x: math.sqrt(np.mean(np.square(x)))   # noqa: E731
+    assert rms(z_plain) > 3.5
+    assert 0.6 < rms(z_factor) < 1.5

@@ -231,7 +231,13 @@ class GyroBiasObserver:
 
     fitted by a linear KF (constant states) once per :data:`GYRO_BIAS_PERIOD`.
     The pitch observers take a constant bias in their road pitch-rate state;
-    this makes it visible (``gyro_bias`` in the mass diagnostics).
+    this makes it visible (``gyro_bias`` in the mass diagnostics). Its stddev
+    carries the a-posteriori variance factor of the fit, max(1, mean NIS): the
+    comparison's told noise (:data:`GYRO_BIAS_NOISE`) is a guess, and on
+    `drive --with gyro_bias` the residuals are ~5 x it (mean NIS 29), which
+    left the stddev 3-6 x below the error (seeds 4-5: 1.1 and 0.5 sigma with
+    the factor). A slope biased by the kinematic offset's lag is not seen
+    this way (`turns` seed 1: 3.2 sigma with it, 6 without).
     """
 
     def __init__(self, gravity: float):
@@ -239,6 +245,7 @@ class GyroBiasObserver:
         self.t0 = None
         self._next = -math.inf
         self.updates = 0
+        self._nis_sum = 0.0                  # of the updates' NIS (the variance factor)
         self.filter = LinearKF([0.0, 0.0], np.diag([GYRO_BIAS_INTERCEPT0 ** 2,
                                                     GYRO_BIAS_RATE0 ** 2]),
                                None, [[GYRO_BIAS_NOISE ** 2]])
@@ -249,8 +256,13 @@ class GyroBiasObserver:
         return self.filter.x_floats[1]
 
     @property
+    def variance_factor(self) -> float:
+        """max(1, the updates' mean NIS): how much larger the residuals are than told."""
+        return max(1.0, self._nis_sum / self.updates) if self.updates else 1.0
+
+    @property
     def stddev(self) -> float:
-        return math.sqrt(self.filter.P_floats[1][1])
+        return math.sqrt(self.filter.P_floats[1][1] * self.variance_factor)
 
     def step(self, t: float, kinematic_offset: float, psi: float, t_angle0: float) -> None:
         """Compare at ``t`` the kinematic offset c + kappa p with the gyro angle psi
@@ -267,6 +279,7 @@ class GyroBiasObserver:
         g = self.gravity
         self.filter.update([kinematic_offset - g * psi], H=[[1.0, g * (t - self.t0)]],
                            c=[0.0])
+        self._nis_sum += self.filter.nis if math.isfinite(self.filter.nis) else 0.0
         self.updates += 1
 
 
