@@ -141,13 +141,14 @@ def test_without_a_change_the_windows_are_whole():
         assert _tilted_stop(t_load) == _tilted_stop(t_load, standstill_change_threshold=math.inf)
 
 
-def _gyro_stop(seed, gyro=True, bias=5e-4):
+def _gyro_stop(seed, gyro=True, bias=5e-4, ramp=(4.0, 6.0)):
     """A 10 s stop whose body tilts nose-up by 0.1/g rad (ramped over 4-6 s, between
     the windows), the accelerometer 0.15 m/s^2 noisy, the gyro (REP-103: -dphi/dt)
     0.002 rad/s noisy with a bias; then driving off. Returns the shift's error."""
     g = 9.81
     rng = np.random.default_rng(seed)
-    phi = lambda t: 0.1 / g * min(max((t - 4.0) / 2.0, 0.0), 1.0)   # noqa: E731
+    t0, t1 = ramp
+    phi = lambda t: 0.1 / g * min(max((t - t0) / (t1 - t0), 0.0), 1.0)   # noqa: E731
 
     def imu(t):
         rate = None
@@ -175,3 +176,16 @@ XX
     rms = lambda x: math.sqrt(np.mean(np.square(x)))   # noqa: E731
     assert rms(with_gyro) < 0.6 * rms(accel_only), (rms(with_gyro), rms(accel_only))
     assert 0.5 < rms(gyro_only) < 1.6
+
+
+def test_a_slow_load_ramp_into_the_first_window_leaves_the_gyros_bias_alone():
+    """The tilt ramped over 3.5-6 s: its first 0.5 s lies in the first window, too
+    slow for the accelerometer's check there. The body's rate then is not the
+    gyro's bias: read from the late window only, the gyro's shift stays within its
+    stated sigma (RMS z 0.7 over 12 stops; with the bias pooled over both windows,
+    as first tried, 2.5, and the drive's seeds 2, 3 and 5 were 0.02 m/s^2 low)."""
+    z = []
+    for seed in range(12):
+        _, (_s_a, _sd_a, s_g, sd_g) = _gyro_stop(seed, ramp=(3.5, 6.0))
+        z.append((s_g - 0.1) / sd_g)
+    assert math.sqrt(np.mean(np.square(z))) < 1.5, z

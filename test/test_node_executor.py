@@ -94,3 +94,42 @@ def test_executor_is_read_at_start_only(ros):
     assert not result.successful and 'start' in result.reason
     result = node.set_parameters([Parameter('executor', value='fast')])[0]
     assert not result.successful and 'one of' in result.reason
+
+
+_DEFERRAL_SCRIPT = r'''
+import os, signal, sys
+from reckf_ros.nodes import node_common, spinning
+
+class Context:
+    def __init__(self): self.up = True
+    def ok(self): return self.up
+
+class Node:
+    context = Context()
+
+class FakeEvents:
+    """An EventsExecutor stand-in: its slice runs a Python callback from 'C++', and a
+    Ctrl-C arrives in the middle of it (rclpy's handler would shut the context)."""
+    def add_node(self, node): pass
+    def remove_node(self, node): print('removed')
+    def spin_until_future_complete(self, future, timeout):
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(100000):          # the callback: a KeyboardInterrupt would cut it
+            pass
+        print('callback done')
+        Node.context.up = False
+
+node_common._one_sigint()
+spinning.spin(Node(), FakeEvents())
+print('stopped, pending', spinning.sigint_pending())
+'''
+
+
+def test_ctrl_c_inside_an_events_slice_is_raised_after_it():
+    """spinning.sigint_deferred: a SIGINT during an EventsExecutor slice lets the
+    Python the slice runs finish (an entity update cut short by KeyboardInterrupt
+    is the abort at exit inferred in NOTES.md), then stops the spin as before."""
+    out = subprocess.run([sys.executable, '-c', _DEFERRAL_SCRIPT], capture_output=True,
+                         text=True, timeout=60, cwd=REPO)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ['callback', 'done', 'removed', 'stopped,', 'pending', 'True']
