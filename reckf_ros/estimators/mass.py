@@ -345,8 +345,10 @@ class MassEstimator(_Estimator):
         dt = self._check_time(t)
         clean = self._despike_imu_sample(a_x)
         self.kinematics.propagate(t, clean, self._pitch_force)
-        if self._pitch_rate is not None and self._pitch_rate[0] == t:
-            self.gyro.step(t, self._body_pitch_rate(t), self._pitch_force)
+        rate = (self._body_pitch_rate(t)
+                if self._pitch_rate is not None and self._pitch_rate[0] == t else None)
+        if rate is not None:
+            self.gyro.step(t, rate, self._pitch_force)
             kin = self.kinematics
             if kin.updates and self.gyro.updates:
                 self.gyro_bias.step(t, kin.c + kin.kappa * kin.p, self.gyro.psi,
@@ -360,10 +362,8 @@ class MassEstimator(_Estimator):
         if why:
             if why == 'standstill':
                 self._pitch_force = 0.0
-                rate = self._pitch_rate
                 self.attitude.watch(t, clean, self.standstill.standstill_duration, self.cfg,
-                                    self._body_pitch_rate(t) if rate and rate[0] == t
-                                    else None)
+                                    rate)
             return self._emit(t, False, why)
         v = self._speed(t)
         front, rear, drag = self.lateral.body_forces(t, v, self.wheels.steering, forces,
