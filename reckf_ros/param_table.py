@@ -409,6 +409,11 @@ _TABLE = [
     _p('tyre_load_sensitivity_stddev', 0.1, '',
        'how well tyre_load_sensitivity is known (it is not learned): a\'s and h\'s '
        'published stddev carry it (Eq. S8); 0 takes it as exact', 0.0, 1.0, nodes=(CG,)),
+    _p('tyre_radius_compliance_stddev', 1e-6, '1/N',
+       'how well tyre_radius_compliance is known (it is not learned: in a straight '
+       'line it moves the loads from slips as a does): a\'s and h\'s published stddev '
+       'carry it (Eq. S11), and after a stop the learned radii\'s variance grows with '
+       'the static load change (Eq. S12); 0 takes it as exact', 0.0, 1e-4, nodes=(CG,)),
     _p('tyre_friction_process_noise', 0.001, '1/sqrt(s)',
        'random-walk intensity of mu (the road changes)', 0.0, 10.0, nodes=(CG,), rebuild=TYRE),
     _p('tyre_friction_band', 3.0, '',

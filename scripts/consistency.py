@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/consistency.py [--scenarios a,b,...] [--seeds 1-5]
         [--algorithm reckf|ckf|both] [--workers N] [--cache DIR] [--json FILE]
-        [--set NAME=VALUE ...]
+        [--set NAME=VALUE ...] [--with EFFECTS]
 
 For each scenario and seed it simulates the bag once (kept in ``--cache``,
 default ``$XDG_CACHE_HOME/reckf_ros/consistency``, keyed by the simulator's
@@ -10,7 +10,9 @@ source so a simulator change makes new bags), runs ``evaluate``'s replay
 under the evaluation protocol and prints, for m, a and h: the share of
 estimates after the 5 s warm-up whose truth lies within 2 sigma (an honest
 sigma gives about 0.95), the final error in sigma, the final error, and the
-final 2 sigma. The last lines count the runs that miss issue 16's targets
+final 2 sigma. ``--with`` adds simulator effects to every scenario's own
+(``simulate --with``: e.g. ``tyre_load,gyro_bias``, the model errors the
+defaults leave out). The last lines count the runs that miss issue 16's targets
 (coverage >= 0.90, |final error| <= 3 sigma).
 """
 from __future__ import annotations
@@ -32,30 +34,34 @@ SIGMA_TARGET = 3.0           # issue 16: every final |error| within 3 sigma
 
 
 def sim_key() -> str:
-    """A hash of the simulator's sources: cached bags are remade when it changes."""
+    """A hash of the simulator's sources and of the parameter table (which writes
+    each bag's params.yaml): cached bags are remade when either changes."""
     import reckf_ros.sim as sim
-    from reckf_ros import simulate
+    from reckf_ros import param_table, parameters, simulate
     h = hashlib.sha256()
     for path in sorted(Path(sim.__file__).parent.glob('*.py')):
         h.update(path.read_bytes())
-    h.update(Path(simulate.__file__).read_bytes())
+    for module in (simulate, param_table, parameters):
+        h.update(Path(module.__file__).read_bytes())
     return h.hexdigest()[:12]
 
 
-def bag_for(cache: Path, scenario: str, seed: int) -> Path:
-    """The cached bag of (scenario, seed), simulated on first use."""
+def bag_for(cache: Path, scenario: str, seed: int, add: str = '') -> Path:
+    """The cached bag of (scenario, seed, effects added), simulated on first use."""
     from reckf_ros import simulate
-    out = cache / sim_key() / f'{scenario}-seed{seed}'
+    extra = '-with-' + add.replace(',', '+') if add else ''
+    out = cache / sim_key() / f'{scenario}{extra}-seed{seed}'
     if not (out / 'metadata.yaml').exists():
         tmp = out.with_name(out.name + f'.tmp{os.getpid()}')
-        simulate.generate(scenario, tmp, seed=seed)
+        chosen = simulate.select_effects(simulate.get(scenario), add=add or None)
+        simulate.generate(chosen, tmp, seed=seed)
         tmp.rename(out)
     return out
 
 
 def run_one(job) -> dict:
-    cache, scenario, seed, algorithms, sets = job
-    bag = bag_for(Path(cache), scenario, seed)
+    cache, scenario, seed, algorithms, sets, add = job
+    bag = bag_for(Path(cache), scenario, seed, add)
     results = evaluate_bag(bag, algorithms=algorithms, sets=sets)
     rows = []
     for alg, res in results.items():
@@ -98,11 +104,13 @@ def main(argv=None) -> int:
         os.environ.get('XDG_CACHE_HOME', os.path.expanduser('~/.cache')),
         'reckf_ros', 'consistency'))
     p.add_argument('--json', metavar='FILE')
+    p.add_argument('--with', dest='with_', default='', metavar='EFFECTS',
+                   help='simulator effects added to every scenario (simulate --with)')
     p.add_argument('--set', dest='sets', action='append', default=[], metavar='NAME=VALUE')
     args = p.parse_args(argv)
     algorithms = ('ckf', 'reckf') if args.algorithm == 'both' else (args.algorithm,)
     sets = parse_sets(args.sets)
-    jobs = [(args.cache, sc, seed, algorithms, sets)
+    jobs = [(args.cache, sc, seed, algorithms, sets, args.with_)
             for sc in args.scenarios.split(',') for seed in _seeds(args.seeds)]
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
         rows = [r for rs in pool.map(run_one, jobs) for r in rs]

@@ -105,11 +105,13 @@ def test_the_carried_load_sensitivity_error_is_the_finite_difference_one():
 @pytest.mark.slow
 def test_a_tyre_told_wrong_is_inside_the_band_with_s8(load_sensitive_acceleration):
     """beta 0.2 told 0 leaves a 5.3 cm short: inside its 2 sigma with S8, outside
-    the band it has with tyre_load_sensitivity_stddev 0."""
+    the band it has with tyre_load_sensitivity_stddev 0 (the radius compliance's
+    share, S11, taken out too)."""
     def final(stddev):
         # (the scale is never learned in these 12 s: S6's +-30 % band taken out)
         res = evaluate_bag(load_sensitive_acceleration, algorithms=('reckf',),
                            sets={'tyre_load_sensitivity': 0.0, 'stiffness_scale_stddev': 0.0,
+                                 'tyre_radius_compliance_stddev': 0.0,
                                  'tyre_load_sensitivity_stddev': stddev})['reckf']
         err = float(res.cg.value[-1] - res.truth_at(TRUTH_A, res.cg.t)[-1])
         return err, float(res.cg.stddev[-1])
@@ -176,3 +178,83 @@ def test_the_slip_noise_in_r_carries_the_inversion_s_gain():
         d = load * C / (C * e + f_roll) * gains[i]
         assert extra[i] == pytest.approx(d * d * (0.05 / 15.0) ** 2, rel=1e-9)
     assert all(g < 1.0 for g in gains)
+
+
+# ------------------------------ Eq. S11: the radius compliance's share of the stddev
+@pytest.mark.slow
+def test_the_carried_radius_compliance_error_is_the_finite_difference_one():
+    """T_kappa / tyre_radius_compliance_stddev is d a / d kappa_R: against the run
+    told 1e-6 on the acceleration fixture (no stop: the transfer's share only;
+    about +3 cm per 1e-6 /N)."""
+    def run(kappa):
+        res = evaluate_bag(ACCELERATION, algorithms=('reckf',),
+                           sets={'tyre_radius_compliance': kappa,
+                                 'tyre_radius_compliance_stddev': 1e-6})['reckf']
+        return res.cg_estimator, float(res.cg.value[-1])
+    base, a0 = run(0.0)
+    _, a1 = run(1e-6)
+    fd = (a1 - a0) / 1e-6
+    assert fd > 2e4
+    assert base.consider.radius[0] / 1e-6 == pytest.approx(fd, rel=0.15)
+    exact = CGEstimator({'tyre_radius_compliance_stddev': 0.0})
+    assert exact.consider.radius == [0.0]
+
+
+# ------------------------ Eq. S12: the radii carried across a load change at a stop
+def _stopped_tyres(**params):
+    """A CG's tyre calibration at a stop of the 1270 kg car (a 1.015 m), driving
+    off, then the estimates following a cargo over the rear axle (1520 kg, a 1.18)."""
+    est = CGEstimator({'tyre_radius_compliance': 1.6e-6, **params})
+    tyres = est.tyres
+    tyres.set_load_point(1270.0, 1.015, 0.55, 0.0)
+    tyres.release(1270.0, 1.015)
+    return est, tyres
+
+
+def _static(m, a, L=2.6, g=9.81):
+    return np.array([m * g * (L - a) / L, m * g * a / L])
+
+
+def test_after_a_stop_the_radii_follow_the_static_loads_and_widen():
+    """The cargo raises the rear's static load: its radius shrinks by kappa_R x the
+    wheel's share of the change, the front's barely moves, and each radius's
+    variance grows by (sigma_kappa R dF / 2)^2; before any stop the estimates'
+    own convergence moves nothing."""
+    est, tyres = _stopped_tyres(wheelbase=2.6, gravity=9.81)
+    R0 = [r.value for r in tyres.radius]
+    P0 = [r.P for r in tyres.radius]
+    tyres.set_load_point(1520.0, 1.18, 0.58, 0.0)
+    dF = 0.5 * (_static(1520.0, 1.18) - _static(1270.0, 1.015))
+    assert dF[1] > 900.0 and abs(dF[0]) < 0.4 * dF[1]
+    for r, r0, p0, d in zip(tyres.radius, R0, P0, dF):
+        assert r.value == pytest.approx(r0 * (1.0 - 1.6e-6 * d), rel=1e-12)
+        assert r.P == pytest.approx(p0 + (1e-6 * r.used * d) ** 2, rel=1e-5)
+    assert tyres.unlearned_load_change == pytest.approx(tuple(dF), rel=1e-12)
+    # the same estimates' convergence before the first stop carries nothing
+    fresh = CGEstimator({'tyre_radius_compliance': 1.6e-6}).tyres
+    fresh.set_load_point(800.0, 1.3, 0.55, 0.0)
+    before = [r.value for r in fresh.radius]
+    fresh.set_load_point(1520.0, 1.18, 0.58, 0.0)
+    assert [r.value for r in fresh.radius] == before
+    assert fresh.unlearned_load_change == (0.0, 0.0)
+
+
+def test_only_the_radius_share_not_yet_learned_again_is_carried():
+    """Free rolling after the stop learns each radius at the new load: its share
+    from before the stop, w, falls by 1 - K H at each update, and a later move of
+    the static load is carried only by w (carrying all of it fed a's own
+    convergence back into the radii: drive told the compliance, a +8 cm)."""
+    est, tyres = _stopped_tyres(tyre_radius_compliance_stddev=0.0)
+    v = 15.0
+    omega = v / tyres.radius[1].value
+    s = AxleSample(v, 0.02, omega, omega, 0.0, 0.0, 0.0, 0.0)
+    tyres.set_load_point(1270.0, 1.015, 0.55, 0.0)
+    tyres.learn_radius(s)
+    w = list(tyres.unlearned)
+    assert 0.0 < w[1] < 1.0
+    R1 = tyres.radius[1].value
+    tyres.set_load_point(1520.0, 1.18, 0.58, 0.0)
+    dF = 0.5 * (_static(1520.0, 1.18, est.cfg.wheelbase, est.cfg.gravity)
+                - _static(1270.0, 1.015, est.cfg.wheelbase, est.cfg.gravity))
+    assert tyres.radius[1].value == pytest.approx(R1 * (1.0 - 1.6e-6 * w[1] * dF[1]),
+                                                  rel=1e-12)

@@ -73,10 +73,13 @@ def test_the_cg_band_widens_by_its_own_noise_scale():
     assert est.estimate == est1.estimate
     factor = float(est.diagnostics()[2]['variance_factor'])
     assert factor > 1.5
-    # the stiffness scale's share (Eq. S6) is a bias, not scaled by the noise
-    T, T1 = est.consider.scale[0], est1.consider.scale[0]
-    assert est.stddev ** 2 - T * T == pytest.approx(factor * (est1.stddev ** 2 - T1 * T1),
-                                                    rel=2e-3)
+    # the stiffness scale's and the radius compliance's shares (Eq. S6, S11) are
+    # biases, not scaled by the noise
+    def biases(e):
+        return e.consider.scale[0] ** 2 + e.consider.radius[0] ** 2
+    assert est.consider.radius[0] != 0.0
+    assert est.stddev ** 2 - biases(est) == pytest.approx(
+        factor * (est1.stddev ** 2 - biases(est1)), rel=2e-3)
 
 
 def test_a_model_error_the_state_does_not_hold_widens_the_band_by_the_batch_means():

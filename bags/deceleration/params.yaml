@@ -311,6 +311,8 @@ cg_node:
     tyre_radius_compliance: 0.0
     # how well tyre_load_sensitivity is known (it is not learned): a's and h's published stddev carry it (Eq. S8); 0 takes it as exact; default 0.1
     tyre_load_sensitivity_stddev: 0.1
+    # how well tyre_radius_compliance is known (it is not learned: in a straight line it moves the loads from slips as a does): a's and h's published stddev carry it (Eq. S11), and after a stop the learned radii's variance grows with the static load change (Eq. S12); 0 takes it as exact [1/N]; default 1e-06
+    tyre_radius_compliance_stddev: 1e-06
     # random-walk intensity of mu (the road changes) [1/sqrt(s)]; default 0.001
     tyre_friction_process_noise: 0.001
     # plausible band of the learned mu: [prior/x, x prior]; outside: WARN and the prior is used; default 3.0

@@ -11,7 +11,6 @@ from ..filters import identity
 from .consider import ConsiderTerms
 from .base import Q_REFRESH, Estimate, _Estimator
 from .cg_speed import GradeSpeedObserver
-from .tyre import effective_slip_derivative
 from .tyre_calibration import TyreCalibration
 
 #: a's physical range: no road vehicle carries its CG within 5 % of the
@@ -122,6 +121,7 @@ class CGEstimator(_Estimator):
         self.mass: Optional[float] = None
         self.mass_stddev: Optional[float] = None
         self.consider = ConsiderTerms()      # the biases' shares (step 11)
+        self._slip_gains = (0.0, 0.0)        # |dz/ds| per axle, of the update being made
         self._height_active = False
         self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
         self._withheld = 0.0                 # speed a replaced IMU run withheld, m/s
@@ -166,6 +166,13 @@ class CGEstimator(_Estimator):
         P = np.diag([float(self.filter.P[0, 0]), c.cg_height_stddev ** 2])
         self._init_filter(x, P)
         self.consider.resize(2)
+
+    def _release_after_standstill(self) -> None:
+        """As the base's; the tyre calibration carries the radii across a load change
+        from the stop's static loads on (Eq. S12, :meth:`.TyreCalibration.release`)."""
+        super()._release_after_standstill()
+        if self.mass:
+            self.tyres.release(self.mass, self.estimate)
 
     def _prior_variances(self):
         """a's (and h's) prior variance: what a release after a standstill raises
@@ -389,7 +396,7 @@ class CGEstimator(_Estimator):
         self._adaptive_R(sample, loads, tyre)
         ok = self._safe_update(list(loads), [self.mass, transfer])
         if ok:
-            self._carry_consider(loads, tyre, transfer)
+            self._carry_consider(loads, tyre, transfer, sample)
             self._count_transfer(transfer)
         return self._emit(t, ok, None if ok else 'filter_failure',
                           load_front=loads[0], load_rear=loads[1], slip_front=sample.slip_f,
@@ -533,25 +540,17 @@ class CGEstimator(_Estimator):
     def _adaptive_R(self, s: AxleSample, loads, tyre) -> None:
         """Step 9: the filter's R from the slip's precision (see the class docstring;
         ``tyre``: :meth:`.TyreCalibration.tyre`)."""
-        f_roll = self.cfg.rolling_resistance
-        C_f, C_r, u, e_f, e_r = tyre
         sv = s.v_stddev / s.v
         var_f = var_r = sv * sv          # the radius error is a bias common to all samples
-        d_f = loads[0] * C_f / (C_f * e_f + f_roll)
-        d_r = loads[1] * C_r / (C_r * e_r + f_roll)
-        if u:                            # (ds_e/ds = 1 for the linear tyre)
-            d_f *= effective_slip_derivative(s.slip_f, C_f, u)
-            d_r *= effective_slip_derivative(s.slip_r, C_r, u)
-        if self.cfg.tyre_load_sensitivity:
-            d_f, d_r = d_f * self.tyres.inversion_gains[0], d_r * self.tyres.inversion_gains[1]
+        d_f, d_r = self._slip_gains = self.tyres.load_slip_gains(s, loads, tyre)
         extra_f, extra_r = d_f * d_f * var_f, d_r * d_r * var_r
         # diagonal and > 0 by construction when finite: then taken unchecked
         self.filter.set_noise(R=self._R(extra_f, extra_r),
                               check=not math.isfinite(extra_f + extra_r))
 
-    def _carry_consider(self, loads, tyre, transfer: float) -> None:
+    def _carry_consider(self, loads, tyre, transfer: float, sample: AxleSample) -> None:
         """Step 11: how much a and h follow the mass they are given, the stiffness
-        scale and the tyre's load sensitivity (Eq. S5, S6, S8,
+        scale, the tyre's load sensitivity and its radius's (Eq. S5, S6, S8, S11,
         :meth:`.ConsiderTerms.carry`), with this update's gain."""
         K = getattr(self.filter, 'K_floats', None)     # the linear filter's (not the paper's)
         if K is None:
@@ -560,12 +559,12 @@ class CGEstimator(_Estimator):
         H, _ = models.axle_loads_linear(self.mass, transfer, c.wheelbase, c.gravity,
                                         None if self._height_active else c.cg_height)
         self.consider.carry(K, H, loads, tyre, self.tyres, self.mass,
-                            self.estimate, c)
+                            self.estimate, c, self._slip_gains, sample)
 
     def _variance(self, i: int, published: bool = True) -> float:
         r"""As the base's, plus (published) the shares of the mass, the stiffness
         scale and the tyre's load sensitivity (:meth:`.ConsiderTerms.variance`,
-        Eq. S5, S6, S8; :math:`\sigma_m` the latest ``mass/stddev``)."""
+        Eq. S5, S6, S8, S11; :math:`\sigma_m` the latest ``mass/stddev``)."""
         v = super()._variance(i, published)
         return v + self.consider.variance(i, self.mass, self.mass_stddev) if published else v
 

@@ -1,7 +1,8 @@
-r"""Biases an estimator takes as exact, in its published stddev (Eq. S5–S8; no ROS imports).
+r"""Biases an estimator takes as exact, in its published stddev (Eq. S5–S8, S11; no ROS imports).
 
 The CG estimator takes mass_node's mass, the slip-stiffness scale it has
-learned so far and the tyre's configured load sensitivity as exact, and the
+learned so far and the tyre's configured load sensitivity and radius compliance
+as exact, and the
 mass estimator the body's pitch gain. The
 error of each is a bias, a Schmidt consider parameter: it moves every update
 the same way, so no measurement noise R could average it away. How much the
@@ -67,6 +68,25 @@ constant :math:`\sigma_\beta` = ``tyre_load_sensitivity_stddev``:
 drive's car (65 % of the weight on the front axle) β 0.1 off moves the final a
 by 1.1–1.5 cm and h by 4.2–4.5 cm.
 
+**The tyre's radius compliance, Eq. S11** (:math:`p = \kappa_R`,
+``tyre_radius_compliance``, configured and never learned). Each wheel's
+effective rolling radius is taken as :math:`R_i (1 - \kappa_R \Delta F_{zi})`,
+:math:`\Delta F_{zi}` its load above the static one (half the axle's transfer,
+:func:`.models.loaded_radius_factor`), so a slip moves by
+:math:`\partial s_i/\partial\kappa_R = -(1 + s_i)\,\Delta F_{zi}` and the load
+from slips by :math:`\partial z_i/\partial\kappa_R = d_i\,(1 + s_i)\,\Delta
+F_{zi}`, :math:`d_i = |\partial z_i/\partial s_i|` (:meth:`.TyreCalibration.load_slip_gains`).
+In a straight line the error it leaves is a constant fraction of each axle's
+load (:math:`\Delta F_{zi}` and the slip force grow together with the
+acceleration, in braking as in driving), so the data cannot tell it from a.
+After a stop a load change moves each wheel's static load and its radius
+(:meth:`.TyreCalibration.release`, Eq. S12), until free rolling learns the
+radius again: :math:`\Delta F_{zi}` then adds the static change the radius
+has not yet been learned at (:attr:`.TyreCalibration.unlearned_load_change`).
+Carried like the load sensitivity's, with the constant :math:`\sigma_\kappa`
+= ``tyre_radius_compliance_stddev``, the published variances adding
+:math:`T_{\kappa,i}^2`.
+
 **The pitch gain, Eq. S7** (the mass estimator, x = [μ, d], z = f − κ p; see
 :class:`.MassEstimator`). The body's pitch gain κ comes from the gyro's bank
 or the ground speed with a variance that shrinks as it is learned, and its
@@ -97,8 +117,10 @@ def _load_shares(loads, tyre, f_roll: float) -> list:
 class ConsiderTerms:
     """The CG's consider terms (module docstring): ``mass`` = :math:`\\partial[a,
     h]/\\partial\\ln m` (Eq. S5), ``scale`` = T, the error of [a, h] the
-    stiffness scale leaves (Eq. S6, m), and ``tyre_load`` = :math:`T_\\beta`, the
-    error the tyre's load sensitivity leaves (Eq. S8, m), one entry per CG state."""
+    stiffness scale leaves (Eq. S6, m), ``tyre_load`` = :math:`T_\\beta`, the
+    error the tyre's load sensitivity leaves (Eq. S8, m), and ``radius`` =
+    :math:`T_\\kappa`, the error its radius compliance leaves (Eq. S11, m), one
+    entry per CG state."""
 
     def __init__(self):
         self.reset()
@@ -108,6 +130,7 @@ class ConsiderTerms:
         self.mass = [0.0]
         self.scale = [0.0]
         self.tyre_load = [0.0]
+        self.radius = [0.0]
 
     def resize(self, n: int) -> None:
         """The CG's state became n long: h's entries start at 0 (h from its prior,
@@ -115,12 +138,15 @@ class ConsiderTerms:
         self.mass = (self.mass + [0.0] * n)[:n]
         self.scale = (self.scale + [0.0] * n)[:n]
         self.tyre_load = (self.tyre_load + [0.0] * n)[:n]
+        self.radius = (self.radius + [0.0] * n)[:n]
 
-    def carry(self, K, H, loads, tyre, tyres, mass: float, a: float, cfg) -> None:
+    def carry(self, K, H, loads, tyre, tyres, mass: float, a: float, cfg,
+              slip_gains=(0.0, 0.0), sample=None) -> None:
         """The terms after one applied update (module docstring): the update's gain
         ``K`` (n x 2) and ``H`` (2 x n), the loads from slips, the tyre
         (:meth:`.TyreCalibration.tyre`), the calibration (:class:`.TyreCalibration`),
-        the mass and a."""
+        the mass, a, each load's :math:`|\\partial z_i/\\partial s_i|` and the
+        axle sample (its slips)."""
         L, g, f_roll = cfg.wheelbase, cfg.gravity, cfg.rolling_resistance
         stiffness = tyres.stiffness
         shares = _load_shares(loads, tyre, f_roll)
@@ -136,11 +162,20 @@ class ConsiderTerms:
             self.tyre_load = carry(self.tyre_load, K, H,
                                    [s * k * l * sigma for s, k, l
                                     in zip(shares, gains, tyres.load_logs)], (0.0, 0.0))
+        sigma = cfg.tyre_radius_compliance_stddev
+        if sigma and sample is not None:
+            self.radius = carry(self.radius, K, H,
+                                [d * (1.0 + s) * (0.5 * (F - F0) + dF) * sigma
+                                 for d, s, F, F0, dF in zip(
+                                     slip_gains, (sample.slip_f, sample.slip_r), tyres.loads,
+                                     tyres.static_loads, tyres.unlearned_load_change)],
+                                (0.0, 0.0))
 
     def variance(self, i: int, mass, mass_stddev) -> float:
         """What state i's published variance adds: :math:`(S_i\\,\\sigma_m/m)^2`
-        (none without a ``mass/stddev``), :math:`T_i^2` and :math:`T_{\\beta,i}^2`."""
-        v = self.scale[i] ** 2 + self.tyre_load[i] ** 2
+        (none without a ``mass/stddev``), :math:`T_i^2`, :math:`T_{\\beta,i}^2` and
+        :math:`T_{\\kappa,i}^2`."""
+        v = self.scale[i] ** 2 + self.tyre_load[i] ** 2 + self.radius[i] ** 2
         if mass_stddev and mass:
             s = self.mass[i] * mass_stddev / mass
             v += s * s
@@ -149,6 +184,8 @@ class ConsiderTerms:
     def diagnostic_values(self) -> dict:
         """The stiffness scale's and the tyre load sensitivity's shares of a and h (m;
         h's 0 while h is fixed)."""
-        T, B = self.scale + [0.0], self.tyre_load + [0.0]
+        T, B, R = self.scale + [0.0], self.tyre_load + [0.0], self.radius + [0.0]
         return {'stiffness_share_a': f'{T[0]:.3g}', 'stiffness_share_h': f'{T[1]:.3g}',
-                'tyre_load_share_a': f'{B[0]:.3g}', 'tyre_load_share_h': f'{B[1]:.3g}'}
+                'tyre_load_share_a': f'{B[0]:.3g}', 'tyre_load_share_h': f'{B[1]:.3g}',
+                'radius_compliance_share_a': f'{R[0]:.3g}',
+                'radius_compliance_share_h': f'{R[1]:.3g}'}

@@ -15,7 +15,7 @@ import math
 
 from .. import models, parameters
 from .tyre import (RollingRadius, SlipStiffnessScale, TyreFriction, effective_slip,
-                   free_slip)
+                   effective_slip_derivative, free_slip)
 
 #: the weight measured by the sum of the two axle loads carries the load noise of
 #: both (``load_noise_stddev`` each, independent): its variance is this many times
@@ -40,6 +40,7 @@ class TyreCalibration:
         self.load_logs = (0.0, 0.0)          # ln(F_z / mean), d ln(factor) / d beta
         self.radius_factors = (1.0, 1.0)     # loaded / static rolling radius per axle
         self.inversion_gains = (1.0, 1.0)
+        self.static_loads = (math.nan, math.nan)   # this sample's static axle loads
         self._make_calibrators()
 
     def _make_calibrators(self) -> None:
@@ -55,6 +56,10 @@ class TyreCalibration:
                                      c.tyre_friction_process_noise, c.tyre_friction_band,
                                      c.calibration_gate)
         self.calibrators = (*self.radius, self.stiffness, self.friction)
+        self._carried_from = None            # static loads the radii were last carried at
+        self._stop_loads = (0.0, 0.0)        # static loads at the last release (Eq. S12)
+        self.unlearned = [0.0, 0.0]          # share of each radius from before it
+        self._widened = [0.0, 0.0]           # radius variance added since it (Eq. S12)
 
     def configure(self, cfg) -> None:
         """New parameters; the calibrators start again only when a TYRE-flagged one changed
@@ -86,12 +91,88 @@ class TyreCalibration:
         self.load_logs = tuple(math.log(F / mean) if F > 0.0 and mean > 0.0 else 0.0
                                for F in self.loads)
         kappa = c.tyre_radius_compliance
+        if kappa or c.tyre_radius_compliance_stddev:
+            self.static_loads = models.axle_loads(mass, a, 0.0, c.wheelbase, h, c.gravity)
+        if c.tyre_radius_compliance_stddev:
+            self._widen_radii(c.tyre_radius_compliance_stddev)
         if kappa:
-            static = models.axle_loads(mass, a, 0.0, c.wheelbase, h, c.gravity)
+            self._carry_radii(kappa)
             self.radius_factors = tuple(models.loaded_radius_factor(0.5 * (F - F0), kappa)
-                                        for F, F0 in zip(self.loads, static))
+                                        for F, F0 in zip(self.loads, self.static_loads))
         else:                                # (also after a live change to 0)
             self.radius_factors = (1.0, 1.0)
+
+    def release(self, mass: float, a: float) -> None:
+        r"""Driving off after a standstill: a load may have changed, and each wheel's
+        radius with it (Eq. S12, :meth:`_carry_radii`). The static axle loads at the
+        stop, with the mass and a the estimators hold there, are where the radii
+        are carried from as those estimates follow the new load."""
+        c = self.cfg
+        self._stop_loads = self._carried_from = models.axle_loads(
+            mass, a, 0.0, c.wheelbase, 0.0, c.gravity)
+        self.unlearned = [1.0, 1.0]
+        self._widened = [0.0, 0.0]
+
+    def _widen_radii(self, sigma: float) -> None:
+        r"""Eq. S12's uncertainty: after a stop each radius's variance grows to hold
+        what the compliance's own uncertainty leaves of the static load change,
+
+        .. math::
+            P_i \leftarrow P_i + \max\big(0,\ (\sigma_\kappa R_i\,\tfrac12
+            |F_{0i} - F_{0i}^{stop}|)^2 - V_i\big), \qquad V_i \leftarrow
+            \max(V_i, \ldots)
+
+        (:math:`V_i` what was added since the stop, ``tyre_radius_compliance_stddev``
+        :math:`\sigma_\kappa`), so that free rolling learns a radius a load
+        change has moved at the pace its uncertainty asks for, not at the
+        pace of a radius already learned."""
+        if self._carried_from is None:
+            return
+        for i, (radius, F, F_s) in enumerate(zip(self.radius, self.static_loads,
+                                                  self._stop_loads)):
+            target = (sigma * radius.used * 0.5 * (F - F_s)) ** 2
+            if target > self._widened[i]:
+                radius.P = radius.P + (target - self._widened[i])
+                self._widened[i] = target
+
+    def _carry_radii(self, kappa: float) -> None:
+        r"""Eq. S12: each learned radius follows its wheel's static load once the
+        vehicle has stopped,
+
+        .. math::
+            R_i \leftarrow R_i\,\big(1 - \kappa_R\,w_i\,\tfrac12 (F_{0i} - F'_{0i})\big)
+
+        :math:`F_{0i}` the axle's static load at this sample's estimates,
+        :math:`F'_{0i}` the one the radius was last carried at (from the stop's,
+        :meth:`release`), :math:`w_i` the share of the radius learned before the
+        stop (1 at the release, times :math:`1 - KH` at each free-rolling update).
+        Only that share is carried: the share learned since is the new load's
+        already, and carrying all of it would feed a's own convergence back
+        into the radii (a moves the static loads, the radii the loads from
+        slips: on ``drive --with tyre_radius`` seeds 1–2, told the compliance,
+        carrying all of it ended a +8.0 / +7.2 cm, the share −0.6 / −1.3 cm,
+        none −4.7 … −5.4 cm). Before the first stop the static load estimate moves only
+        as the mass estimate converges, not the wheel's load, so the radius
+        learned in free rolling is taken as the static load's (Eq. S11's
+        reference); after a stop its change is a load put in or taken out, which
+        free rolling learns again only slowly."""
+        start = self._carried_from
+        if start is None:
+            return
+        now = self.static_loads
+        for radius, w, F0, F1 in zip(self.radius, self.unlearned, start, now):
+            if F1 != F0 and w and radius.in_band:
+                radius.value = radius.value * models.loaded_radius_factor(
+                    0.5 * w * (F1 - F0), kappa)
+        self._carried_from = now
+
+    @property
+    def unlearned_load_change(self) -> tuple[float, float]:
+        r"""Each wheel's static load change since the last stop that free rolling has
+        not yet learned its radius at: :math:`w_i\,\tfrac12 (F_{0i} - F_{0i}^{stop})`
+        (the consider term's, Eq. S11; 0 before the first stop)."""
+        return tuple(w * 0.5 * (F - F_s) if w else 0.0
+                     for w, F, F_s in zip(self.unlearned, self.static_loads, self._stop_loads))
 
     def loaded_slips(self, s):
         """``s`` with each axle's slip taken with its radius at the model's load
@@ -132,9 +213,28 @@ class TyreCalibration:
             slip = free_slip(ratio, self.stiffness.used * C)
             # the predicted free-rolling slip is uncertain by a fraction of itself
             # (stiffness, rolling resistance): in speed, v * that * |slip|
-            radius.update(s.v, omega, slip,
-                          c.speed_noise_stddev ** 2
-                          + (c.free_slip_uncertainty * slip * s.v) ** 2)
+            prior = radius.P
+            if (radius.update(s.v, omega, slip, c.speed_noise_stddev ** 2
+                              + (c.free_slip_uncertainty * slip * s.v) ** 2)
+                    and prior > 0.0):
+                i = 0 if radius is self.radius[0] else 1
+                self.unlearned[i] *= radius.P / prior      # the prior's share, (1 - K H)
+
+    def load_slip_gains(self, s, loads, tyre) -> tuple[float, float]:
+        r""":math:`|\partial z_i/\partial s_i| = z_i\,C_i\,s_e'(s_i) / (C_i s_{e,i} +
+        f_{roll})`, times the inversion's gain on a load-sensitive tyre: how much
+        each axle's load from slips (:meth:`invert_loads`) moves per unit of its
+        slip (``tyre``: :meth:`tyre`)."""
+        f_roll = self.cfg.rolling_resistance
+        C_f, C_r, u, e_f, e_r = tyre
+        d_f = loads[0] * C_f / (C_f * e_f + f_roll)
+        d_r = loads[1] * C_r / (C_r * e_r + f_roll)
+        if u:                            # (ds_e/ds = 1 for the linear tyre)
+            d_f *= effective_slip_derivative(s.slip_f, C_f, u)
+            d_r *= effective_slip_derivative(s.slip_r, C_r, u)
+        if self.cfg.tyre_load_sensitivity:
+            d_f, d_r = d_f * self.inversion_gains[0], d_r * self.inversion_gains[1]
+        return d_f, d_r
 
     def slip_variances(self, s) -> tuple[float, float]:
         """Variance of each axle's slip: ground speed and learned radius."""
