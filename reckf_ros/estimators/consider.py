@@ -1,9 +1,8 @@
 r"""Biases an estimator takes as exact, in its published stddev (Eq. S5–S8, S11; no ROS imports).
 
 The CG estimator takes mass_node's mass, the slip-stiffness scale it has
-learned so far and the tyre's configured load sensitivity and radius compliance
-as exact, and the
-mass estimator the body's pitch gain. The
+learned so far and the tyre's configured load sensitivity and radius
+compliance as exact, and the mass estimator the body's pitch gain. The
 error of each is a bias, a Schmidt consider parameter: it moves every update
 the same way, so no measurement noise R could average it away. How much the
 state follows each is carried through every applied measurement update with
@@ -75,10 +74,11 @@ effective rolling radius is taken as :math:`R_i (1 - \kappa_R \Delta F_{zi})`,
 :func:`.models.loaded_radius_factor`), so a slip moves by
 :math:`\partial s_i/\partial\kappa_R = -(1 + s_i)\,\Delta F_{zi}` and the load
 from slips by :math:`\partial z_i/\partial\kappa_R = d_i\,(1 + s_i)\,\Delta
-F_{zi}`, :math:`d_i = |\partial z_i/\partial s_i|` (:meth:`.TyreCalibration.load_slip_gains`).
-In a straight line the error it leaves is a constant fraction of each axle's
-load (:math:`\Delta F_{zi}` and the slip force grow together with the
-acceleration, in braking as in driving), so the data cannot tell it from a.
+F_{zi}`, :math:`d_i = |\partial z_i/\partial s_i|`
+(:meth:`.TyreCalibration.load_slip_gains`). In a straight line the error it
+leaves is a constant fraction of each axle's load (:math:`\Delta F_{zi}` and
+the slip force grow together with the acceleration, in braking as in
+driving), so the data cannot tell it from a.
 After a stop a load change moves each wheel's static load and its radius
 (:meth:`.TyreCalibration.release`, Eq. S12), until free rolling learns the
 radius again: :math:`\Delta F_{zi}` then adds the static change the radius

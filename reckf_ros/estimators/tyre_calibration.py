@@ -149,13 +149,13 @@ class TyreCalibration:
         Only that share is carried: the share learned since is the new load's
         already, and carrying all of it would feed a's own convergence back
         into the radii (a moves the static loads, the radii the loads from
-        slips: on ``drive --with tyre_radius`` seeds 1–2, told the compliance,
-        carrying all of it ended a +8.0 / +7.2 cm, the share −0.6 / −1.3 cm,
-        none −4.7 … −5.4 cm). Before the first stop the static load estimate moves only
-        as the mass estimate converges, not the wheel's load, so the radius
-        learned in free rolling is taken as the static load's (Eq. S11's
-        reference); after a stop its change is a load put in or taken out, which
-        free rolling learns again only slowly."""
+        slips: on ``drive --with tyre_radius`` seeds 1–2, told the compliance
+        exactly, carrying all of it ended a +8.0 / +7.2 cm, the share −0.6 /
+        −1.3 cm, none −4.7 … −5.4 cm). Before the first stop the static load
+        estimate moves only as the mass estimate converges, not the wheel's
+        load, so the radius learned in free rolling is taken as the static
+        load's (Eq. S11's reference); after a stop its change is a load put in
+        or taken out, which free rolling learns again only slowly."""
         start = self._carried_from
         if start is None:
             return
