@@ -114,3 +114,14 @@ def test_final_error_sigma():
     assert metrics.final_error_sigma([1.0, 3.0], [1.0, 0.5], [0.0, 2.0]) == pytest.approx(2.0)
     assert metrics.final_error_sigma([1.0], [0.0], [0.0]) is None
     assert metrics.final_error_sigma([], [], []) is None
+
+
+def test_stddev_over_rms_is_the_bands_width_for_the_error_it_has():
+    t = np.arange(10.0)
+    truth = np.zeros(10)
+    est = np.array([50.0] * 5 + [1.0, -1.0, 1.0, -1.0, 1.0])   # first 5 s: not counted
+    sd = np.array([1.0] * 5 + [3.0, 4.0, 3.0, 4.0, 3.0])
+    want = math.sqrt((3 * 9.0 + 2 * 16.0) / 5) / 1.0
+    assert metrics.stddev_over_rms(t, est, sd, truth, t0=0.0, warmup=5.0) == pytest.approx(want)
+    assert metrics.stddev_over_rms(t, est, sd, truth, t0=0.0, warmup=20.0) is None
+    assert metrics.stddev_over_rms(t, truth, sd, truth, t0=0.0) is None       # no error

@@ -140,7 +140,7 @@ def to_json(bag, scores: Mapping[str, Mapping[str, Any]],
     """
     order = [a for a in ('reckf', 'ckf', *paper_mode.PAPER_RUNS) if a in scores]
     keys = metrics.KEYS + metrics.HEIGHT_KEYS + tuple(
-        k for pair in metrics.CONSISTENCY_KEYS.values() for k in pair)
+        k for keys in metrics.CONSISTENCY_KEYS.values() for k in keys)
     out = {'bag': str(bag),
            'results': {a: {k: scores[a][k] for k in keys if k in scores[a]} for a in order}}
     if paper_setting is not None:
@@ -210,15 +210,18 @@ def format_table(bag, scores: Mapping[str, Mapping[str, Any]], results=None) -> 
                                     for a in algs]))
     lines.append('')
     lines.append(f'Consistency after {metrics.CONSISTENCY_WARMUP_S:g} s: share of estimates '
-                 'with the truth within 2 sigma (honest: about 0.95), final error in sigma')
+                 'with the truth within 2 sigma (honest: about 0.95), final error in sigma, '
+                 'RMS stddev over RMS error (honest and tight: about 1)')
     lines.append(row(['Symbol'] + head))
     for label, which in (('m', 'mass'), ('a', 'a'), ('h', 'h')):
-        cov_key, sigma_key = metrics.CONSISTENCY_KEYS[which]
+        cov_key, sigma_key, ratio_key = metrics.CONSISTENCY_KEYS[which]
         if any(cov_key in scores[a] for a in algs):
             lines.append(row([f'{label} in 2 sigma'] + [_fmt(scores[a].get(cov_key), 3, none='n/a')
                                                       for a in algs]))
             lines.append(row([f'{label} final [sigma]'] + [_fmt(scores[a].get(sigma_key), 2, True,
                                                                 none='n/a') for a in algs]))
+            lines.append(row([f'{label} sigma / RMS'] + [_fmt(scores[a].get(ratio_key), 2,
+                                                              none='n/a') for a in algs]))
     if results:
         lines.append('')
         for a in algs:

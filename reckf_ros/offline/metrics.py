@@ -7,7 +7,9 @@ Definitions (``/work/shared/spec/interface.md``, 'evaluate --json'):
 - final error: last estimate minus truth, signed;
 - consistency (issue 16; Bar-Shalom §5.4): the share of estimates, after
   :data:`CONSISTENCY_WARMUP_S`, whose truth lies within ±2σ of them (an
-  honest σ gives about 0.95), and the final error in σ;
+  honest σ gives about 0.95), the final error in σ, and the stddev's RMS
+  over the error's RMS after the warm-up (how wide the band is for the
+  error it has: about 1 when honest and tight);
 - settle time: seconds from the bag's first message until the error stays
   within 2 % of the truth (mass) or 0.05 m (a) to the end; ``None`` if it
   never does. The settle instant is the stamp of the first estimate of the
@@ -36,10 +38,13 @@ KEYS = ('mass_rmse_kg', 'mass_final_error_kg', 'mass_settle_time_s',
 #: added when the bag has ``ground_truth/cg_height``
 HEIGHT_KEYS = ('cg_height_rmse_m', 'cg_height_final_error_m')
 #: the consistency of each scored estimate (``None`` without samples after the warm-up)
-CONSISTENCY_KEYS = {'mass': ('mass_coverage_2sigma', 'mass_final_error_sigma'),
+CONSISTENCY_KEYS = {'mass': ('mass_coverage_2sigma', 'mass_final_error_sigma',
+                             'mass_stddev_over_rms'),
                     'a': ('front_axle_distance_coverage_2sigma',
-                          'front_axle_distance_final_error_sigma'),
-                    'h': ('cg_height_coverage_2sigma', 'cg_height_final_error_sigma')}
+                          'front_axle_distance_final_error_sigma',
+                          'front_axle_distance_stddev_over_rms'),
+                    'h': ('cg_height_coverage_2sigma', 'cg_height_final_error_sigma',
+                          'cg_height_stddev_over_rms')}
 
 
 def _pair(estimate, truth):
@@ -88,10 +93,26 @@ def final_error_sigma(estimate, stddev, truth) -> Optional[float]:
     return float((e[-1] - g[-1]) / sd[-1])
 
 
+def stddev_over_rms(t, estimate, stddev, truth, t0: float,
+                    warmup: float = CONSISTENCY_WARMUP_S) -> Optional[float]:
+    r"""How informative the band is: :math:`\sqrt{\overline{\sigma_k^2}} /
+    \sqrt{\overline{(\hat x_k - x_k)^2}}` over the estimates at :math:`t - t_0
+    \ge` ``warmup`` (about 1 for an honest and tight σ; issue 16 asks for at
+    most 3); ``None`` without such estimates or with no error at all."""
+    e, g = _pair(estimate, truth)
+    sd, _ = _pair(stddev, truth)
+    late = np.asarray(t, dtype=float).reshape(-1) - t0 >= warmup
+    if not late.any():
+        return None
+    err = float(np.sqrt(np.mean((e[late] - g[late]) ** 2)))
+    return float(np.sqrt(np.mean(sd[late] ** 2))) / err if err > 0.0 else None
+
+
 def _consistency(out: dict, which: str, t, estimate, stddev, truth, t0: float) -> None:
-    cov_key, sigma_key = CONSISTENCY_KEYS[which]
+    cov_key, sigma_key, ratio_key = CONSISTENCY_KEYS[which]
     out[cov_key] = coverage(t, estimate, stddev, truth, t0)
     out[sigma_key] = final_error_sigma(estimate, stddev, truth)
+    out[ratio_key] = stddev_over_rms(t, estimate, stddev, truth, t0)
 
 
 def settle_time(t, estimate, truth, t0: float, *, abs_tol: Optional[float] = None,
