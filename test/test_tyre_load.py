@@ -198,6 +198,12 @@ def test_the_carried_radius_compliance_error_is_the_finite_difference_one():
     assert base.consider.radius[0] / 1e-6 == pytest.approx(fd, rel=0.15)
     exact = CGEstimator({'tyre_radius_compliance_stddev': 0.0})
     assert exact.consider.radius == [0.0]
+    # set to 0 live (ros2 param set), the shares go at once, not at the next update
+    sd = base.stddev
+    assert base.consider.tyre_load[0] != 0.0
+    base.set_params({'tyre_radius_compliance_stddev': 0.0, 'tyre_load_sensitivity_stddev': 0.0})
+    assert base.consider.radius == [0.0] and base.consider.tyre_load == [0.0]
+    assert base.stddev < sd
 
 
 # ------------------------ Eq. S12: the radii carried across a load change at a stop

@@ -322,6 +322,7 @@ class CGEstimator(_Estimator):
             self._height_active = False          # h fixed again at cg_height
             self._init_filter(self.filter.x[:1].copy(), self.filter.P[:1, :1].copy())
             self.consider.resize(1)
+        self.consider.configure(self.cfg)
         self.tyres.configure(self.cfg)
 
     def _restart_time(self, keep_imu=False):

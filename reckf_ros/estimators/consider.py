@@ -140,6 +140,15 @@ class ConsiderTerms:
         self.tyre_load = (self.tyre_load + [0.0] * n)[:n]
         self.radius = (self.radius + [0.0] * n)[:n]
 
+    def configure(self, cfg) -> None:
+        """A live parameter change: a stddev set to 0 takes its parameter as exact,
+        so its share is dropped at once (not left at what was carried)."""
+        n = len(self.scale)
+        if not cfg.tyre_load_sensitivity_stddev:
+            self.tyre_load = [0.0] * n
+        if not cfg.tyre_radius_compliance_stddev:
+            self.radius = [0.0] * n
+
     def carry(self, K, H, loads, tyre, tyres, mass: float, a: float, cfg,
               slip_gains=(0.0, 0.0), sample=None) -> None:
         """The terms after one applied update (module docstring): the update's gain
