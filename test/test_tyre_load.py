@@ -224,17 +224,19 @@ def _static(m, a, L=2.6, g=9.81):
 def test_after_a_stop_the_radii_follow_the_static_loads_and_widen():
     """The cargo raises the rear's static load: its radius shrinks by kappa_R x the
     wheel's share of the change, the front's barely moves, and each radius's
-    variance grows by (sigma_kappa R dF / 2)^2; before any stop the estimates'
-    own convergence moves nothing."""
+    variance grows by (sigma_kappa R dW / 2)^2, dW the weight's change (where it
+    sits is not known yet); before any stop the estimates' own convergence
+    moves nothing."""
     est, tyres = _stopped_tyres(wheelbase=2.6, gravity=9.81)
     R0 = [r.value for r in tyres.radius]
     P0 = [r.P for r in tyres.radius]
     tyres.set_load_point(1520.0, 1.18, 0.58, 0.0)
     dF = 0.5 * (_static(1520.0, 1.18) - _static(1270.0, 1.015))
     assert dF[1] > 900.0 and abs(dF[0]) < 0.4 * dF[1]
+    dW = 2.0 * dF.sum()
     for r, r0, p0, d in zip(tyres.radius, R0, P0, dF):
         assert r.value == pytest.approx(r0 * (1.0 - 1.6e-6 * d), rel=1e-12)
-        assert r.P == pytest.approx(p0 + (1e-6 * r.used * d) ** 2, rel=1e-5)
+        assert r.P == pytest.approx(p0 + (1e-6 * r0 * 0.5 * dW) ** 2, rel=1e-9)
     assert tyres.unlearned_load_change == pytest.approx(tuple(dF), rel=1e-12)
     # the same estimates' convergence before the first stop carries nothing
     fresh = CGEstimator({'tyre_radius_compliance': 1.6e-6}).tyres

@@ -119,18 +119,25 @@ class TyreCalibration:
 
         .. math::
             P_i \leftarrow P_i + \max\big(0,\ (\sigma_\kappa R_i\,\tfrac12
-            |F_{0i} - F_{0i}^{stop}|)^2 - V_i\big), \qquad V_i \leftarrow
-            \max(V_i, \ldots)
+            \max(|F_{0i} - F_{0i}^{stop}|, |\Delta W|))^2 - V_i\big)
 
         (:math:`V_i` what was added since the stop, ``tyre_radius_compliance_stddev``
         :math:`\sigma_\kappa`), so that free rolling learns a radius a load
         change has moved at the pace its uncertainty asks for, not at the
-        pace of a radius already learned."""
+        pace of a radius already learned. The weight's change :math:`\Delta W
+        = \sum_i (F_{0i} - F_{0i}^{stop})` bounds each axle's: where the load
+        sits is known only once a has converged again, and a is held back by
+        the very radius error (the rear's radius too large reads the cargo
+        over it as a smaller rear load). With the axle's own estimated change
+        in place of the bound, ``drive --with tyre_radius`` told 0 ended a
+        −7.1 / −11.7 cm, h −9.6 / −12.4 cm (seeds 1–2); with it, −6.2 / −7.6
+        and −3.2 / −3.9 cm."""
         if self._carried_from is None:
             return
+        weight = abs(sum(self.static_loads) - sum(self._stop_loads))
         for i, (radius, F, F_s) in enumerate(zip(self.radius, self.static_loads,
                                                   self._stop_loads)):
-            target = (sigma * radius.used * 0.5 * (F - F_s)) ** 2
+            target = (sigma * radius.used * 0.5 * max(abs(F - F_s), weight)) ** 2
             if target > self._widened[i]:
                 radius.P = radius.P + (target - self._widened[i])
                 self._widened[i] = target
