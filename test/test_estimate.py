@@ -12,7 +12,7 @@ import yaml
 from reckf_ros import parameters
 
 from reckf_ros.estimators import CGEstimator
-from reckf_ros.offline import estimate, evaluate, protocol
+from reckf_ros.offline import estimate, evaluate, metrics, protocol
 from reckf_ros.offline.bag_io import read_decoded, read_messages, read_raw, topic_types, typestore
 from reckf_ros.offline.replay import TOPICS, replay
 
@@ -304,8 +304,10 @@ def test_evaluate_scores_the_cg_height_against_its_truth(tmp_path):
     assert evaluate.main([str(bag), '--algorithm', 'reckf', '--json', str(path)]) == 0
     res = json.loads(path.read_text())['results']['reckf']
     h = res['cg_height_final_m']
-    assert [k for k in res if k.startswith('cg_height_') and 'sigma' not in k] == [
+    consistency = metrics.CONSISTENCY_KEYS['h']
+    assert [k for k in res if k.startswith('cg_height_') and k not in consistency] == [
         'cg_height_final_m', 'cg_height_rmse_m', 'cg_height_final_error_m']
+    assert all(k in res for k in consistency)
     assert res['cg_height_final_error_m'] == pytest.approx(h - 0.60, abs=1e-12)
     ref = evaluate.evaluate_bag(bag, algorithms=['reckf'])['reckf']
     assert res['cg_height_rmse_m'] == pytest.approx(
