@@ -266,3 +266,21 @@ def test_only_the_radius_share_not_yet_learned_again_is_carried():
                 - _static(1270.0, 1.015, est.cfg.wheelbase, est.cfg.gravity))
     assert tyres.radius[1].value == pytest.approx(R1 * (1.0 - 1.6e-6 * w[1] * dF[1]),
                                                   rel=1e-12)
+
+
+def test_the_band_takes_the_weight_change_on_either_axle_while_a_has_not_found_it():
+    """After a stop a is held back by the very radius error, so where the new load
+    sits is not known: the radius share (S11) is carried with the estimated
+    split and with all of the weight's change on each axle, and the band takes
+    the largest (drive --with tyre_radius told 0: a within 2 sigma 0.77-0.84 ->
+    0.83-0.89 of the time)."""
+    est, tyres = _stopped_tyres(tyre_radius_compliance_stddev=1e-6)
+    tyres.set_load_point(1520.0, 1.18, 0.58, 0.0)
+    half = 0.5 * (sum(tyres.static_loads) - sum(tyres._stop_loads))
+    assert half == pytest.approx(0.5 * 250.0 * est.cfg.gravity, rel=1e-9)
+    assert tyres.unlearned_weight_change == ((half, 0.0), (0.0, half))
+    c = est.consider
+    c.radius_splits = [[0.01], [-0.03], [0.02]]
+    c.radius = c.radius_splits[0]
+    assert c.variance(0, None, None) == pytest.approx(
+        c.scale[0] ** 2 + c.tyre_load[0] ** 2 + 0.03 ** 2, rel=1e-12)

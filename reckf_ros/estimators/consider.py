@@ -83,7 +83,10 @@ After a stop a load change moves each wheel's static load and its radius
 (:meth:`.TyreCalibration.release`, Eq. S12), until free rolling learns the
 radius again: :math:`\Delta F_{zi}` then adds the static change the radius
 has not yet been learned at (:attr:`.TyreCalibration.unlearned_load_change`).
-Carried like the load sensitivity's, with the constant :math:`\sigma_\kappa`
+Where that change sits is read at a, which the very radius error holds back:
+the share is also carried with all of the weight's change on the front and
+all on the rear (:attr:`.TyreCalibration.unlearned_weight_change`), and the
+band takes the largest of the three. Carried like the load sensitivity's, with the constant :math:`\sigma_\kappa`
 = ``tyre_radius_compliance_stddev``, the published variances adding
 :math:`T_{\kappa,i}^2`.
 
@@ -131,6 +134,7 @@ class ConsiderTerms:
         self.scale = [0.0]
         self.tyre_load = [0.0]
         self.radius = [0.0]
+        self.radius_splits = [[0.0], [0.0], [0.0]]
 
     def resize(self, n: int) -> None:
         """The CG's state became n long: h's entries start at 0 (h from its prior,
@@ -139,6 +143,7 @@ class ConsiderTerms:
         self.scale = (self.scale + [0.0] * n)[:n]
         self.tyre_load = (self.tyre_load + [0.0] * n)[:n]
         self.radius = (self.radius + [0.0] * n)[:n]
+        self.radius_splits = [(T + [0.0] * n)[:n] for T in self.radius_splits]
 
     def configure(self, cfg) -> None:
         """A live parameter change: a stddev set to 0 takes its parameter as exact,
@@ -148,6 +153,7 @@ class ConsiderTerms:
             self.tyre_load = [0.0] * n
         if not cfg.tyre_radius_compliance_stddev:
             self.radius = [0.0] * n
+            self.radius_splits = [[0.0] * n for _ in range(3)]
 
     def carry(self, K, H, loads, tyre, tyres, mass: float, a: float, cfg,
               slip_gains=(0.0, 0.0), sample=None) -> None:
@@ -173,18 +179,26 @@ class ConsiderTerms:
                                     in zip(shares, gains, tyres.load_logs)], (0.0, 0.0))
         sigma = cfg.tyre_radius_compliance_stddev
         if sigma and sample is not None:
-            self.radius = carry(self.radius, K, H,
-                                [d * (1.0 + s) * (0.5 * (F - F0) + dF) * sigma
-                                 for d, s, F, F0, dF in zip(
-                                     slip_gains, (sample.slip_f, sample.slip_r), tyres.loads,
-                                     tyres.static_loads, tyres.unlearned_load_change)],
-                                (0.0, 0.0))
+            slips = (sample.slip_f, sample.slip_r)
+            base = [d * (1.0 + s) * sigma for d, s in zip(slip_gains, slips)]
+            moved = [0.5 * (F - F0) for F, F0 in zip(tyres.loads, tyres.static_loads)]
+            if any(tyres.unlearned):
+                splits = (tyres.unlearned_load_change, *tyres.unlearned_weight_change)
+                self.radius_splits = [
+                    carry(T, K, H, [b * (m + dF) for b, m, dF in zip(base, moved, split)],
+                          (0.0, 0.0))
+                    for T, split in zip(self.radius_splits, splits)]
+            else:                            # no stop yet: the three splits are one
+                T = carry(self.radius, K, H, [b * m for b, m in zip(base, moved)], (0.0, 0.0))
+                self.radius_splits = [T, T, T]
+            self.radius = self.radius_splits[0]
 
     def variance(self, i: int, mass, mass_stddev) -> float:
         """What state i's published variance adds: :math:`(S_i\\,\\sigma_m/m)^2`
         (none without a ``mass/stddev``), :math:`T_i^2`, :math:`T_{\\beta,i}^2` and
-        :math:`T_{\\kappa,i}^2`."""
-        v = self.scale[i] ** 2 + self.tyre_load[i] ** 2 + self.radius[i] ** 2
+        :math:`T_{\\kappa,i}^2`, the largest of its three splits."""
+        v = (self.scale[i] ** 2 + self.tyre_load[i] ** 2
+             + max(T[i] ** 2 for T in self.radius_splits))
         if mass_stddev and mass:
             s = self.mass[i] * mass_stddev / mass
             v += s * s

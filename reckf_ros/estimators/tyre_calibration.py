@@ -181,6 +181,16 @@ class TyreCalibration:
         return tuple(w * 0.5 * (F - F_s) if w else 0.0
                      for w, F, F_s in zip(self.unlearned, self.static_loads, self._stop_loads))
 
+    @property
+    def unlearned_weight_change(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        r"""The static change not yet learned if the weight's whole change sat on the
+        front axle, and if on the rear: :math:`(w_f\,\Delta W/2, 0)`, :math:`(0,
+        w_r\,\Delta W/2)` (Eq. S11's bounds while a has not found where it sits)."""
+        if not any(self.unlearned):
+            return (0.0, 0.0), (0.0, 0.0)
+        half = 0.5 * (sum(self.static_loads) - sum(self._stop_loads))
+        return (self.unlearned[0] * half, 0.0), (0.0, self.unlearned[1] * half)
+
     def loaded_slips(self, s):
         """``s`` with each axle's slip taken with its radius at the model's load
         (``tyre_radius_compliance``): the learned radius is taken as the static
