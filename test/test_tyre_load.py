@@ -281,6 +281,6 @@ def test_the_band_takes_the_weight_change_on_either_axle_while_a_has_not_found_i
     assert tyres.unlearned_weight_change == ((half, 0.0), (0.0, half))
     c = est.consider
     c.radius_splits = [[0.01], [-0.03], [0.02]]
-    c.radius = c.radius_splits[0]
+    assert c.radius == [-0.03]
     assert c.variance(0, None, None) == pytest.approx(
         c.scale[0] ** 2 + c.tyre_load[0] ** 2 + 0.03 ** 2, rel=1e-12)

@@ -133,7 +133,6 @@ class ConsiderTerms:
         self.mass = [0.0]
         self.scale = [0.0]
         self.tyre_load = [0.0]
-        self.radius = [0.0]
         self.radius_splits = [[0.0], [0.0], [0.0]]
 
     def resize(self, n: int) -> None:
@@ -142,7 +141,6 @@ class ConsiderTerms:
         self.mass = (self.mass + [0.0] * n)[:n]
         self.scale = (self.scale + [0.0] * n)[:n]
         self.tyre_load = (self.tyre_load + [0.0] * n)[:n]
-        self.radius = (self.radius + [0.0] * n)[:n]
         self.radius_splits = [(T + [0.0] * n)[:n] for T in self.radius_splits]
 
     def configure(self, cfg) -> None:
@@ -152,7 +150,6 @@ class ConsiderTerms:
         if not cfg.tyre_load_sensitivity_stddev:
             self.tyre_load = [0.0] * n
         if not cfg.tyre_radius_compliance_stddev:
-            self.radius = [0.0] * n
             self.radius_splits = [[0.0] * n for _ in range(3)]
 
     def carry(self, K, H, loads, tyre, tyres, mass: float, a: float, cfg,
@@ -189,16 +186,22 @@ class ConsiderTerms:
                           (0.0, 0.0))
                     for T, split in zip(self.radius_splits, splits)]
             else:                            # no stop yet: the three splits are one
-                T = carry(self.radius, K, H, [b * m for b, m in zip(base, moved)], (0.0, 0.0))
+                T = carry(self.radius_splits[0], K, H, [b * m for b, m in zip(base, moved)],
+                          (0.0, 0.0))
                 self.radius_splits = [T, T, T]
-            self.radius = self.radius_splits[0]
+
+    @property
+    def radius(self) -> list:
+        """:math:`T_\\kappa` per state: of the three splits (module docstring) the
+        one farthest from 0, which the band takes."""
+        return [max(values, key=abs) for values in zip(*self.radius_splits)]
 
     def variance(self, i: int, mass, mass_stddev) -> float:
         """What state i's published variance adds: :math:`(S_i\\,\\sigma_m/m)^2`
         (none without a ``mass/stddev``), :math:`T_i^2`, :math:`T_{\\beta,i}^2` and
         :math:`T_{\\kappa,i}^2`, the largest of its three splits."""
-        v = (self.scale[i] ** 2 + self.tyre_load[i] ** 2
-             + max(T[i] ** 2 for T in self.radius_splits))
+        r = max(abs(T[i]) for T in self.radius_splits)
+        v = self.scale[i] ** 2 + self.tyre_load[i] ** 2 + r * r
         if mass_stddev and mass:
             s = self.mass[i] * mass_stddev / mass
             v += s * s
