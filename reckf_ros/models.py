@@ -197,6 +197,36 @@ def loaded_radius_factor(load_change: float, compliance: float) -> float:
     return 1.0 - compliance * load_change
 
 
+def radius_feedback_model(H, c, gains, height: float) -> tuple[list, list]:
+    r"""Eq. S14: the CG's linear model (:func:`axle_loads_linear`, x = [a, h]) with
+    the loads from slips' own dependence on h.
+
+    Each wheel's radius is taken at the model's load transfer, :math:`k_i = 1 -
+    \kappa_R\,\tfrac12 (\hat F_{zi} - \hat F_{0i})` (:func:`loaded_radius_factor`),
+    which holds :math:`\hat h`: the load from slips then moves with it as
+    :math:`\partial z_i/\partial h = G_i H_{ih}`, :math:`G_i = \tfrac12\kappa_R
+    d_i (1 + s_i)/k_i` (``gains``, :math:`d_i = -\partial z_i/\partial s_i`). The
+    innovation :math:`z(\hat x) - h(\hat x)` follows h by :math:`(1 - G_i)
+    H_{ih}`, so
+
+    .. math::
+        H_{ih} \leftarrow (1 - G_i) H_{ih}, \qquad c_i \leftarrow c_i + G_i H_{ih}\hat h,
+
+    the prediction at :math:`\hat h` unchanged. At a slip near :math:`\kappa_R
+    F_{zi}/2` the radius's shrinking cancels the stiffness's share of the
+    transfer in the wheel speed (:math:`G_i \approx 1`): the slips then tell
+    nothing of h, and below it the opposite. Left out (G taken as 0), the filter
+    read the transfer at an h it pushed further away: on ``drive --with
+    tyre_radius`` told 1.6e-6 h ended up to +9.8 cm off.
+    """
+    H = [list(row) for row in H]
+    c = list(c)
+    for i, G in enumerate(gains):
+        c[i] += G * H[i][1] * height
+        H[i][1] *= 1.0 - G
+    return H, c
+
+
 def road_specific_force(body_specific_force: float, pitch_gradient: float,
                         gravity: float) -> float:
     r"""Specific force along the road from a body-mounted accelerometer.

@@ -410,10 +410,19 @@ _TABLE = [
        'how well tyre_load_sensitivity is known (it is not learned): a\'s and h\'s '
        'published stddev carry it (Eq. S8); 0 takes it as exact', 0.0, 1.0, nodes=(CG,)),
     _p('tyre_radius_compliance_stddev', 1e-6, '1/N',
-       'how well tyre_radius_compliance is known (it is not learned: in a straight '
-       'line it moves the loads from slips as a does): a\'s and h\'s published stddev '
-       'carry it (Eq. S11), and after a stop the learned radii\'s variance grows with '
-       'the static load change (Eq. S12); 0 takes it as exact', 0.0, 1e-4, nodes=(CG,)),
+       'how well tyre_radius_compliance is known before a load change at a stop tells '
+       'it (Eq. S13; in a straight line it moves the loads from slips as a does): a\'s '
+       'and h\'s published stddev carry it (Eq. S11), and after a stop the learned '
+       'radii\'s variance grows with the static load change (Eq. S12); 0 takes it as '
+       'exact and never learns it', 0.0, 1e-4, nodes=(CG,)),
+    _p('radius_speed_scale_stddev', 2e-4, '',
+       'relative error the speed reference leaves common to both learned radii (its '
+       'scale over a learning): what limits the radii learned again after a load '
+       'change at a stop in telling tyre_radius_compliance (Eq. S13)', 0.0, 0.1,
+       nodes=(CG,)),
+    _p('radius_compliance_relearned_share', 0.05, '',
+       'tyre_radius_compliance learned from a load change at a stop (Eq. S13) once each '
+       'radius\'s share from before the stop is below this', 0.0, 1.0, nodes=(CG,)),
     _p('tyre_friction_process_noise', 0.001, '1/sqrt(s)',
        'random-walk intensity of mu (the road changes)', 0.0, 10.0, nodes=(CG,), rebuild=TYRE),
     _p('tyre_friction_band', 3.0, '',

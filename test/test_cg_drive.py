@@ -61,3 +61,14 @@ def test_final_h(drive):
     res, truth = drive
     h_true = truth['load_change']['after']['cg_height']
     assert abs(res.cg_estimator.height - h_true) < 0.05
+
+
+def test_the_load_change_at_the_stop_tells_the_radius_compliance(drive):
+    """Eq. S13: the radii learned again after the 250 kg put in at the stop tell
+    kappa_R (the simulator's tyre: 0) to within its stddev, which shrinks from
+    the prior's 1e-6 (S11's share of a's band with it)."""
+    res, _truth = drive
+    comp = res.cg_estimator.tyres.compliance
+    assert comp.measurements > 0 and comp.refusals == 0
+    assert comp.stddev < 0.5e-6
+    assert abs(comp.value) < 2.0 * comp.stddev

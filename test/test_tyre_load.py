@@ -183,7 +183,7 @@ def test_the_slip_noise_in_r_carries_the_inversion_s_gain():
 # ------------------------------ Eq. S11: the radius compliance's share of the stddev
 @pytest.mark.slow
 def test_the_carried_radius_compliance_error_is_the_finite_difference_one():
-    """T_kappa / tyre_radius_compliance_stddev is d a / d kappa_R: against the run
+    """S_kappa, the carried unit sensitivity, is d a / d kappa_R: against the run
     told 1e-6 on the acceleration fixture (no stop: the transfer's share only;
     about +3 cm per 1e-6 /N)."""
     def run(kappa):
@@ -195,7 +195,7 @@ def test_the_carried_radius_compliance_error_is_the_finite_difference_one():
     _, a1 = run(1e-6)
     fd = (a1 - a0) / 1e-6
     assert fd > 2e4
-    assert base.consider.radius[0] / 1e-6 == pytest.approx(fd, rel=0.15)
+    assert base.consider.radius[0] == pytest.approx(fd, rel=0.15)
     exact = CGEstimator({'tyre_radius_compliance_stddev': 0.0})
     assert exact.consider.radius == [0.0]
     # set to 0 live (ros2 param set), the shares go at once, not at the next update
@@ -224,9 +224,11 @@ def _static(m, a, L=2.6, g=9.81):
 def test_after_a_stop_the_radii_follow_the_static_loads_and_widen():
     """The cargo raises the rear's static load: its radius shrinks by kappa_R x the
     wheel's share of the change, the front's barely moves, and each radius's
-    variance grows by (sigma_kappa R dW / 2)^2, dW the weight's change (where it
-    sits is not known yet); before any stop the estimates' own convergence
-    moves nothing."""
+    variance grows by (sigma R dW / 2)^2, dW the weight's change (where it sits
+    is not known yet), sigma^2 = sigma_kappa^2 + kappa_R^2 (the carry reads the
+    split at a held back by the radius error: told 1.6e-6 exactly, the drive's
+    h -6 ... -15 cm without kappa_R in sigma); before any stop the estimates'
+    own convergence moves nothing."""
     est, tyres = _stopped_tyres(wheelbase=2.6, gravity=9.81)
     R0 = [r.value for r in tyres.radius]
     P0 = [r.P for r in tyres.radius]
@@ -236,7 +238,12 @@ def test_after_a_stop_the_radii_follow_the_static_loads_and_widen():
     dW = 2.0 * dF.sum()
     for r, r0, p0, d in zip(tyres.radius, R0, P0, dF):
         assert r.value == pytest.approx(r0 * (1.0 - 1.6e-6 * d), rel=1e-12)
-        assert r.P == pytest.approx(p0 + (1e-6 * r0 * 0.5 * dW) ** 2, rel=1e-9)
+        assert r.P == pytest.approx(p0 + (math.hypot(1e-6, 1.6e-6) * r0 * 0.5 * dW) ** 2,
+                                    rel=1e-9)
+    exact, tyres = _stopped_tyres(wheelbase=2.6, gravity=9.81, tyre_radius_compliance_stddev=0.0)
+    tyres.set_load_point(1520.0, 1.18, 0.58, 0.0)
+    for r, p0 in zip(tyres.radius, P0):
+        assert r.P == pytest.approx(p0 + (1.6e-6 * r.value * 0.5 * dW) ** 2, rel=1e-3)
     assert tyres.unlearned_load_change == pytest.approx(tuple(dF), rel=1e-12)
     # the same estimates' convergence before the first stop carries nothing
     fresh = CGEstimator({'tyre_radius_compliance': 1.6e-6}).tyres
@@ -280,7 +287,7 @@ def test_the_band_takes_the_weight_change_on_either_axle_while_a_has_not_found_i
     assert half == pytest.approx(0.5 * 250.0 * est.cfg.gravity, rel=1e-9)
     assert tyres.unlearned_weight_change == ((half, 0.0), (0.0, half))
     c = est.consider
-    c.radius_splits = [[0.01], [-0.03], [0.02]]
-    assert c.radius == [-0.03]
-    assert c.variance(0, None, None) == pytest.approx(
+    c.radius_splits = [[1e4], [-3e4], [2e4]]
+    assert c.radius == [-3e4]
+    assert c.variance(0, None, None, 1e-6) == pytest.approx(
         c.scale[0] ** 2 + c.tyre_load[0] ** 2 + 0.03 ** 2, rel=1e-12)

@@ -76,7 +76,8 @@ def test_the_cg_band_widens_by_its_own_noise_scale():
     # the stiffness scale's and the radius compliance's shares (Eq. S6, S11) are
     # biases, not scaled by the noise
     def biases(e):
-        return e.consider.scale[0] ** 2 + e.consider.radius[0] ** 2
+        return (e.consider.scale[0] ** 2
+                + (e.consider.radius[0] * e.tyres.compliance.stddev) ** 2)
     assert est.consider.radius[0] != 0.0
     assert est.stddev ** 2 - biases(est) == pytest.approx(
         factor * (est1.stddev ** 2 - biases(est1)), rel=2e-3)

@@ -100,12 +100,12 @@ class CGEstimator(_Estimator):
         :math:`a_x`). Their difference carries a; its slope against
         :math:`a_G` (the load transfer :math:`m h a_G / L`) carries h, which
         is why h moves only once the force has changed sign (accelerating
-        and braking). ``cg_height`` is h's prior (``cg_height_stddev`` = 0
-        keeps it fixed: x = [a]);
+        and braking; the loaded radius's share in H: Eq. S14). ``cg_height``
+        is h's prior (``cg_height_stddev`` = 0 keeps it fixed: x = [a]);
     11. **consider terms** (:meth:`_carry_consider`): how much a and h follow
-        the mass they are given and the stiffness scale learned so far, for
-        those biases' shares of their published variances (:mod:`.consider`,
-        Eq. S5, S6).
+        the mass, the stiffness scale, the tyre's load sensitivity and its
+        radius compliance, for those biases' shares of their published
+        variances (:mod:`.consider`, Eq. S5, S6, S8, S11).
 
     After a standstill (:meth:`_Estimator._release_after_standstill`) the
     variances of a and h are raised to their initial values: a load change at
@@ -234,13 +234,23 @@ class CGEstimator(_Estimator):
         c = self.cfg
         L, g = c.wheelbase, c.gravity
         h = None if self._height_active else c.cg_height
-        linear = models.axle_loads_linear
+        linear, feedback = models.axle_loads_linear, models.radius_feedback_model
 
         def hx_linear(u):
-            m, a_g = u.tolist()                      # Python floats for the float update
-            return linear(m, a_g, L, g, h)
+            m, a_g, *gains = u.tolist()              # Python floats for the float update
+            H, c0 = linear(m, a_g, L, g, h)
+            if gains and h is None:
+                return feedback(H, c0, gains[:2], gains[2])
+            return H, c0
 
         return hx_linear
+
+    def _model_inputs(self, transfer: float, sample: AxleSample) -> list:
+        """u of :meth:`_linear_model`: [m, a_G] (and Eq. S14's gains and ĥ)."""
+        if self._height_active and self.tyres.compliance.value:
+            return [self.mass, transfer,
+                    *self.tyres.radius_loop_gains(sample, self._slip_gains), self.height]
+        return [self.mass, transfer]
 
     def _set_process_noise(self, dt, q):
         # Q = diag(q_a^2, q_h^2) dt (random walks); re-set only when dt changes noticeably
@@ -299,17 +309,9 @@ class CGEstimator(_Estimator):
         return self.radius[0].value, self.radius[1].value
 
     @property
-    def rolling_radius_stddev(self) -> tuple[float, float]:
-        return self.radius[0].stddev, self.radius[1].stddev
-
-    @property
     def stiffness_scale(self) -> float:
         """Learned common scale of ``slip_stiffness_front/rear``."""
         return self.stiffness.value
-
-    @property
-    def stiffness_scale_stddev(self) -> float:
-        return self.stiffness.stddev
 
     @property
     def tyre_friction(self) -> float:
@@ -388,6 +390,7 @@ class CGEstimator(_Estimator):
         sample = tyres.loaded_slips(sample)
         if not turning:
             tyres.learn_radius(sample)
+            tyres.learn_compliance(self.mass, self.mass_stddev)
         why = self._gate(sample) or ('turning' if turning else None)
         if why:
             return self._emit(t, False, why, slip_front=sample.slip_f, slip_rear=sample.slip_r)
@@ -395,7 +398,7 @@ class CGEstimator(_Estimator):
         tyre = tyres.tyre(sample)            # with what step 7 learned
         loads = tyres.invert_loads(sample, tyre)
         self._adaptive_R(sample, loads, tyre)
-        ok = self._safe_update(list(loads), [self.mass, transfer])
+        ok = self._safe_update(list(loads), self._model_inputs(transfer, sample))
         if ok:
             self._carry_consider(loads, tyre, transfer, sample)
             self._count_transfer(transfer)
@@ -557,17 +560,17 @@ class CGEstimator(_Estimator):
         if K is None:
             return
         c = self.cfg
-        H, _ = models.axle_loads_linear(self.mass, transfer, c.wheelbase, c.gravity,
-                                        None if self._height_active else c.cg_height)
+        H, _ = self.filter.h(np.array(self._model_inputs(transfer, sample)))
         self.consider.carry(K, H, loads, tyre, self.tyres, self.mass,
                             self.estimate, c, self._slip_gains, sample)
 
     def _variance(self, i: int, published: bool = True) -> float:
-        r"""As the base's, plus (published) the shares of the mass, the stiffness
-        scale and the tyre's load sensitivity (:meth:`.ConsiderTerms.variance`,
-        Eq. S5, S6, S8, S11; :math:`\sigma_m` the latest ``mass/stddev``)."""
+        r"""As the base's, plus (published) the consider terms' shares
+        (:meth:`.ConsiderTerms.variance`, Eq. S5, S6, S8, S11; :math:`\sigma_m` the
+        latest ``mass/stddev``, :math:`\sigma_\kappa` Eq. S13's)."""
         v = super()._variance(i, published)
-        return v + self.consider.variance(i, self.mass, self.mass_stddev) if published else v
+        return v + self.consider.variance(i, self.mass, self.mass_stddev,
+                                          self.tyres.compliance.stddev) if published else v
 
     # ------------------------------------------------------- diagnostics
     def _emit(self, t, updated, skipped, **extra):
@@ -584,7 +587,7 @@ class CGEstimator(_Estimator):
         values['rear_axle_distance'] = f'{self.rear_axle_distance:.6g}'
         values['mass_used'] = f'{self.mass:.6g}' if self.mass else 'none'
         values['mass_stddev_used'] = 'none' if self.mass_stddev is None else f'{self.mass_stddev:.4g}'
-        values.update(self.consider.diagnostic_values())
+        values.update(self.consider.diagnostic_values(self.tyres.compliance.stddev))
         values['height'] = f'{self.height:.6g}'
         values['height_stddev'] = f'{self.height_stddev:.6g}'
         values.update(self.tyres.diagnostic_values())

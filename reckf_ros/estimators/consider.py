@@ -68,7 +68,7 @@ drive's car (65 % of the weight on the front axle) β 0.1 off moves the final a
 by 1.1–1.5 cm and h by 4.2–4.5 cm.
 
 **The tyre's radius compliance, Eq. S11** (:math:`p = \kappa_R`,
-``tyre_radius_compliance``, configured and never learned). Each wheel's
+``tyre_radius_compliance``, configured, learned only from a load change at a stop, Eq. S13). Each wheel's
 effective rolling radius is taken as :math:`R_i (1 - \kappa_R \Delta F_{zi})`,
 :math:`\Delta F_{zi}` its load above the static one (half the axle's transfer,
 :func:`.models.loaded_radius_factor`), so a slip moves by
@@ -86,9 +86,16 @@ has not yet been learned at (:attr:`.TyreCalibration.unlearned_load_change`).
 Where that change sits is read at a, which the very radius error holds back:
 the share is also carried with all of the weight's change on the front and
 all on the rear (:attr:`.TyreCalibration.unlearned_weight_change`), and the
-band takes the largest of the three. Carried like the load sensitivity's, with the constant :math:`\sigma_\kappa`
-= ``tyre_radius_compliance_stddev``, the published variances adding
-:math:`T_{\kappa,i}^2`.
+band takes the largest of the three. Unlike the others its stddev
+:math:`\sigma_\kappa` changes only where a load change at a stop tells κ_R
+(:class:`.RadiusCompliance`, Eq. S13; ``tyre_radius_compliance_stddev``
+before), and then for every update made before as well: what is carried is
+the unit sensitivity :math:`S_\kappa \leftarrow S_\kappa + K(\partial
+z/\partial\kappa_R - H S_\kappa)`, the published variances adding
+:math:`(S_{\kappa,i}\,\sigma_\kappa)^2` with the current
+:math:`\sigma_\kappa`. A κ_R learned anew does not move the state (the
+Schmidt correction :math:`S_\kappa\,\Delta\kappa_R` was not measured
+against leaving it; the data after the stop pull a and h along).
 
 **The pitch gain, Eq. S7** (the mass estimator, x = [μ, d], z = f − κ p; see
 :class:`.MassEstimator`). The body's pitch gain κ comes from the gyro's bank
@@ -122,8 +129,8 @@ class ConsiderTerms:
     h]/\\partial\\ln m` (Eq. S5), ``scale`` = T, the error of [a, h] the
     stiffness scale leaves (Eq. S6, m), ``tyre_load`` = :math:`T_\\beta`, the
     error the tyre's load sensitivity leaves (Eq. S8, m), and ``radius`` =
-    :math:`T_\\kappa`, the error its radius compliance leaves (Eq. S11, m), one
-    entry per CG state."""
+    :math:`S_\\kappa = \\partial[a, h]/\\partial\\kappa_R`, how they follow its
+    radius compliance (Eq. S11, m N), one entry per CG state."""
 
     def __init__(self):
         self.reset()
@@ -174,10 +181,9 @@ class ConsiderTerms:
             self.tyre_load = carry(self.tyre_load, K, H,
                                    [s * k * l * sigma for s, k, l
                                     in zip(shares, gains, tyres.load_logs)], (0.0, 0.0))
-        sigma = cfg.tyre_radius_compliance_stddev
-        if sigma and sample is not None:
+        if tyres.compliance.stddev and sample is not None:
             slips = (sample.slip_f, sample.slip_r)
-            base = [d * (1.0 + s) * sigma for d, s in zip(slip_gains, slips)]
+            base = [d * (1.0 + s) for d, s in zip(slip_gains, slips)]
             moved = [0.5 * (F - F0) for F, F0 in zip(tyres.loads, tyres.static_loads)]
             if any(tyres.unlearned):
                 splits = (tyres.unlearned_load_change, *tyres.unlearned_weight_change)
@@ -196,21 +202,23 @@ class ConsiderTerms:
         one farthest from 0, which the band takes."""
         return [max(values, key=abs) for values in zip(*self.radius_splits)]
 
-    def variance(self, i: int, mass, mass_stddev) -> float:
+    def variance(self, i: int, mass, mass_stddev, radius_stddev: float) -> float:
         """What state i's published variance adds: :math:`(S_i\\,\\sigma_m/m)^2`
         (none without a ``mass/stddev``), :math:`T_i^2`, :math:`T_{\\beta,i}^2` and
-        :math:`T_{\\kappa,i}^2`, the largest of its three splits."""
-        r = max(abs(T[i]) for T in self.radius_splits)
+        :math:`(S_{\\kappa,i}\\,\\sigma_\\kappa)^2`, the largest of its three splits
+        (``radius_stddev`` :math:`\\sigma_\\kappa`)."""
+        r = max(abs(T[i]) for T in self.radius_splits) * radius_stddev
         v = self.scale[i] ** 2 + self.tyre_load[i] ** 2 + r * r
         if mass_stddev and mass:
             s = self.mass[i] * mass_stddev / mass
             v += s * s
         return v
 
-    def diagnostic_values(self) -> dict:
-        """The stiffness scale's and the tyre load sensitivity's shares of a and h (m;
-        h's 0 while h is fixed)."""
-        T, B, R = self.scale + [0.0], self.tyre_load + [0.0], self.radius + [0.0]
+    def diagnostic_values(self, radius_stddev: float) -> dict:
+        """The stiffness scale's, the tyre load sensitivity's and the radius
+        compliance's shares of a and h (m; h's 0 while h is fixed)."""
+        T, B = self.scale + [0.0], self.tyre_load + [0.0]
+        R = [S * radius_stddev for S in self.radius] + [0.0]
         return {'stiffness_share_a': f'{T[0]:.3g}', 'stiffness_share_h': f'{T[1]:.3g}',
                 'tyre_load_share_a': f'{B[0]:.3g}', 'tyre_load_share_h': f'{B[1]:.3g}',
                 'radius_compliance_share_a': f'{R[0]:.3g}',

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 from .. import models, parameters
+from .radius_compliance import RadiusCompliance
 from .tyre import (RollingRadius, SlipStiffnessScale, TyreFriction, effective_slip,
                    effective_slip_derivative, free_slip)
 
@@ -21,6 +22,11 @@ from .tyre import (RollingRadius, SlipStiffnessScale, TyreFriction, effective_sl
 #: both (``load_noise_stddev`` each, independent): its variance is this many times
 #: theirs. It follows from the model (two axles), so it is not a tunable.
 AXLES_IN_WEIGHT = 2.0
+
+#: the parameters :class:`.RadiusCompliance` starts from: a live change of one
+#: starts κ_R's learning again from them (the radii are kept).
+COMPLIANCE_PARAMS = ('tyre_radius_compliance', 'tyre_radius_compliance_stddev',
+                     'radius_speed_scale_stddev', 'calibration_gate')
 
 
 class TyreCalibration:
@@ -56,10 +62,19 @@ class TyreCalibration:
                                      c.tyre_friction_process_noise, c.tyre_friction_band,
                                      c.calibration_gate)
         self.calibrators = (*self.radius, self.stiffness, self.friction)
+        self._make_compliance()
         self._carried_from = None            # static loads the radii were last carried at
         self._stop_loads = (0.0, 0.0)        # static loads at the last release (Eq. S12)
         self.unlearned = [0.0, 0.0]          # share of each radius from before it
         self._widened = [0.0, 0.0]           # radius variance added since it (Eq. S12)
+        self._widen_by = 0.0                 # its sigma, fixed at the release
+        self._radius_learned = False         # a free-rolling update since the last Eq. S13
+
+    def _make_compliance(self) -> None:
+        c = self.cfg
+        self.compliance = RadiusCompliance(c.tyre_radius_compliance,
+                                           c.tyre_radius_compliance_stddev,
+                                           c.radius_speed_scale_stddev, c.calibration_gate)
 
     def configure(self, cfg) -> None:
         """New parameters; the calibrators start again only when a TYRE-flagged one changed
@@ -67,6 +82,10 @@ class TyreCalibration:
         old, self.cfg = self.cfg, cfg
         if parameters.rebuilds(old, cfg) & parameters.TYRE:
             self._make_calibrators()
+        elif any(getattr(old, k) != getattr(cfg, k) for k in COMPLIANCE_PARAMS):
+            self._make_compliance()          # the value set is the new prior (Eq. S13)
+            if self._widen_by:
+                self._widen_by = math.hypot(self.compliance.stddev, self.compliance.value)
 
     def restart(self) -> None:
         """A time restart: the slips' steady-window clock starts again."""
@@ -90,11 +109,11 @@ class TyreCalibration:
                                   for F in self.loads)
         self.load_logs = tuple(math.log(F / mean) if F > 0.0 and mean > 0.0 else 0.0
                                for F in self.loads)
-        kappa = c.tyre_radius_compliance
-        if kappa or c.tyre_radius_compliance_stddev:
+        kappa, sigma = self.compliance.value, self.compliance.stddev
+        if kappa or sigma:
             self.static_loads = models.axle_loads(mass, a, 0.0, c.wheelbase, h, c.gravity)
-        if c.tyre_radius_compliance_stddev:
-            self._widen_radii(c.tyre_radius_compliance_stddev)
+        if self._widen_by:
+            self._widen_radii(self._widen_by)
         if kappa:
             self._carry_radii(kappa)
             self.radius_factors = tuple(models.loaded_radius_factor(0.5 * (F - F0), kappa)
@@ -106,23 +125,48 @@ class TyreCalibration:
         r"""Driving off after a standstill: a load may have changed, and each wheel's
         radius with it (Eq. S12, :meth:`_carry_radii`). The static axle loads at the
         stop, with the mass and a the estimators hold there, are where the radii
-        are carried from as those estimates follow the new load."""
+        are carried from as those estimates follow the new load; the radii there
+        are what Eq. S13 compares the ones learned again with."""
         c = self.cfg
         self._stop_loads = self._carried_from = models.axle_loads(
             mass, a, 0.0, c.wheelbase, 0.0, c.gravity)
         self.unlearned = [1.0, 1.0]
         self._widened = [0.0, 0.0]
+        self._widen_by = math.hypot(self.compliance.stddev, self.compliance.value)
+        if all(r.in_band for r in self.radius):
+            self.compliance.stop([r.value for r in self.radius], [r.P for r in self.radius],
+                                 mass)
+
+    def learn_compliance(self, mass: float, mass_stddev) -> float:
+        """Eq. S13 (:class:`.RadiusCompliance`) once free rolling has learned both
+        radii again after a stop (each share from before it at most
+        ``radius_compliance_relearned_share``), at each free-rolling update from
+        then on; returns how much κ_R moved."""
+        comp = self.compliance
+        if not (self._radius_learned and comp.pending):
+            return 0.0
+        self._radius_learned = False
+        if (max(self.unlearned) > self.cfg.radius_compliance_relearned_share
+                or not all(r.in_band for r in self.radius)):
+            return 0.0
+        return comp.measure([r.value for r in self.radius], [r.P for r in self.radius],
+                            self.unlearned, mass, mass_stddev, self.cfg.gravity)
 
     def _widen_radii(self, sigma: float) -> None:
         r"""Eq. S12's uncertainty: after a stop each radius's variance grows to hold
-        what the compliance's own uncertainty leaves of the static load change,
+        what the compliance and the carry leave of the static load change,
 
         .. math::
-            P_i \leftarrow P_i + \max\big(0,\ (\sigma_\kappa R_i\,\tfrac12
-            \max(|F_{0i} - F_{0i}^{stop}|, |\Delta W|))^2 - V_i\big)
+            P_i \leftarrow P_i + \max\big(0,\ (\sigma R_i\,\tfrac12
+            \max(|F_{0i} - F_{0i}^{stop}|, |\Delta W|))^2 - V_i\big),
+            \qquad \sigma^2 = \sigma_\kappa^2 + \kappa_R^2
 
-        (:math:`V_i` what was added since the stop, ``tyre_radius_compliance_stddev``
-        :math:`\sigma_\kappa`), so that free rolling learns a radius a load
+        (:math:`V_i` what was added since the stop, :math:`\sigma_\kappa` the
+        compliance's stddev, Eq. S13). The carry (:meth:`_carry_radii`) reads
+        the split of the change at a, which the radius error holds back, so even
+        an exact κ_R carries the radius by up to :math:`\kappa_R R_i \Delta W/2`
+        wrong: told 1.6e-6 exactly, ``drive --with tyre_radius`` ended h −6 …
+        −15 cm with σ = σ_κ = 0 (seeds 1–5), XXX with κ_R in σ. So free rolling learns a radius a load
         change has moved at the pace its uncertainty asks for, not at the
         pace of a radius already learned. The weight's change :math:`\Delta W
         = \sum_i (F_{0i} - F_{0i}^{stop})` bounds each axle's: where the load
@@ -196,7 +240,7 @@ class TyreCalibration:
         (``tyre_radius_compliance``): the learned radius is taken as the static
         load's (the free rolling it is learned in is near it), so a static load
         that changes at a stop (cargo) has the radius learned again."""
-        if not self.cfg.tyre_radius_compliance:
+        if not self.compliance.value:
             return s
         (k_f, k_r), v_min = self.radius_factors, self.cfg.min_speed
         return s._replace(
@@ -236,6 +280,7 @@ class TyreCalibration:
                     and prior > 0.0):
                 i = 0 if radius is self.radius[0] else 1
                 self.unlearned[i] *= radius.P / prior      # the prior's share, (1 - K H)
+                self._radius_learned = True
 
     def load_slip_gains(self, s, loads, tyre) -> tuple[float, float]:
         r""":math:`|\partial z_i/\partial s_i| = z_i\,C_i\,s_e'(s_i) / (C_i s_{e,i} +
@@ -252,6 +297,17 @@ class TyreCalibration:
         if self.cfg.tyre_load_sensitivity:
             d_f, d_r = d_f * self.inversion_gains[0], d_r * self.inversion_gains[1]
         return d_f, d_r
+
+    def radius_loop_gains(self, s, slip_gains) -> tuple[float, float]:
+        r""":math:`G_i = \tfrac12\kappa_R\,d_i (1 + s_i)/k_i` of Eq. S14
+        (:func:`.models.radius_feedback_model`): how much each load from slips moves
+        with the model's load transfer through the loaded radius, per newton of
+        the model's (``slip_gains`` :math:`d_i`, :meth:`load_slip_gains`)."""
+        kappa = self.compliance.value
+        if not kappa:
+            return 0.0, 0.0
+        return tuple(0.5 * kappa * d * (1.0 + slip) / k for d, slip, k
+                     in zip(slip_gains, (s.slip_f, s.slip_r), self.radius_factors))
 
     def slip_variances(self, s) -> tuple[float, float]:
         """Variance of each axle's slip: ground speed and learned radius."""
@@ -370,4 +426,5 @@ class TyreCalibration:
         values['tyre_friction_stddev'] = f'{self.friction.friction_stddev:.3g}'
         values['tyre_friction_updates'] = str(self.friction.updates)
         values['calibration_rejections'] = str(sum(c.rejections for c in self.calibrators))
+        values.update(self.compliance.diagnostic_values())
         return values
