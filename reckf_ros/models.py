@@ -212,12 +212,14 @@ def radius_feedback_model(H, c, gains, height: float) -> tuple[list, list]:
     .. math::
         H_{ih} \leftarrow (1 - G_i) H_{ih}, \qquad c_i \leftarrow c_i + G_i H_{ih}\hat h,
 
-    the prediction at :math:`\hat h` unchanged. At a slip near :math:`\kappa_R
-    F_{zi}/2` the radius's shrinking cancels the stiffness's share of the
-    transfer in the wheel speed (:math:`G_i \approx 1`): the slips then tell
-    nothing of h, and below it the opposite. Left out (G taken as 0), the filter
-    read the transfer at an h it pushed further away: on ``drive --with
-    tyre_radius`` told 1.6e-6 h ended up to +9.8 cm off.
+    the prediction at :math:`\hat h` unchanged. In traction, at a slip near
+    :math:`\kappa_R F_{zi}/2`, the radius's shrinking under the gained load
+    cancels the stiffness's share of the transfer in the wheel speed
+    (:math:`G_i \approx 1`): the slips then tell nothing of h, and at smaller
+    slips they tell it the other way (:math:`G_i > 1`); in braking the two add
+    (:math:`G_i < 0`). Left out, a κ_R learned after the stop (Eq. S13) took
+    ``drive --with tyre_radius``'s h to +8 … +28 cm (told 0, seeds 1–5; with
+    it −5.6 … +1.4 cm).
     """
     H = [list(row) for row in H]
     c = list(c)

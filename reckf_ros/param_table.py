@@ -405,7 +405,8 @@ _TABLE = [
        'kappa_R: each wheel\'s effective rolling radius shrinks by this fraction per '
        'newton of its load above the static load (the magic formula\'s R_e slope near '
        'the nominal load, about 0.1 of the deflection: ~1.5e-6 for a passenger tyre); '
-       '0: the radius does not move with the load transfer', 0.0, 1e-4, nodes=(CG,)),
+       '0: the radius does not move with the load transfer; the prior of its learning '
+       'from a load change at a stop (Eq. S13)', 0.0, 1e-4, nodes=(CG,)),
     _p('tyre_load_sensitivity_stddev', 0.1, '',
        'how well tyre_load_sensitivity is known (it is not learned): a\'s and h\'s '
        'published stddev carry it (Eq. S8); 0 takes it as exact', 0.0, 1.0, nodes=(CG,)),

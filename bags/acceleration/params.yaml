@@ -307,7 +307,7 @@ cg_node:
     tyre_friction_stddev: 0.3
     # beta: the slip stiffness per load grows as (F_z / mean axle load)^beta, the configured C_x holding at the mean (magic formula: p_Kx2/p_Kx1 + p_Kx3 at the nominal load, about +0.2 for passenger tyres); 0: Eq. (6)'s load-proportional tyre; default 0.2
     tyre_load_sensitivity: 0.0
-    # kappa_R: each wheel's effective rolling radius shrinks by this fraction per newton of its load above the static load (the magic formula's R_e slope near the nominal load, about 0.1 of the deflection: ~1.5e-6 for a passenger tyre); 0: the radius does not move with the load transfer [1/N]; default 0.0
+    # kappa_R: each wheel's effective rolling radius shrinks by this fraction per newton of its load above the static load (the magic formula's R_e slope near the nominal load, about 0.1 of the deflection: ~1.5e-6 for a passenger tyre); 0: the radius does not move with the load transfer; the prior of its learning from a load change at a stop (Eq. S13) [1/N]; default 0.0
     tyre_radius_compliance: 0.0
     # how well tyre_load_sensitivity is known (it is not learned): a's and h's published stddev carry it (Eq. S8); 0 takes it as exact; default 0.1
     tyre_load_sensitivity_stddev: 0.1

@@ -68,10 +68,11 @@ drive's car (65 % of the weight on the front axle) β 0.1 off moves the final a
 by 1.1–1.5 cm and h by 4.2–4.5 cm.
 
 **The tyre's radius compliance, Eq. S11** (:math:`p = \kappa_R`,
-``tyre_radius_compliance``, configured, learned only from a load change at a stop, Eq. S13). Each wheel's
-effective rolling radius is taken as :math:`R_i (1 - \kappa_R \Delta F_{zi})`,
-:math:`\Delta F_{zi}` its load above the static one (half the axle's transfer,
-:func:`.models.loaded_radius_factor`), so a slip moves by
+``tyre_radius_compliance``, configured, learned only from a load change at a
+stop, Eq. S13). Each wheel's effective rolling radius is taken as
+:math:`R_i (1 - \kappa_R \Delta F_{zi})`, :math:`\Delta F_{zi}` its load above
+the static one (half the axle's transfer, :func:`.models.loaded_radius_factor`),
+so a slip moves by
 :math:`\partial s_i/\partial\kappa_R = -(1 + s_i)\,\Delta F_{zi}` and the load
 from slips by :math:`\partial z_i/\partial\kappa_R = d_i\,(1 + s_i)\,\Delta
 F_{zi}`, :math:`d_i = |\partial z_i/\partial s_i|`

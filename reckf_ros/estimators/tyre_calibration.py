@@ -26,7 +26,7 @@ AXLES_IN_WEIGHT = 2.0
 #: the parameters :class:`.RadiusCompliance` starts from: a live change of one
 #: starts κ_R's learning again from them (the radii are kept).
 COMPLIANCE_PARAMS = ('tyre_radius_compliance', 'tyre_radius_compliance_stddev',
-                     'radius_speed_scale_stddev', 'calibration_gate')
+                     'radius_speed_scale_stddev')
 
 
 class TyreCalibration:
@@ -166,7 +166,8 @@ class TyreCalibration:
         the split of the change at a, which the radius error holds back, so even
         an exact κ_R carries the radius by up to :math:`\kappa_R R_i \Delta W/2`
         wrong: told 1.6e-6 exactly, ``drive --with tyre_radius`` ended h −6 …
-        −15 cm with σ = σ_κ = 0 (seeds 1–5), XXX with κ_R in σ. So free rolling learns a radius a load
+        −15 cm with σ = σ_κ = 0 (seeds 1–5), −4.9 … +6.9 cm with κ_R in σ.
+        So free rolling learns a radius a load
         change has moved at the pace its uncertainty asks for, not at the
         pace of a radius already learned. The weight's change :math:`\Delta W
         = \sum_i (F_{0i} - F_{0i}^{stop})` bounds each axle's: where the load
