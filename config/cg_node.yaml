@@ -157,8 +157,8 @@ cg_node:
     tyre_radius_compliance: 0.0
     # how well tyre_load_sensitivity is known (it is not learned): a's and h's published stddev carry it (Eq. S8); 0 takes it as exact; default 0.1
     tyre_load_sensitivity_stddev: 0.1
-    # how well tyre_radius_compliance is known before a load change at a stop tells it (Eq. S13; in a straight line it moves the loads from slips as a does): a's and h's published stddev carry it (Eq. S11), and after a stop the learned radii's variance grows with the static load change (Eq. S12); 0 takes it as exact and never learns it [1/N]; default 1e-06
-    tyre_radius_compliance_stddev: 1e-06
+    # how well tyre_radius_compliance is known before a load change at a stop tells it (Eq. S13; in a straight line it moves the loads from slips as a does): a's and h's published stddev carry it (Eq. S11), and after a stop the learned radii's variance grows with the static load change (Eq. S12); 0 takes it as exact and never learns it [1/N]; default 2e-06
+    tyre_radius_compliance_stddev: 2e-06
     # relative error the speed reference leaves common to both learned radii (its scale over a learning): what limits the radii learned again after a load change at a stop in telling tyre_radius_compliance (Eq. S13); default 0.0002
     radius_speed_scale_stddev: 0.0002
     # tyre_radius_compliance learned from a load change at a stop (Eq. S13) once each radius's share from before the stop is below this; default 0.05

@@ -218,8 +218,8 @@ def radius_feedback_model(H, c, gains, height: float) -> tuple[list, list]:
     (:math:`G_i \approx 1`): the slips then tell nothing of h, and at smaller
     slips they tell it the other way (:math:`G_i > 1`); in braking the two add
     (:math:`G_i < 0`). Left out, a κ_R learned after the stop (Eq. S13) took
-    ``drive --with tyre_radius``'s h to +8 … +28 cm (told 0, seeds 1–5; with
-    it −5.6 … +1.4 cm).
+    ``drive --with tyre_radius``'s h to +8 … +28 cm (told 0, seeds 1–5,
+    ``tyre_radius_compliance_stddev`` 1e-6; with it −5.6 … +1.4 cm).
     """
     H = [list(row) for row in H]
     c = list(c)

@@ -410,7 +410,7 @@ _TABLE = [
     _p('tyre_load_sensitivity_stddev', 0.1, '',
        'how well tyre_load_sensitivity is known (it is not learned): a\'s and h\'s '
        'published stddev carry it (Eq. S8); 0 takes it as exact', 0.0, 1.0, nodes=(CG,)),
-    _p('tyre_radius_compliance_stddev', 1e-6, '1/N',
+    _p('tyre_radius_compliance_stddev', 2e-6, '1/N',
        'how well tyre_radius_compliance is known before a load change at a stop tells '
        'it (Eq. S13; in a straight line it moves the loads from slips as a does): a\'s '
        'and h\'s published stddev carry it (Eq. S11), and after a stop the learned '

@@ -65,10 +65,11 @@ def test_final_h(drive):
 
 def test_the_load_change_at_the_stop_tells_the_radius_compliance(drive):
     """Eq. S13: the radii learned again after the 250 kg put in at the stop tell
-    kappa_R (the simulator's tyre: 0) to within its stddev, which shrinks from
-    the prior's 1e-6 (S11's share of a's band with it)."""
+    kappa_R (the simulator's tyre: 0) to within its stddev, which shrinks to a
+    quarter of the prior's (S11's share of a's band with it)."""
     res, _truth = drive
-    comp = res.cg_estimator.tyres.compliance
+    cg = res.cg_estimator
+    comp = cg.tyres.compliance
     assert comp.measurements > 0 and comp.refusals == 0
-    assert comp.stddev < 0.5e-6
+    assert comp.stddev < 0.3 * cg.cfg.tyre_radius_compliance_stddev
     assert abs(comp.value) < 2.0 * comp.stddev

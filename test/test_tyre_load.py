@@ -238,7 +238,8 @@ def test_after_a_stop_the_radii_follow_the_static_loads_and_widen():
     dW = 2.0 * dF.sum()
     for r, r0, p0, d in zip(tyres.radius, R0, P0, dF):
         assert r.value == pytest.approx(r0 * (1.0 - 1.6e-6 * d), rel=1e-12)
-        assert r.P == pytest.approx(p0 + (math.hypot(1e-6, 1.6e-6) * r0 * 0.5 * dW) ** 2,
+        sigma = math.hypot(est.cfg.tyre_radius_compliance_stddev, 1.6e-6)
+        assert r.P == pytest.approx(p0 + (sigma * r0 * 0.5 * dW) ** 2,
                                     rel=1e-9)
     exact, tyres = _stopped_tyres(wheelbase=2.6, gravity=9.81, tyre_radius_compliance_stddev=0.0)
     tyres.set_load_point(1520.0, 1.18, 0.58, 0.0)

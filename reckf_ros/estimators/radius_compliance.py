@@ -40,9 +40,8 @@ temperature): κ_R stays, and the refusal is counted.
 
 On ``drive --with tyre_radius`` (κ_R 1.6e-6, 250 kg over the rear axle) the
 radii learned again alone give 1.61–1.74e-6 at the drive's end (seeds 1–4);
-the update, pulled towards the prior 0 by the common scale error, 1.27–1.45
-± 0.44e-6 (seeds 1–5), and on the default drive (κ_R 0) −0.14 … +0.08 ±
-0.44e-6.
+the update from the prior 0 ± 2e-6, 1.48–1.70 ± 0.47e-6 (seeds 1–5), and on
+the default drive (κ_R 0) −0.16 … +0.10 ± 0.47e-6.
 """
 from __future__ import annotations
 
