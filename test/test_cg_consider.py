@@ -81,10 +81,10 @@ def test_h_fixed_again_keeps_a_s_share():
 
 
 # ------------------------------------------------------- Eq. S6: the stiffness scale
-def _told_stiffness(factor):
+def _told_stiffness(factor, **sets):
     """bags/acceleration with both slip stiffnesses told ``factor`` x the configured
     28 (its 12 s never learn the scale: the CG's scale stays 1 +- 0.3)."""
-    sets = {'slip_stiffness_front': 28.0 * factor, 'slip_stiffness_rear': 28.0 * factor}
+    sets.update(slip_stiffness_front=28.0 * factor, slip_stiffness_rear=28.0 * factor)
     res = evaluate_bag(ACCELERATION, algorithms=('reckf',), sets=sets)['reckf']
     est = res.cg_estimator
     assert est.tyres.stiffness.updates == 0
@@ -105,8 +105,10 @@ def test_the_carried_scale_error_is_the_finite_difference_one():
 @pytest.mark.slow
 def test_a_stiffness_20_percent_off_stays_inside_a_s_band():
     """Told 22.4 instead of 28, a ends 14 cm off: inside its 2 sigma only with the
-    scale's share (without it the band is 2 x 2.3 cm)."""
-    est, error = _told_stiffness(0.8)
+    scale's share (without it, and with the tyre's load sensitivity and radius
+    compliance taken as exact, the band is 2 x 3.6 cm)."""
+    est, error = _told_stiffness(0.8, tyre_load_sensitivity_stddev=0.0,
+                                 tyre_radius_compliance_stddev=0.0)
     without = math.sqrt(est.stddev ** 2 - est.consider.scale[0] ** 2)
     assert abs(error) > 0.1
     assert abs(error) < 2.0 * est.stddev and abs(error) > 2.0 * without
