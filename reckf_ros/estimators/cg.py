@@ -232,8 +232,7 @@ class CGEstimator(_Estimator):
         u = [m, a_G] (:func:`~reckf_ros.models.axle_loads_linear`): the filter's
         moments in closed form, the same numbers as ``hx``'s points."""
         c = self.cfg
-        L, g = c.wheelbase, c.gravity
-        h = None if self._height_active else c.cg_height
+        L, g, h = c.wheelbase, c.gravity, None if self._height_active else c.cg_height
         linear, feedback = models.axle_loads_linear, models.radius_feedback_model
 
         def hx_linear(u):
@@ -398,9 +397,10 @@ class CGEstimator(_Estimator):
         tyre = tyres.tyre(sample)            # with what step 7 learned
         loads = tyres.invert_loads(sample, tyre)
         self._adaptive_R(sample, loads, tyre)
-        ok = self._safe_update(list(loads), self._model_inputs(transfer, sample))
+        u = self._model_inputs(transfer, sample)
+        ok = self._safe_update(list(loads), u)
         if ok:
-            self._carry_consider(loads, tyre, transfer, sample)
+            self._carry_consider(loads, tyre, u, sample)
             self._count_transfer(transfer)
         return self._emit(t, ok, None if ok else 'filter_failure',
                           load_front=loads[0], load_rear=loads[1], slip_front=sample.slip_f,
@@ -552,15 +552,15 @@ class CGEstimator(_Estimator):
         self.filter.set_noise(R=self._R(extra_f, extra_r),
                               check=not math.isfinite(extra_f + extra_r))
 
-    def _carry_consider(self, loads, tyre, transfer: float, sample: AxleSample) -> None:
+    def _carry_consider(self, loads, tyre, u, sample: AxleSample) -> None:
         """Step 11: how much a and h follow the mass they are given, the stiffness
         scale, the tyre's load sensitivity and its radius's (Eq. S5, S6, S8, S11,
-        :meth:`.ConsiderTerms.carry`), with this update's gain."""
+        :meth:`.ConsiderTerms.carry`), with this update's gain and H (inputs ``u``)."""
         K = getattr(self.filter, 'K_floats', None)     # the linear filter's (not the paper's)
         if K is None:
             return
         c = self.cfg
-        H, _ = self.filter.h(np.array(self._model_inputs(transfer, sample)))
+        H, _ = self.filter.h(np.array(u))
         self.consider.carry(K, H, loads, tyre, self.tyres, self.mass,
                             self.estimate, c, self._slip_gains, sample)
 
