@@ -1,4 +1,5 @@
-"""Eq. S13: the tyre's radius compliance learned from a load change at a stop.
+"""Eq. S13: the tyre's radius compliance learned from a load change at a stop;
+Eq. S14: the loads from slips' own dependence on h through the loaded radius.
 
 A cargo put in at a stop moves each wheel's static load; free rolling learns
 its radius again, and the sum of the two radii's relative changes is
@@ -7,10 +8,11 @@ its radius again, and the sum of the two radii's relative changes is
 import math
 
 import numpy as np
-
 import pytest
 
+from reckf_ros import models
 from reckf_ros.estimators import CGEstimator
+from reckf_ros.estimators.cg import AxleSample
 from reckf_ros.estimators.radius_compliance import COMMON_IN_SUM, RadiusCompliance
 
 G = 9.81
@@ -112,8 +114,6 @@ def _loads_at(est, raw, h, a_x):
 def test_the_loop_gain_is_the_loads_from_slips_own_dependence_on_h(a_x, slips):
     """dz_i/dh (finite difference of the whole inversion) = G_i H_ih, in traction
     and in braking; the CG's filter then reads h by (1 - G_i) H_ih."""
-    from reckf_ros import models
-    from reckf_ros.estimators.cg import AxleSample
     est = CGEstimator({'tyre_radius_compliance': KAPPA, 'tyre_load_sensitivity': 0.0})
     c = est.cfg
     v = 15.0
