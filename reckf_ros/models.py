@@ -210,20 +210,27 @@ def radius_feedback_model(H, c, gains, height: float) -> tuple[list, list]:
     H_{ih}`, so
 
     .. math::
-        H_{ih} \leftarrow (1 - G_i) H_{ih}, \qquad c_i \leftarrow c_i + G_i H_{ih}\hat h,
+        H_{ih} \leftarrow (1 - G'_i) H_{ih}, \qquad c_i \leftarrow c_i + G'_i H_{ih}\hat h,
+        \qquad G'_i = \min(G_i, 1),
 
     the prediction at :math:`\hat h` unchanged. In traction, at a slip near
     :math:`\kappa_R F_{zi}/2`, the radius's shrinking under the gained load
     cancels the stiffness's share of the transfer in the wheel speed
     (:math:`G_i \approx 1`): the slips then tell nothing of h, and at smaller
     slips they tell it the other way (:math:`G_i > 1`); in braking the two add
-    (:math:`G_i < 0`). Left out, a κ_R learned after the stop (Eq. S13) took
+    (:math:`G_i < 0`). That reversed reading rests on κ_R and on slips of a few
+    per mille, where a radius error of 1e-4 (a bias R does not hold) is of its
+    size: it is not taken (:math:`G'_i`). Told 1.6e-6 exactly with
+    ``tyre_radius_compliance_stddev`` 0, ``drive --with tyre_radius`` ended h
+    −4.9 … +6.9 cm taking it, −5.0 … +3.4 cm without (seeds 1–5); told 0,
+    alike. Without Eq. S14, a κ_R learned after the stop (Eq. S13) took
     ``drive --with tyre_radius``'s h to +8 … +28 cm (told 0, seeds 1–5,
     ``tyre_radius_compliance_stddev`` 1e-6; with it −5.6 … +1.4 cm).
     """
     H = [list(row) for row in H]
     c = list(c)
     for i, G in enumerate(gains):
+        G = min(G, 1.0)
         c[i] += G * H[i][1] * height
         H[i][1] *= 1.0 - G
     return H, c

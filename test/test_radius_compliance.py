@@ -128,7 +128,8 @@ def test_the_loop_gain_is_the_loads_from_slips_own_dependence_on_h(a_x, slips):
         assert (up[i] - down[i]) / (2 * d) == pytest.approx(G * H[i][1], rel=0.02)
     H_eff, c_eff = models.radius_feedback_model(H, c0, gains, 0.55)
     for i, G in enumerate(gains):
-        assert H_eff[i][1] == pytest.approx((1.0 - G) * H[i][1], rel=1e-12)
+        # a reversed reading (G > 1: small traction slips) is not taken
+        assert H_eff[i][1] == pytest.approx((1.0 - min(G, 1.0)) * H[i][1], rel=1e-12, abs=1e-9)
         # the prediction at the estimate is unchanged
         x = (1.1, 0.55)
         assert (sum(Hij * xj for Hij, xj in zip(H_eff[i], x)) + c_eff[i]
@@ -141,6 +142,8 @@ def test_the_loop_gain_is_the_loads_from_slips_own_dependence_on_h(a_x, slips):
     tyre = est.tyres.tyre(s)
     est._adaptive_R(s, est.tyres.invert_loads(s, tyre), tyre)
     H_used, _ = est.filter.h(np.array(est._model_inputs(a_x, s)))
-    G_used = est.tyres.radius_loop_gains(s, est._slip_gains)
-    assert G_used[0] and H_used[0][1] == pytest.approx(
-        (1.0 - G_used[0]) * models.axle_loads_linear(1500.0, a_x, c.wheelbase, c.gravity)[0][0][1])
+    G_used = min(est.tyres.radius_loop_gains(s, est._slip_gains)[1], 1.0)
+    assert G_used and H_used[1][1] == pytest.approx(
+        (1.0 - G_used) * models.axle_loads_linear(1500.0, a_x, c.wheelbase, c.gravity)[0][1][1])
+    if a_x > 0:
+        assert gains[0] > 1.0 and H_eff[0][1] == 0.0       # the front's small slip
