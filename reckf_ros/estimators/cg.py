@@ -121,7 +121,7 @@ class CGEstimator(_Estimator):
         self.mass: Optional[float] = None
         self.mass_stddev: Optional[float] = None
         self.consider = ConsiderTerms()      # the biases' shares (step 11)
-        self._slip_gains = (0.0, 0.0)        # |dz/ds| per axle, of the update being made
+        self._slip_gains = (0.0, 0.0)        # -dz/ds per axle, of the update being made
         self._height_active = False
         self._transfer_updates = [0, 0]      # accepted updates accelerating, braking
         self._withheld = 0.0                 # speed a replaced IMU run withheld, m/s

@@ -75,7 +75,7 @@ the static one (half the axle's transfer, :func:`.models.loaded_radius_factor`),
 so a slip moves by
 :math:`\partial s_i/\partial\kappa_R = -(1 + s_i)\,\Delta F_{zi}` and the load
 from slips by :math:`\partial z_i/\partial\kappa_R = d_i\,(1 + s_i)\,\Delta
-F_{zi}`, :math:`d_i = |\partial z_i/\partial s_i|`
+F_{zi}`, :math:`d_i = -\partial z_i/\partial s_i`
 (:meth:`.TyreCalibration.load_slip_gains`). In a straight line the error it
 leaves is a constant fraction of each axle's load (:math:`\Delta F_{zi}` and
 the slip force grow together with the acceleration, in braking as in

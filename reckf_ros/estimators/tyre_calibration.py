@@ -85,7 +85,7 @@ class TyreCalibration:
         elif any(getattr(old, k) != getattr(cfg, k) for k in COMPLIANCE_PARAMS):
             self._make_compliance()          # the value set is the new prior (Eq. S13)
             if self._widen_by:
-                self._widen_by = math.hypot(self.compliance.stddev, self.compliance.value)
+                self._widen_by = self._widening_sigma()
 
     def restart(self) -> None:
         """A time restart: the slips' steady-window clock starts again."""
@@ -132,7 +132,7 @@ class TyreCalibration:
             mass, a, 0.0, c.wheelbase, 0.0, c.gravity)
         self.unlearned = [1.0, 1.0]
         self._widened = [0.0, 0.0]
-        self._widen_by = math.hypot(self.compliance.stddev, self.compliance.value)
+        self._widen_by = self._widening_sigma()
         if all(r.in_band for r in self.radius):
             self.compliance.stop([r.value for r in self.radius], [r.P for r in self.radius],
                                  mass)
@@ -152,6 +152,10 @@ class TyreCalibration:
         return comp.measure([r.value for r in self.radius], [r.P for r in self.radius],
                             self.unlearned, mass, mass_stddev, self.cfg.gravity)
 
+    def _widening_sigma(self) -> float:
+        r"""σ of :meth:`_widen_radii`, :math:`\sqrt{\sigma_\kappa^2 + \kappa_R^2}`."""
+        return math.hypot(self.compliance.stddev, self.compliance.value)
+
     def _widen_radii(self, sigma: float) -> None:
         r"""Eq. S12's uncertainty: after a stop each radius's variance grows to hold
         what the compliance and the carry leave of the static load change,
@@ -166,10 +170,9 @@ class TyreCalibration:
         the split of the change at a, which the radius error holds back, so even
         an exact κ_R carries the radius by up to :math:`\kappa_R R_i \Delta W/2`
         wrong: told 1.6e-6 exactly, ``drive --with tyre_radius`` ended h −6 …
-        −15 cm with σ = σ_κ = 0 (seeds 1–5), −4.9 … +6.9 cm with κ_R in σ.
-        So free rolling learns a radius a load
-        change has moved at the pace its uncertainty asks for, not at the
-        pace of a radius already learned. The weight's change :math:`\Delta W
+        −15 cm with σ = σ_κ = 0 (seeds 1–5), −4.9 … +6.9 cm with κ_R in σ. So
+        free rolling learns a radius a load change has moved at the pace its
+        uncertainty asks for, not at the pace of a radius already learned. The weight's change :math:`\Delta W
         = \sum_i (F_{0i} - F_{0i}^{stop})` bounds each axle's: where the load
         sits is known only once a has converged again, and a is held back by
         the very radius error (the rear's radius too large reads the cargo
@@ -284,10 +287,10 @@ class TyreCalibration:
                 self._radius_learned = True
 
     def load_slip_gains(self, s, loads, tyre) -> tuple[float, float]:
-        r""":math:`|\partial z_i/\partial s_i| = z_i\,C_i\,s_e'(s_i) / (C_i s_{e,i} +
-        f_{roll})`, times the inversion's gain on a load-sensitive tyre: how much
-        each axle's load from slips (:meth:`invert_loads`) moves per unit of its
-        slip (``tyre``: :meth:`tyre`)."""
+        r""":math:`d_i = -\partial z_i/\partial s_i = z_i\,C_i\,s_e'(s_i) / (C_i s_{e,i} +
+        f_{roll})` (signed: negative in braking), times the inversion's gain on a
+        load-sensitive tyre: how much each axle's load from slips
+        (:meth:`invert_loads`) moves per unit of its slip (``tyre``: :meth:`tyre`)."""
         f_roll = self.cfg.rolling_resistance
         C_f, C_r, u, e_f, e_r = tyre
         d_f = loads[0] * C_f / (C_f * e_f + f_roll)
